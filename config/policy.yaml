@@ -1,0 +1,9 @@
+# ROS parameters of policy_node.
+policy_node:
+  ros__parameters:
+    controller: t_graph       # t_graph | reference | hold
+    checkpoint: ""            # ONNX file; empty = models/t_graph.onnx (t_graph) or the packaged walker (reference)
+    command_vx: 0.5           # default forward command [m/s] until /cmd_vel arrives
+    command_vy: 0.0
+    command_yaw_rate: 0.0
+    publish_full_state: false # include the full 3,609-state h in /fly_g1/core_state

@@ -1,0 +1,95 @@
+# The simulated Unitree G1 and the study's deployment contract (supplement S1, "Action targets, servos,
+# and physics"). Every joint list is in SDK order (= MJCF actuator order, see fly_g1_sim/joints.py).
+
+model:
+  package: holosoma                      # Apache-2.0 wheel; install with: pip install --no-deps holosoma
+  path: data/robots/g1/g1_29dof.xml      # relative to the package, located with importlib.resources
+  pelvis_body: pelvis
+  base_joint: floating_base_joint
+  imu_site: imu_in_pelvis
+  quat_sensor: base_quat                 # framequat of imu_in_pelvis (w, x, y, z), world <- body
+  gyro_sensor: base_gyro                 # body-frame angular velocity, rad/s
+  foot_geom_prefixes: [left_foot, right_foot]   # collision capsules used to place the feet on the ground
+
+contract:
+  pelvis_mass_adjustment_kg: 1.0         # added to the pelvis body mass (33.343 -> 34.343 kg subtree)
+  integrator: implicitfast
+  self_collisions: false
+  # Collision filtering that disables self-collisions: robot collision geoms get contype=2 conaffinity=0,
+  # terrain geoms contype=0 conaffinity=2. Robot-robot: (2&0)|(0&2)=0, robot-terrain: (2&2)=2.
+  robot_contype: 2
+  robot_conaffinity: 0
+  terrain_contype: 0
+  terrain_conaffinity: 2
+  solref: [0.005, 1.0]                   # applied to every geom (robot and terrain) and every contact pair
+  solimp: []                             # empty: leave the model's impedance settings unchanged
+  # The MJCF's explicit foot/floor <pair>s (friction 0.8, solref 0.01 1) need a geom named "floor". They are
+  # removed; the terrain geoms carry friction 0.8 with priority 1 so their friction wins in every contact.
+  remove_contact_pairs: true
+  terrain_friction: [0.8, 0.005, 0.0001] # sliding, torsional, rolling
+  terrain_priority: 1
+  timestep: 0.001                        # s
+  substeps: 20                           # physics steps per policy call
+  policy_hz: 50
+
+spawn:
+  clearance: 0.002                       # m, gap between the lowest foot point and the ground at spawn
+
+# Servo gains (from the reference walker's ONNX metadata), SDK order.
+kp: [40.179238471, 99.098427777, 40.179238471, 99.098427777, 28.501246196, 28.501246196,
+     40.179238471, 99.098427777, 40.179238471, 99.098427777, 28.501246196, 28.501246196,
+     40.179238471, 28.501246196, 28.501246196,
+     14.250623098, 14.250623098, 14.250623098, 14.250623098, 14.250623098, 16.778327481, 16.778327481,
+     14.250623098, 14.250623098, 14.250623098, 14.250623098, 14.250623098, 16.778327481, 16.778327481]
+kd: [2.557889765, 6.308801854, 2.557889765, 6.308801854, 1.814445687, 1.814445687,
+     2.557889765, 6.308801854, 2.557889765, 6.308801854, 1.814445687, 1.814445687,
+     2.557889765, 1.814445687, 1.814445687,
+     0.907222843, 0.907222843, 0.907222843, 0.907222843, 0.907222843, 1.068141502, 1.068141502,
+     0.907222843, 0.907222843, 0.907222843, 0.907222843, 0.907222843, 1.068141502, 1.068141502]
+# Effort limits tau_max (N m) = the MJCF joints' actuatorfrcrange, SDK order (a test checks the match).
+tau_max: [88, 139, 88, 139, 50, 50,
+          88, 139, 88, 139, 50, 50,
+          88, 50, 50,
+          25, 25, 25, 25, 25, 5, 5,
+          25, 25, 25, 25, 25, 5, 5]
+
+# Exported default pose q0 (rad), SDK order. The 15 exported offsets o are its policy-joint entries and
+# the 14 arm hold targets are its arm entries.
+default_pose:
+  left_hip_pitch_joint: -0.312
+  left_hip_roll_joint: 0.0
+  left_hip_yaw_joint: 0.0
+  left_knee_joint: 0.669
+  left_ankle_pitch_joint: -0.363
+  left_ankle_roll_joint: 0.0
+  right_hip_pitch_joint: -0.312
+  right_hip_roll_joint: 0.0
+  right_hip_yaw_joint: 0.0
+  right_knee_joint: 0.669
+  right_ankle_pitch_joint: -0.363
+  right_ankle_roll_joint: 0.0
+  waist_yaw_joint: 0.0
+  waist_roll_joint: 0.0
+  waist_pitch_joint: 0.0
+  left_shoulder_pitch_joint: 0.2
+  left_shoulder_roll_joint: 0.2
+  left_shoulder_yaw_joint: 0.0
+  left_elbow_joint: 0.6
+  left_wrist_roll_joint: 0.0
+  left_wrist_pitch_joint: 0.0
+  left_wrist_yaw_joint: 0.0
+  right_shoulder_pitch_joint: 0.2
+  right_shoulder_roll_joint: -0.2
+  right_shoulder_yaw_joint: 0.0
+  right_elbow_joint: 0.6
+  right_wrist_roll_joint: 0.0
+  right_wrist_pitch_joint: 0.0
+  right_wrist_yaw_joint: 0.0
+
+# Observation-action interface (eqs. S-obs-raw, S-obs-scale, S-target15).
+interface:
+  action_clip: 20.0
+  action_scale: 0.25
+  observation_clip: 100.0
+  ang_vel_scale: 0.2
+  joint_vel_scale: 0.05

@@ -1,0 +1,19 @@
+# ROS parameters of sim_node (defaults; override with --ros-args -p name:=value or --params-file).
+sim_node:
+  ros__parameters:
+    mode: realtime            # realtime: 50 Hz against the wall clock | lockstep: wait for the targets answering each observation
+    terrain: flat             # one of config/terrains.yaml
+    speed: 0.5                # forward speed command v [m/s] announced on /cmd_vel at reset
+    yaw_offset: 0.0           # initial yaw offset [rad]
+    seed: 0                   # terrain seed; 0 = the evaluation instance
+    lockstep_timeout: 1.0     # [s] wall time to wait for targets in lockstep before holding the previous ones
+    max_steps: 0              # policy periods per episode before the episode ends (0 = unlimited; the study: 600)
+    end_on_termination: true  # stop advancing (hold the state) when a termination rule fires
+    exit_when_done: false     # shut the node down when the episode ends (demo and study runs)
+    start_paused: false
+    publish_odometry: true    # base ground truth on /fly_g1/odom (nav_msgs/Odometry) for analysis
+    stats_period: 5.0         # [s] how often to log rate / jitter / missed deadlines
+    target_margin: 5.0        # [rad] targets outside the joint range widened by this are rejected
+                              #  (the action map reaches offset +-20*0.25 = +-5 rad)
+    frame_id: pelvis          # frame of /imu
+    error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs

@@ -1,0 +1,70 @@
+"""A short-lived rclpy node for the `ros2` verbs, and graph discovery helpers."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+
+@contextlib.contextmanager
+def cli_node(verb: str) -> Iterator[Any]:
+    """Initialise rclpy and yield an anonymous node; always shuts down."""
+    import rclpy
+
+    rclpy.init(args=[])
+    node = rclpy.create_node(
+        f"_ros2cli_{verb}_{os.getpid()}", start_parameter_services=False, enable_rosout=False
+    )
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def spin_for(node: Any, seconds: float) -> None:
+    """Process callbacks of ``node`` for ``seconds`` of wall time."""
+    import rclpy
+
+    end = time.monotonic() + seconds
+    while (left := end - time.monotonic()) > 0:
+        rclpy.spin_once(node, timeout_sec=min(0.05, left))
+
+
+def wait_for(node: Any, predicate: Callable[[], Any], timeout: float) -> Any:
+    """Spin until ``predicate()`` returns something truthy (returned) or ``timeout`` seconds pass (None)."""
+    end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() >= end:
+            return None
+        spin_for(node, 0.05)
+
+
+def settle_discovery(
+    node: Any, lister: Callable[[], list], minimum: float = 1.0, quiet: float = 0.6, maximum: float = 4.0
+) -> list:
+    """Spin until ``lister()`` has been stable for ``quiet`` s (after ``minimum`` s, at most ``maximum`` s).
+
+    Discovery over the loopback unicast profile takes about 1-2 s; there is no daemon to ask.
+    """
+    start = time.monotonic()
+    last, last_change = lister(), start
+    while True:
+        spin_for(node, 0.1)
+        now = time.monotonic()
+        current = lister()
+        if current != last:
+            last, last_change = current, now
+        if now - start >= maximum or (now - start >= minimum and now - last_change >= quiet):
+            return current
+
+
+def is_hidden(name: str) -> bool:
+    """Names starting with an underscore in any segment are hidden in ros2cli listings."""
+    return any(part.startswith("_") for part in name.split("/") if part)

@@ -1,0 +1,88 @@
+"""What every fly_g1 node shares: parameters declared from config/<file>.yaml, `--help`, clean shutdown.
+
+Parameter defaults live in ROS parameter files (``config/<name>.yaml``, the ``ros__parameters`` mapping
+under the node's name); ``--ros-args --params-file`` or ``-p`` override them as usual.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Any
+
+from fly_g1_sim.config import config_dir, load_config
+
+
+def node_defaults(config_name: str, node_name: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node_name`` in ``config/<config_name>.yaml``."""
+    data = load_config(config_name)
+    try:
+        return dict(data[node_name]["ros__parameters"])
+    except (KeyError, TypeError):
+        raise KeyError(f"config/{config_name}.yaml has no '{node_name}: ros__parameters:' section") from None
+
+
+def declare_parameters(node: Any, config_name: str, node_name: str) -> dict[str, Any]:
+    """Declare every parameter of the node's config section on ``node``; return the effective values."""
+    values = {}
+    for name, default in node_defaults(config_name, node_name).items():
+        values[name] = node.declare_parameter(name, default).value
+    return values
+
+
+def usage(
+    prog: str, description: str, config_name: str, node_name: str, descriptions: dict[str, str] | None = None
+) -> str:
+    """The text of ``--help``: what the node does and every parameter with its default."""
+    descriptions = descriptions or {}
+    lines = [
+        f"usage: ros2 run fly_g1_sim {prog} [--ros-args [-p name:=value ...] [--params-file FILE]]",
+        "",
+        description.strip(),
+        "",
+        f"parameters (defaults from {config_dir() / (config_name + '.yaml')}):",
+    ]
+    for name, default in node_defaults(config_name, node_name).items():
+        text = descriptions.get(name, "")
+        lines.append(f"  {name:<24} {default!r:<14} {text}".rstrip())
+    return "\n".join(lines)
+
+
+def run_node(
+    prog: str,
+    factory: Callable[[], Any],
+    help_text: Callable[[], str],
+    argv: list[str] | None = None,
+    spin: Callable[[Any], None] | None = None,
+) -> int:
+    """Entry point body for a node executable: `--help`, rclpy init, spin until Ctrl-C, clean shutdown."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    argv = list(sys.argv if argv is None else argv)
+    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
+    if any(a in ("-h", "--help") for a in user_args):
+        print(help_text())
+        return 0
+    if user_args:
+        sys.stderr.write(
+            f"{prog}: error: unexpected arguments {user_args} (parameters go after --ros-args -p)\n"
+        )
+        return 2
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = factory()
+        (spin or rclpy.spin)(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:
+        if node is None:
+            sys.stderr.write(f"{prog}: error: {exc}\n")
+            return 1
+        raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,416 @@
+"""sim_node: the simulated G1 (MuJoCo, the study's contract) as a ROS 2 node.
+
+Publishes, once per 50 Hz policy period (stamped with sim time):
+  /joint_states (sensor_msgs/JointState, 29 joints, SDK order), /imu (sensor_msgs/Imu, pelvis IMU site),
+  /clock (rosgraph_msgs/Clock), /fly_g1/odom (nav_msgs/Odometry: base ground truth, twist in the body
+  frame), and /fly_g1/events (fly_g1_msgs/EpisodeEvent: reset, termination, success) and, latched at each
+  reset, the condition's command on /cmd_vel (geometry_msgs/Twist).
+Subscribes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries). Bad targets (wrong length,
+unknown names, NaN/inf, out of range) are rejected with a throttled error and counted; the previous
+targets are held.
+Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
+  ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused).
+Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
+previous ones and count a missed deadline) and realtime (50 Hz against the wall clock; logs achieved rate,
+period-error p50/p99 and missed deadlines).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+
+from fly_g1_sim.bridge import (
+    TOPIC_CMD_VEL,
+    TOPIC_EVENTS,
+    TOPIC_IMU,
+    TOPIC_JOINT_STATES,
+    TOPIC_ODOM,
+    TOPIC_TARGETS,
+    MessageError,
+    TargetLimits,
+    fill_imu,
+    fill_joint_state,
+    sec_to_stamp,
+    targets_from_msg,
+)
+from fly_g1_sim.episode import load_protocol
+from fly_g1_sim.interface import targets_from_action15
+from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
+from fly_g1_sim.runner import Simulator
+from fly_g1_sim.terrain import make_terrain, terrain_names
+from fly_g1_sim.timing import TimingStats
+
+NAME = "sim_node"
+PARAM_HELP = {
+    "mode": "realtime | lockstep",
+    "terrain": "terrain instance (" + ", ".join(terrain_names()) + ")",
+    "speed": "forward command [m/s] published on /cmd_vel at reset",
+    "yaw_offset": "initial yaw offset [rad]",
+    "seed": "terrain seed (0 = evaluation instance)",
+    "lockstep_timeout": "[s] wait for targets before holding the previous ones",
+    "max_steps": "policy periods per episode (0 = unlimited)",
+    "end_on_termination": "stop advancing when a termination rule fires",
+    "exit_when_done": "shut down when the episode ends",
+    "start_paused": "start paused (use ~/set_pause, ~/step_simulation)",
+    "publish_odometry": "publish base ground truth on /fly_g1/odom",
+    "stats_period": "[s] timing log period",
+    "target_margin": "[rad] accepted excess of targets beyond the joint range",
+    "frame_id": "frame_id of /imu",
+    "error_throttle": "[s] throttle of bad-input error logs",
+}
+
+
+def make_node():
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+    from std_srvs.srv import SetBool
+
+    from fly_g1_msgs.msg import EpisodeEvent, JointTargets
+    from fly_g1_msgs.srv import Reset, StepSimulation
+
+    latched = QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
+
+    class SimNode(Node):
+        def __init__(self) -> None:
+            super().__init__(NAME)
+            self.cfg = declare_parameters(self, "sim", NAME)
+            if self.cfg["mode"] not in ("realtime", "lockstep"):
+                raise ValueError(f"parameter mode must be 'realtime' or 'lockstep', got '{self.cfg['mode']}'")
+            self.protocol = load_protocol()
+            self.sim = Simulator(self._terrain(self.cfg["terrain"], int(self.cfg["seed"])))
+            self.period = 1.0 / self.sim.params.policy_hz
+            jr = self.sim.model.jnt_range[[self.sim.model.joint(n).id for n in self._joint_names()]]
+            margin = float(self.cfg["target_margin"])
+            self.limits = TargetLimits(low=jr[:, 0] - margin, high=jr[:, 1] + margin)
+            self._accel_adr = int(self.sim.model.sensor("base_accel").adr[0])
+
+            group = ReentrantCallbackGroup()
+            self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, 10)
+            self.pub_imu = self.create_publisher(Imu, TOPIC_IMU, 10)
+            self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+            self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, 10)
+            self.pub_events = self.create_publisher(EpisodeEvent, TOPIC_EVENTS, latched)
+            self.pub_cmd = self.create_publisher(
+                Twist,
+                TOPIC_CMD_VEL,
+                QoSProfile(
+                    depth=1,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                ),
+            )
+            self.create_subscription(JointTargets, TOPIC_TARGETS, self._on_targets, 10, callback_group=group)
+            self.create_service(Reset, "~/reset", self._srv_reset, callback_group=group)
+            self.create_service(SetBool, "~/set_pause", self._srv_pause, callback_group=group)
+            self.create_service(StepSimulation, "~/step_simulation", self._srv_step, callback_group=group)
+            self._msgs = (JointState, Imu, Clock, Odometry, EpisodeEvent, Twist)
+
+            self._lock = threading.Lock()
+            self._cond = threading.Condition(self._lock)
+            self._paused = bool(self.cfg["start_paused"])
+            self._pending_steps = 0
+            self._stop = False
+            self.rejected = 0
+            self.stats = TimingStats(self.period)
+            self._reset_locked(
+                self.cfg["terrain"],
+                float(self.cfg["speed"]),
+                float(self.cfg["yaw_offset"]),
+                int(self.cfg["seed"]),
+            )
+            self.get_logger().info(
+                f"sim_node ready: mode={self.cfg['mode']} terrain={self.sim.terrain.name} "
+                f"speed={self.speed} yaw={self.yaw_offset} mass={self._mass():.3f} kg paused={self._paused}"
+            )
+            self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
+            self._thread.start()
+
+        # ------------------------------------------------------------------ helpers
+        @staticmethod
+        def _joint_names():
+            from fly_g1_sim.joints import SDK_JOINT_NAMES
+
+            return SDK_JOINT_NAMES
+
+        def _mass(self) -> float:
+            from fly_g1_sim.robot import subtree_mass
+
+            return subtree_mass(self.sim.model)
+
+        @staticmethod
+        def _terrain(name: str, seed: int):
+            if name not in terrain_names():
+                raise ValueError(f"unknown terrain '{name}' (known: {', '.join(terrain_names())})")
+            return make_terrain(name, seed or None)
+
+        def _event(self, kind: int, reason: str) -> None:
+            EpisodeEvent = self._msgs[4]
+            ev = EpisodeEvent(
+                kind=kind,
+                reason=reason,
+                terrain=self.sim.terrain.name,
+                speed=self.speed,
+                yaw_offset=self.yaw_offset,
+                seed=self.seed,
+                step=self.step,
+                time=self.sim.time,
+            )
+            sec_to_stamp(self.sim.time, ev.header.stamp)
+            self.pub_events.publish(ev)
+
+        def _reset_locked(self, terrain: str, speed: float, yaw: float, seed: int) -> None:
+            self.sim.reset(self._terrain(terrain, seed), speed=speed, yaw=yaw, seed=seed)
+            self.sim.set_gains()
+            self.speed, self.yaw_offset, self.seed = speed, yaw, seed
+            self.step = 0
+            self.done = False
+            self.start_x = float(self.sim.base_pos()[0])
+            self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
+            self._answer = None
+            Twist = self._msgs[5]
+            cmd = Twist()
+            cmd.linear.x = float(speed)
+            self.pub_cmd.publish(cmd)
+            self._event(0, f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}")
+            self._publish_observation()
+
+        def _publish_observation(self) -> None:
+            JointState, Imu, Clock, Odometry = self._msgs[:4]
+            reading = self.sim.sensors()
+            t = self.sim.time
+            js = JointState()
+            sec_to_stamp(t, js.header.stamp)
+            fill_joint_state(js, reading, self.sim.data.actuator_force)
+            imu = Imu()
+            imu.header.stamp = js.header.stamp
+            accel = self.sim.data.sensordata[self._accel_adr : self._accel_adr + 3]
+            fill_imu(imu, reading, accel, self.cfg["frame_id"])
+            clock = Clock()
+            clock.clock = js.header.stamp
+            self.obs_stamp = (js.header.stamp.sec, js.header.stamp.nanosec)
+            self.pub_clock.publish(clock)
+            if self.cfg["publish_odometry"]:
+                odom = Odometry()
+                odom.header.stamp = js.header.stamp
+                odom.header.frame_id, odom.child_frame_id = "world", self.cfg["frame_id"]
+                p, q = self.sim.base_pos(), self.sim.base_quat()
+                pose = odom.pose.pose
+                pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+                pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = (
+                    float(v) for v in q
+                )
+                v_body = _rotate_inverse(q, self.sim.base_lin_vel())
+                w = self.sim.base_ang_vel()
+                tw = odom.twist.twist
+                tw.linear.x, tw.linear.y, tw.linear.z = (float(v) for v in v_body)
+                tw.angular.x, tw.angular.y, tw.angular.z = (float(v) for v in w)
+                self.pub_odom.publish(odom)
+            self.pub_imu.publish(imu)
+            self.pub_js.publish(js)
+
+        # ------------------------------------------------------------------ callbacks
+        def _on_targets(self, msg) -> None:
+            try:
+                q, kp, kd = targets_from_msg(msg, self.limits)
+            except MessageError as exc:
+                with self._lock:
+                    self.rejected += 1
+                    count = self.rejected
+                self.get_logger().error(
+                    f"rejected joint targets ({count} so far): {exc}; holding the previous targets",
+                    throttle_duration_sec=float(self.cfg["error_throttle"]),
+                )
+                return
+            with self._cond:
+                self.targets = q
+                if kp is not None or kd is not None:
+                    self.sim.set_gains(kp, kd)
+                self._answer = (int(msg.step), (msg.header.stamp.sec, msg.header.stamp.nanosec))
+                self._cond.notify_all()
+
+        def _srv_reset(self, req, res):
+            problems = []
+            terrain = req.terrain or self.sim.terrain.name
+            if terrain not in terrain_names():
+                problems.append(f"unknown terrain '{terrain}' (known: {', '.join(terrain_names())})")
+            if not (math.isfinite(req.speed) and abs(req.speed) <= 2.0):
+                problems.append(f"speed must be finite with |speed| <= 2 m/s, got {req.speed}")
+            if not (math.isfinite(req.yaw_offset) and abs(req.yaw_offset) <= math.pi):
+                problems.append(f"yaw_offset must be finite within [-pi, pi], got {req.yaw_offset}")
+            if problems:
+                res.success, res.message = False, "; ".join(problems)
+                return res
+            with self._cond:
+                self._reset_locked(terrain, float(req.speed), float(req.yaw_offset), int(req.seed))
+                self._cond.notify_all()
+            res.success = True
+            res.message = (
+                f"reset: terrain={self.sim.terrain.name} speed={req.speed} "
+                f"yaw_offset={req.yaw_offset} seed={req.seed}"
+            )
+            return res
+
+        def _srv_pause(self, req, res):
+            with self._cond:
+                self._paused = bool(req.data)
+                self._pending_steps = 0
+                self._cond.notify_all()
+            res.success, res.message = True, "paused" if req.data else "running"
+            return res
+
+        def _srv_step(self, req, res):
+            with self._cond:
+                if not self._paused:
+                    res.success, res.message = False, "not paused: call ~/set_pause {data: true} first"
+                    return res
+                if self.done:
+                    res.success, res.message = False, "episode is over: call ~/reset first"
+                    return res
+                target = self.step + int(req.steps)
+                self._pending_steps += int(req.steps)
+                self._cond.notify_all()
+                ok = self._cond.wait_for(
+                    lambda: self.step >= target or self.done or self._stop or not self._paused,
+                    timeout=60.0 + 2 * int(req.steps),
+                )
+            res.success = bool(ok and self.step >= target)
+            res.message = f"at step {self.step}" + ("" if res.success else " (episode ended or unpaused)")
+            return res
+
+        # ------------------------------------------------------------------ loop
+        def _loop(self) -> None:
+            lockstep = self.cfg["mode"] == "lockstep"
+            next_tick = time.perf_counter()
+            last_stats = time.monotonic()
+            while not self._stop and rclpy.ok(context=self.context):
+                with self._cond:
+                    if self._paused and self._pending_steps == 0:
+                        self._cond.wait(0.05)
+                        next_tick = time.perf_counter()
+                        continue
+                if lockstep:
+                    self._advance_lockstep()
+                else:
+                    next_tick += self.period
+                    delay = next_tick - time.perf_counter()
+                    if delay > 0:
+                        time.sleep(delay)
+                    elif delay < -self.period:
+                        self.stats.miss()
+                        next_tick = time.perf_counter()
+                    self.stats.tick(time.perf_counter())
+                    with self._cond:
+                        self._advance_locked()
+                if time.monotonic() - last_stats >= float(self.cfg["stats_period"]):
+                    last_stats = time.monotonic()
+                    self.get_logger().info(
+                        f"{self.cfg['mode']}: step {self.step}, {self.stats.line()}, "
+                        f"rejected targets {self.rejected}"
+                    )
+
+        def _advance_lockstep(self) -> None:
+            with self._cond:
+                if self.done:
+                    self._cond.wait(0.05)
+                    return
+                want = (self.step, self.obs_stamp)
+                ok = self._cond.wait_for(
+                    lambda: self._answer == want or self._stop, timeout=float(self.cfg["lockstep_timeout"])
+                )
+                if self._stop:
+                    return
+                if not ok:
+                    self.stats.miss()
+                self.stats.tick(time.perf_counter())
+                self._advance_locked()
+
+        def _advance_locked(self) -> None:
+            """One policy period under the lock: step physics, publish, apply the episode rules."""
+            if self.done:
+                self._publish_observation()  # hold the final state, keep the topics alive
+                return
+            self.sim.step(self.targets)
+            self.step += 1
+            if self._pending_steps > 0:
+                self._pending_steps -= 1
+            self._publish_observation()
+            term = self.sim.termination(self.protocol)
+            max_steps = int(self.cfg["max_steps"])
+            if term is not None:
+                self._event(1, term)
+                self.done = bool(self.cfg["end_on_termination"])
+            elif max_steps and self.step >= max_steps:
+                dx = float(self.sim.base_pos()[0]) - self.start_x
+                need = self.protocol.required_displacement(self.speed)
+                full = self.step >= self.protocol.policy_calls
+                success = full and dx >= need
+                self._event(2 if success else 3, f"dx={dx:.3f} m required={need:.3f} m steps={self.step}")
+                self.done = True
+            if self.done:
+                self.get_logger().info(
+                    f"episode over at step {self.step} (t={self.sim.time:.2f} s): "
+                    f"{term or 'completed'}; {self.stats.line()}"
+                )
+                self._cond.notify_all()
+                if self.cfg["exit_when_done"]:
+                    threading.Thread(target=self._exit_soon, daemon=True).start()
+
+        def _exit_soon(self) -> None:
+            time.sleep(1.0)  # let subscribers (recorder, policy) receive the final messages
+            self._stop = True
+            self.context.try_shutdown()
+
+        def destroy_node(self) -> None:
+            self._stop = True
+            with self._cond:
+                self._cond.notify_all()
+            if getattr(self, "_thread", None) is not None and self._thread is not threading.current_thread():
+                self._thread.join(timeout=2.0)
+            super().destroy_node()
+
+    return SimNode()
+
+
+def _rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate world vector ``v`` into the body frame of ``quat_wxyz`` (body -> world)."""
+    import mujoco
+
+    out = np.empty(3)
+    inv = np.array([quat_wxyz[0], -quat_wxyz[1], -quat_wxyz[2], -quat_wxyz[3]])
+    mujoco.mju_rotVecQuat(out, v, inv)
+    return out
+
+
+def spin(node) -> None:
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        del rclpy
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(
+        NAME,
+        make_node,
+        lambda: usage(NAME, __doc__.split("\n\n")[0], "sim", NAME, PARAM_HELP),
+        argv,
+        spin=spin,
+    )

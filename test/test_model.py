@@ -1,0 +1,68 @@
+"""The torch module equals the float64 reference and keeps the parametrisation exact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from fly_g1_policy.connectome import build_connectome
+from fly_g1_policy.core import Params, init_params, step, zero_state
+from fly_g1_policy.model import TGraphModel
+
+
+@pytest.fixture(scope="module")
+def params() -> Params:
+    return init_params(build_connectome(), seed=3)
+
+
+def test_torch_float64_matches_numpy_50_steps(params: Params) -> None:
+    torch.set_num_threads(1)
+    model = TGraphModel.from_params(params, dtype=torch.float64)
+    rng = np.random.default_rng(0)
+    beta, h = (np.tile(x, (2, 1)) for x in zero_state(params))
+    tb, th = model.zero_state(2)
+    err = 0.0
+    with torch.no_grad():
+        for _ in range(50):
+            p = rng.normal(size=(2, 82))
+            d = rng.normal(scale=0.5, size=(2, 36, 32))
+            a, beta, h, z = step(params, p, d, beta, h)
+            ta, tb, th, tz = model(torch.from_numpy(p), torch.from_numpy(d), tb, th)
+            for ref, got in ((a, ta), (beta, tb), (h, th), (z, tz)):
+                err = max(err, float(np.abs(got.numpy() - ref).max()))
+    assert err <= 1e-10
+
+
+def test_params_round_trip_exact(params: Params) -> None:
+    back = TGraphModel.from_params(params, dtype=torch.float64).to_params()
+    assert back.sha256() == params.sha256()
+
+
+def test_sign_support_exact_after_update(params: Params) -> None:
+    model = TGraphModel(params, dtype=torch.float32)
+    p = torch.randn(4, 82)
+    tb, th = model.zero_state(4)
+    th = torch.rand_like(th)
+    a, *_ = model(p, None, tb, th)
+    a.square().sum().backward()
+    assert model.w_mag.grad is not None and model.theta.grad is not None
+    with torch.no_grad():
+        model.w_mag -= 1e3 * model.w_mag.grad  # a huge step drives some magnitudes negative
+    model.project_()
+    prm = model.to_params()
+    assert np.all(prm.w_mag >= 0)
+    w = prm.w_values()
+    nz = w != 0
+    assert np.array_equal(np.sign(w[nz]), params.dale[params.src][nz])
+    assert np.array_equal(prm.src, params.src) and np.array_equal(prm.dst, params.dst)
+    al = model.alpha().detach().numpy()
+    assert al.min() > params.alpha_lo and al.max() < params.alpha_hi
+
+
+def test_coo_matches_index_add(params: Params) -> None:
+    h = torch.rand(3, params.n, dtype=torch.float64)
+    with torch.no_grad():
+        a = TGraphModel(params, dtype=torch.float64, sparse="index_add").recurrent_input(h)
+        b = TGraphModel(params, dtype=torch.float64, sparse="coo").recurrent_input(h)
+    assert float((a - b).abs().max()) < 1e-12
