@@ -2,8 +2,9 @@
 policy_node:
   ros__parameters:
     controller: t_graph       # t_graph | reference | hold
-    checkpoint: ""            # ONNX file; empty = models/t_graph.onnx (t_graph) or the packaged walker (reference)
+    checkpoint: ""            # ONNX file for t_graph; empty = config/models.yaml t_graph (reference: from its package)
     command_vx: 0.5           # default forward command [m/s] until /cmd_vel arrives
     command_vy: 0.0
     command_yaw_rate: 0.0
     publish_full_state: false # include the full 3,609-state h in /fly_g1/core_state
+

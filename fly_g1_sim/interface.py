@@ -245,3 +245,27 @@ def servo_torque(
 ) -> np.ndarray:
     """Eq. S-servo: ``clip(kp (q* - q) - kd qdot, -tau_max, tau_max)`` (N m), all (29,) SDK order."""
     return np.clip(kp * (q_target - q) - kd * qd, -tau_max, tau_max)
+
+
+def interface_metadata(config_name: str = "robot") -> dict[str, object]:
+    """The engineered observation-action interface as a JSON-serialisable dict (checkpoint metadata):
+    observation layout and scales, action clip/scale/offsets, hold targets, servo gains and effort
+    limits, both joint orders (SDK order for per-joint arrays unless the key says otherwise)."""
+    prm = robot_params(config_name)
+    meta: dict[str, object] = {
+        k: json.loads(v) if k not in ("observation_clip", "action_clip", "action_scale") else float(v)
+        for k, v in layout_metadata(config_name).items()
+    }
+    meta.update(
+        {
+            "hold_targets_sdk": prm.hold_targets.tolist(),
+            "held_joint_names": list(joints.HELD_JOINT_NAMES_SDK),
+            "kp_sdk": prm.kp.tolist(),
+            "kd_sdk": prm.kd.tolist(),
+            "tau_max_sdk": prm.tau_max.tolist(),
+            "policy_hz": prm.policy_hz,
+            "substeps": prm.substeps,
+            "timestep": prm.timestep,
+        }
+    )
+    return meta

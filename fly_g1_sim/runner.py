@@ -244,10 +244,52 @@ class EpisodeRecord:
         return self.metrics.steps
 
 
-def _study_prev_action(prev_raw: np.ndarray) -> np.ndarray:
+def study_prev_action(prev_raw: np.ndarray) -> np.ndarray:
     """The 15 previous-action entries of ``p``: the raw action itself for 15-output controllers, the
     policy-joint entries (SDK -> policy order) for 29-output controllers."""
     return prev_raw if prev_raw.shape[0] == joints.NUM_POLICY_JOINTS else prev_raw[joints.POLICY_SDK_INDEX]
+
+
+def _no_ground(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.full(np.shape(x), np.nan)
+
+
+def make_observation(
+    step: int,
+    time: float,
+    reading: SensorReading,
+    command: np.ndarray,
+    prev_raw_action: np.ndarray,
+    base_pos: np.ndarray | None = None,
+    base_quat: np.ndarray | None = None,
+    ground_height: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> Observation:
+    """The controller input of one call, with ``p`` from the shared observation builder (O).
+
+    Used by the headless runner and by policy_node (which has no privileged base pose or terrain: NaN).
+    """
+    p = build_observation(
+        reading.quat_wxyz,
+        reading.gyro_body,
+        command,
+        reading.q_sdk,
+        reading.qd_sdk,
+        study_prev_action(prev_raw_action),
+    )
+    return Observation(
+        step=step,
+        time=time,
+        quat_wxyz=reading.quat_wxyz,
+        gyro_body=reading.gyro_body,
+        q_sdk=reading.q_sdk,
+        qd_sdk=reading.qd_sdk,
+        command=command,
+        prev_raw_action=prev_raw_action,
+        p=p,
+        base_pos=np.full(3, np.nan) if base_pos is None else base_pos,
+        base_quat=np.full(4, np.nan) if base_quat is None else base_quat,
+        ground_height=_no_ground if ground_height is None else ground_height,
+    )
 
 
 def run_episode(
@@ -315,27 +357,19 @@ def run_episode(
     term_time: float | None = None
     steps = 0
     for t in range(n):
-        s = sim.sensors()
-        p = build_observation(
-            s.quat_wxyz, s.gyro_body, command, s.q_sdk, s.qd_sdk, _study_prev_action(prev_raw)
-        )
-        obs = Observation(
-            step=t,
-            time=float(d.time),
-            quat_wxyz=s.quat_wxyz,
-            gyro_body=s.gyro_body,
-            q_sdk=s.q_sdk,
-            qd_sdk=s.qd_sdk,
-            command=command,
-            prev_raw_action=prev_raw,
-            p=p,
-            base_pos=base_pos[t].copy(),
-            base_quat=base_quat[t].copy(),
-            ground_height=ground,
+        obs = make_observation(
+            t,
+            float(d.time),
+            sim.sensors(),
+            command,
+            prev_raw,
+            base_pos[t].copy(),
+            base_quat[t].copy(),
+            ground,
         )
         out = controller.act(obs)
         sim.step(out.targets)
-        obs_p[t] = p
+        obs_p[t] = obs.p
         targets[t] = out.targets
         force[t] = d.actuator_force
         prev_raw = np.array(out.raw_action, dtype=np.float64)

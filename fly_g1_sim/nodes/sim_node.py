@@ -51,6 +51,7 @@ PARAM_HELP = {
     "speed": "forward command [m/s] published on /cmd_vel at reset",
     "yaw_offset": "initial yaw offset [rad]",
     "seed": "terrain seed (0 = evaluation instance)",
+    "wait_for_policy": "[s] lockstep: wait for a policy to connect before step 0",
     "lockstep_timeout": "[s] wait for targets before holding the previous ones",
     "max_steps": "policy periods per episode (0 = unlimited)",
     "end_on_termination": "stop advancing when a termination rule fires",
@@ -320,11 +321,24 @@ def make_node():
                         f"rejected targets {self.rejected}"
                     )
 
+        def _policy_connected(self) -> bool:
+            return self.pub_js.get_subscription_count() > 0 and self.count_publishers(TOPIC_TARGETS) > 0
+
         def _advance_lockstep(self) -> None:
             with self._cond:
                 if self.done:
                     self._cond.wait(0.05)
                     return
+                if self.step == 0 and not self._policy_connected():
+                    # Discovery takes ~1-2 s: messages sent before the policy matched are lost, so the
+                    # first observation is re-sent once it has connected (or after wait_for_policy).
+                    deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
+                    while not self._policy_connected() and time.monotonic() < deadline and not self._stop:
+                        self._cond.wait(0.1)
+                    if self._stop:
+                        return
+                    self._cond.wait(0.3)
+                    self._publish_observation()
                 want = (self.step, self.obs_stamp)
                 ok = self._cond.wait_for(
                     lambda: self._answer == want or self._stop, timeout=float(self.cfg["lockstep_timeout"])

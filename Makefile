@@ -1,0 +1,42 @@
+# fly_g1 — the two commands: `make demo` (main job) and `make test` (the test suite).
+# Both set the project up first (scripts/bootstrap.sh: pinned venv + colcon build; idempotent).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+ENV := source ./env.sh &&
+
+.PHONY: help setup demo test test-fast lint format bench lock clean
+
+help:
+	@echo "make demo       set up, then run the graph demo (headless episodes + ROS graph in lockstep)"
+	@echo "make test       set up, then ruff + the whole test suite (what CI runs)"
+	@echo "make test-fast  tests without the slow ones"
+	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop)"
+	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
+	@echo "make lock       regenerate requirements.lock from the current venv"
+
+setup:
+	@scripts/bootstrap.sh
+
+demo: setup
+	@scripts/demo.sh
+
+lint: setup
+	@$(ENV) ruff check . && ruff format --check .
+
+test: lint
+	@$(ENV) python -m pytest -q -p no:cacheprovider
+
+test-fast: setup
+	@$(ENV) python -m pytest -q -p no:cacheprovider -m "not slow"
+
+format: setup
+	@$(ENV) ruff format . && ruff check --fix .
+
+bench: setup
+	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py
+
+lock:
+	@.venv/bin/python -m pip freeze --exclude-editable | grep -v '^-e' > requirements.lock && echo "requirements.lock updated"
+
+clean:
+	rm -rf build install log .pytest_cache

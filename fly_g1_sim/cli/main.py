@@ -1,0 +1,115 @@
+"""`fly-g1`: the project's command line (no ROS needed).
+
+    fly-g1 episode [--controller t_graph|reference|hold] [--terrain T] [--speed V] [--yaw Y] [--reset-h]
+    fly-g1 components [--checkpoint FILE]
+    fly-g1 terrains
+
+Later issues add `study`, `analyze`, `report`, `train` and `render`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict
+
+
+def _episode(args) -> int:
+    from fly_g1_policy.controllers import make_controller
+    from fly_g1_sim.runner import run_episode
+
+    controller = make_controller(args.controller, args.checkpoint, reset_state_every_call=args.reset_h)
+    start = time.perf_counter()
+    record = run_episode(controller, args.terrain, args.speed, args.yaw)
+    wall = time.perf_counter() - start
+    m = record.metrics
+    result = {
+        "controller": record.controller,
+        "terrain": record.terrain,
+        "speed": record.speed,
+        "yaw_offset": record.yaw_offset,
+        **asdict(m),
+        "wall_s": round(wall, 3),
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        outcome = (
+            "success"
+            if m.success
+            else (
+                f"terminated ({m.termination_type} at {m.termination_time:.2f} s)"
+                if m.terminated
+                else "insufficient progress"
+            )
+        )
+        print(
+            f"{record.controller} on {record.terrain} at {record.speed} m/s, yaw {record.yaw_offset:+.2f} rad: "
+            f"{outcome}; dx {m.forward_displacement:.2f} m (required {m.required_displacement:.2f}), "
+            f"dy {m.lateral_displacement:+.2f} m, E_v {m.velocity_rmse:.3f} m/s, {m.steps} calls, "
+            f"{wall:.2f} s wall"
+        )
+    return 0
+
+
+def _components(args) -> int:
+    from fly_g1_policy.checkpoint import component_counts, format_component_counts, load_checkpoint
+    from fly_g1_policy.controllers import default_checkpoint, resolve_checkpoint
+
+    path = resolve_checkpoint(args.checkpoint) if args.checkpoint else default_checkpoint()
+    print(f"checkpoint: {path}")
+    print(format_component_counts(component_counts(load_checkpoint(path))))
+    return 0
+
+
+def _terrains(args) -> int:
+    from fly_g1_sim.terrain import make_terrain, terrain_names
+
+    for name in terrain_names():
+        t = make_terrain(name)
+        print(f"{name:<16} kind={t.kind:<16} seed={t.seed} domain={t.domain}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fly_g1_policy.controllers import CONTROLLERS
+    from fly_g1_sim.terrain import terrain_names
+
+    parser = argparse.ArgumentParser(prog="fly-g1", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", metavar="command")
+    ep = sub.add_parser("episode", help="run one study condition headless and print its outcome")
+    ep.add_argument("--controller", choices=CONTROLLERS, default="t_graph")
+    ep.add_argument(
+        "--checkpoint", default="", help="ONNX checkpoint for t_graph (default: config/models.yaml)"
+    )
+    ep.add_argument("--terrain", choices=terrain_names(), default="flat")
+    ep.add_argument("--speed", type=float, default=0.5, help="forward command [m/s]")
+    ep.add_argument("--yaw", type=float, default=0.0, help="initial yaw offset [rad]")
+    ep.add_argument("--reset-h", action="store_true", help="motor-state reset: h = 0 before every call")
+    ep.add_argument("--json", action="store_true", help="print the outcome as one JSON line")
+    ep.set_defaults(func=_episode)
+    cp = sub.add_parser("components", help="component counts read from a checkpoint")
+    cp.add_argument("--checkpoint", default="")
+    cp.set_defaults(func=_components)
+    tp = sub.add_parser("terrains", help="list the terrain instances")
+    tp.set_defaults(func=_terrains)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except (OSError, ValueError, RuntimeError, KeyError) as exc:
+        sys.stderr.write(f"fly-g1: error: {exc}\n")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
