@@ -46,7 +46,8 @@ def _episode(args) -> int:
             )
         )
         print(
-            f"{record.controller} on {record.terrain} at {record.speed} m/s, yaw {record.yaw_offset:+.2f} rad: "
+            f"{record.controller} on {record.terrain} at {record.speed} m/s, "
+            f"yaw {record.yaw_offset:+.2f} rad: "
             f"{outcome}; dx {m.forward_displacement:.2f} m (required {m.required_displacement:.2f}), "
             f"dy {m.lateral_displacement:+.2f} m, E_v {m.velocity_rmse:.3f} m/s, {m.steps} calls, "
             f"{wall:.2f} s wall"
