@@ -12,7 +12,7 @@ help:
 	@echo "make test-fast  tests without the slow ones"
 	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
-	@echo "make lock       regenerate requirements.lock from the current venv"
+	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
 	@scripts/bootstrap.sh
@@ -36,7 +36,7 @@ bench: setup
 	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py
 
 lock:
-	@.venv/bin/python -m pip freeze --exclude-editable | grep -v '^-e' > requirements.lock && echo "requirements.lock updated"
+	@scripts/lock.sh
 
 clean:
 	rm -rf build install log .pytest_cache

@@ -35,12 +35,13 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 
 # --- 2. pinned dependencies -----------------------------------------------------------------------
-deps_hash=$(hash_files "$ROOT/requirements.lock")
+deps_hash=$(hash_files "$ROOT/requirements.lock" "$ROOT/requirements-assets.txt")
 if ! stamp_ok deps "$deps_hash"; then
   log "installing pinned dependencies (requirements.lock) — about a minute on a fresh machine"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "pip==25.3"
   # --no-deps: the lock is complete; it also keeps the asset wheels (holosoma*) from pulling heavy deps.
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r "$ROOT/requirements.lock"
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps -r "$ROOT/requirements-assets.txt"
   stamp_set deps "$deps_hash"
 fi
 

@@ -1,0 +1,367 @@
+"""sim_node over ROS: topics and rate, bad targets, pause/step, reset, lockstep, episode rules, shutdown.
+
+Each test starts its own sim_node (``ros2 run fly_g1_sim sim_node``) on a random ROS_DOMAIN_ID with the
+loopback-only profile and talks to it through an in-test rclpy client (test_support.rosclient).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+PERIOD = 0.02  # s, one policy period (50 Hz)
+NODE = "/sim_node"
+
+
+def start_sim(procs, env, **params):
+    cmd = ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args"]
+    for key, value in params.items():
+        cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    sim = procs.start(cmd, env)
+    assert sim.wait_for_output("sim_node ready", timeout=30), sim.output()
+    return sim
+
+
+@pytest.fixture
+def ros(ros_env):
+    from test_support.rosclient import RosClient
+
+    client = RosClient(ros_env)
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def t_of(msg) -> float:
+    from test_support.rosclient import stamp_sec
+
+    return stamp_sec(msg.header.stamp)
+
+
+def connect(ros, sim, *topics) -> None:
+    for topic in topics:
+        assert ros.wait_for_publishers(topic, timeout=15), f"no publisher on {topic}\n{sim.output()}"
+
+
+def reset_request(terrain="", speed=0.5, yaw=0.0, seed=0):
+    from fly_g1_msgs.srv import Reset
+
+    return Reset.Request(terrain=terrain, speed=speed, yaw_offset=yaw, seed=seed)
+
+
+def lockstep_start(ros, sim, responder) -> None:
+    """Make a lockstep sim publish observation 0 to ``responder``: its first one went out before discovery."""
+    from fly_g1_msgs.srv import Reset
+
+    connect(ros, sim, "/joint_states")
+    assert ros.wait_for_subscribers(responder.topic, timeout=15), sim.output()
+    res = ros.call(Reset, f"{NODE}/reset", reset_request(), timeout=10)
+    assert res.success, res.message
+
+
+# ---------------------------------------------------------------------------------------------- realtime
+def test_realtime_publishes_all_topics_at_50hz(ros_env, procs, ros):
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+
+    from fly_g1_sim.joints import SDK_JOINT_NAMES
+
+    sim = start_sim(procs, ros_env, mode="realtime")
+    states = ros.collect("/joint_states", JointState)
+    others = {t: ros.collect(t, m) for t, m in (("/imu", Imu), ("/clock", Clock), ("/fly_g1/odom", Odometry))}
+    connect(ros, sim, "/joint_states", *others)
+    assert ros.wait_until(lambda: len(states) > 0, timeout=10), sim.output()
+    time.sleep(2.5)
+    items = states.items
+    span = items[-1][0] - items[0][0]
+    rate = (len(items) - 1) / span
+    assert span >= 2.0 and 45.0 <= rate <= 55.0, f"{rate:.1f} Hz over {span:.2f} s"
+    msg = items[-1][1]
+    assert tuple(msg.name) == SDK_JOINT_NAMES
+    assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 29
+    for topic, box in others.items():
+        assert len(box) > 0.5 * len(items), f"{topic}: {len(box)} messages vs {len(items)} joint_states"
+    assert sim.proc.poll() is None
+
+
+# ---------------------------------------------------------------------------------------------- targets
+def _reference_positions(targets: np.ndarray, steps: int) -> np.ndarray:
+    """Headless reference: joint positions after ``steps`` periods of ``targets`` from the flat spawn."""
+    from fly_g1_sim.runner import Simulator
+    from fly_g1_sim.terrain import make_terrain
+
+    sim = Simulator(make_terrain("flat", None))
+    sim.reset(make_terrain("flat", None), speed=0.5, yaw=0.0, seed=0)
+    sim.set_gains()
+    for _ in range(steps):
+        sim.step(targets)
+    return sim.sensors().q_sdk.copy()
+
+
+def test_bad_targets_are_rejected_and_previous_targets_held(ros_env, procs, ros):
+    """Lockstep, so the effect is exact: at step 5 only bad targets arrive (wrong length, unknown name, NaN,
+    out of range); all four are rejected, the node times out, holds the previous (valid, non-spawn) targets
+    and goes on; the state at step 12 is bit-identical to a headless run with those targets throughout."""
+    from test_support.rosclient import Responder, hold_targets, joint_targets
+
+    from fly_g1_sim.joints import SDK_JOINT_NAMES
+
+    good = hold_targets()
+    good[SDK_JOINT_NAMES.index("left_knee_joint")] += 0.3
+    good[SDK_JOINT_NAMES.index("right_elbow_joint")] -= 0.4
+    bad_step, last = 5, 12
+
+    def targets_for(step, obs):
+        if step == bad_step:
+            stamp = obs.header.stamp
+            names = list(SDK_JOINT_NAMES)
+            nan = good.copy()
+            nan[3] = math.nan
+            far = good.copy()
+            far[7] = 100.0
+            return [
+                joint_targets(step, stamp, good[:28], names[:28]),
+                joint_targets(step, stamp, good, ["bogus_joint", *names[1:]]),
+                joint_targets(step, stamp, nan),
+                joint_targets(step, stamp, far),
+            ]
+        return good if step < last else None
+
+    sim = start_sim(procs, ros_env, mode="lockstep", lockstep_timeout=0.3, error_throttle=0.0)
+    responder = Responder(ros, targets_for)
+    lockstep_start(ros, sim, responder)
+    obs = responder.observations
+    assert ros.wait_until(lambda: any(abs(t_of(m) - last * PERIOD) < 1e-9 for m in obs.messages), 10), (
+        sim.output()
+    )
+    assert sim.wait_for_output("rejected joint targets (4 so far)", timeout=5), sim.output()
+    out = sim.output()
+    for needle in (
+        "targets need 29 names and positions, got 28 and 28",
+        "unknown or repeated joint name 'bogus_joint'",
+        "targets contain NaN or inf",
+        "target 100.000 rad for right_hip_roll_joint outside",
+    ):
+        assert needle in out, needle
+    # the node stays alive and keeps publishing (held targets, missed deadlines) after the last answer
+    n = len(obs)
+    assert ros.wait_until(lambda: len(obs) >= n + 2, timeout=5) and sim.proc.poll() is None, sim.output()
+    at_last = next(m for m in obs.messages if abs(t_of(m) - last * PERIOD) < 1e-9)
+    np.testing.assert_array_equal(np.asarray(at_last.position), _reference_positions(good, last))
+
+
+# ---------------------------------------------------------------------------------------------- pause / step
+def test_set_pause_stops_sim_time(ros_env, procs, ros):
+    from rosgraph_msgs.msg import Clock
+    from std_srvs.srv import SetBool
+
+    sim = start_sim(procs, ros_env, mode="realtime", end_on_termination=False)
+    clock = ros.collect("/clock", Clock)
+    connect(ros, sim, "/clock")
+    assert ros.wait_until(lambda: len(clock) >= 10, timeout=10), sim.output()
+    res = ros.call(SetBool, f"{NODE}/set_pause", SetBool.Request(data=True), timeout=10)
+    assert res.success and res.message == "paused"
+    time.sleep(0.3)  # messages already in flight
+    n, t_paused = len(clock), clock.last().clock
+    time.sleep(1.0)
+    assert len(clock) == n and clock.last().clock == t_paused
+    res = ros.call(SetBool, f"{NODE}/set_pause", SetBool.Request(data=False), timeout=10)
+    assert res.success and res.message == "running"
+    assert ros.wait_until(lambda: len(clock) >= n + 5, timeout=5), "time did not resume"
+
+
+def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
+    from fly_g1_msgs.srv import StepSimulation
+    from sensor_msgs.msg import JointState
+
+    sim = start_sim(procs, ros_env, mode="realtime", start_paused=True, end_on_termination=False)
+    states = ros.collect("/joint_states", JointState)
+    connect(ros, sim, "/joint_states")
+    client = ros.node.create_client(StepSimulation, f"{NODE}/step_simulation")
+    assert client.wait_for_service(timeout_sec=15), sim.output()
+    time.sleep(0.5)
+    assert len(states) == 0  # paused from the start: nothing advances, nothing is published
+    answered = threading.Event()
+    future = client.call_async(StepSimulation.Request(steps=5))
+    future.add_done_callback(lambda _f: answered.set())
+    assert ros.wait_until(lambda: len(states) >= 5, timeout=5), f"{len(states)} joint_states"
+    time.sleep(0.5)
+    stamps = [t_of(m) for m in states.messages]
+    assert len(stamps) == 5, stamps
+    np.testing.assert_allclose(stamps, PERIOD * np.arange(1, 6), atol=1e-9)  # t: 0 -> 0.1 s
+    assert answered.wait(3.0), "~/step_simulation advanced 5 periods but did not answer within 4 s"
+    res = future.result()
+    assert res.success and res.message == "at step 5", res
+
+
+def test_step_simulation_while_running_is_refused(ros_env, procs, ros):
+    from fly_g1_msgs.srv import StepSimulation
+
+    start_sim(procs, ros_env, mode="realtime", end_on_termination=False)
+    res = ros.call(StepSimulation, f"{NODE}/step_simulation", StepSimulation.Request(steps=5), timeout=15)
+    assert not res.success and "not paused" in res.message
+
+
+# ---------------------------------------------------------------------------------------------- reset
+def _reset_setup(ros_env, procs, ros):
+    from fly_g1_msgs.msg import EpisodeEvent
+    from geometry_msgs.msg import Twist
+    from rosgraph_msgs.msg import Clock
+    from test_support.rosclient import latched_qos
+
+    sim = start_sim(procs, ros_env, mode="realtime", end_on_termination=False)
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    cmd = ros.collect("/cmd_vel", Twist, latched_qos(1))
+    clock = ros.collect("/clock", Clock)
+    connect(ros, sim, "/clock", "/fly_g1/events", "/cmd_vel")
+    assert ros.wait_until(lambda: len(events) >= 1 and len(cmd) >= 1, timeout=10), sim.output()
+    assert ros.wait_until(lambda: len(clock) and t_of_clock(clock.last()) > 0.5, timeout=10)
+    return sim, events, cmd, clock
+
+
+def t_of_clock(msg) -> float:
+    return msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+
+def test_reset_applies_condition_and_restarts_time(ros_env, procs, ros):
+    from fly_g1_msgs.msg import EpisodeEvent
+    from fly_g1_msgs.srv import Reset
+    from geometry_msgs.msg import Twist
+    from test_support.rosclient import latched_qos
+
+    sim, events, cmd, clock = _reset_setup(ros_env, procs, ros)
+    n_events, t_before = len(events), t_of_clock(clock.last())
+    clock.clear()
+    res = ros.call(Reset, f"{NODE}/reset", reset_request("rough", 0.8, 0.05), timeout=20)
+    assert res.success, res.message
+    assert ros.wait_until(lambda: len(events) > n_events and len(clock) >= 3, timeout=5)
+    ev = events.messages[-1]
+    assert ev.kind == EpisodeEvent.RESET and ev.terrain == "rough"
+    assert ev.speed == pytest.approx(0.8) and ev.yaw_offset == pytest.approx(0.05)
+    assert ev.step == 0 and ev.time == 0.0
+    times = [t_of_clock(m) for m in clock.messages]
+    assert 0.0 in times, times[:5]
+    after = times[times.index(0.0) :]
+    assert after == sorted(after) and after[-1] < t_before, (t_before, after[:5])
+    # /cmd_vel is latched: a subscriber that joins after the reset still gets linear.x 0.8
+    late = ros.collect("/cmd_vel", Twist, latched_qos(1))
+    assert ros.wait_until(lambda: len(late) >= 1, timeout=10), "no latched /cmd_vel"
+    assert late.last().linear.x == pytest.approx(0.8) and cmd.last().linear.x == pytest.approx(0.8)
+
+
+def test_bad_reset_is_refused_and_changes_nothing(ros_env, procs, ros):
+    from fly_g1_msgs.srv import Reset
+
+    sim, events, cmd, clock = _reset_setup(ros_env, procs, ros)
+    n_events, n_cmd = len(events), len(cmd)
+    for args, needle in (
+        (("mars", 0.5, 0.0), "unknown terrain 'mars'"),
+        (("flat", math.nan, 0.0), "speed must be finite"),
+        (("flat", 0.5, 10.0), "yaw_offset must be finite within [-pi, pi], got 10.0"),
+    ):
+        clock.clear()
+        res = ros.call(Reset, f"{NODE}/reset", reset_request(*args), timeout=10)
+        assert not res.success and needle in res.message, (args, res.message)
+        time.sleep(0.3)
+        assert len(events) == n_events and len(cmd) == n_cmd, args
+        times = [t_of_clock(m) for m in clock.messages]
+        assert len(times) >= 5 and times == sorted(times) and times[0] > 0.5, (args, times[:5])
+    assert sim.proc.poll() is None
+
+
+# ---------------------------------------------------------------------------------------------- lockstep
+def test_lockstep_advances_only_when_answered(ros_env, procs, ros):
+    from test_support.rosclient import Responder
+
+    sim = start_sim(procs, ros_env, mode="lockstep", lockstep_timeout=30.0, end_on_termination=False)
+    responder = Responder(ros)
+    lockstep_start(ros, sim, responder)
+    obs = responder.observations
+    assert ros.wait_until(lambda: responder.answered >= 150, timeout=20), sim.output()
+    responder.enabled = False
+    time.sleep(0.5)  # the node now waits (30 s) for the answer to its last observation
+    answered = responder.answered
+    items = obs.items
+    start = max(i for i, (_, m) in enumerate(items) if t_of(m) == 0.0)
+    run = items[start:]
+    steps = [round(t_of(m) / PERIOD) for _, m in run]
+    assert steps == list(range(len(run))), steps[:10]
+    assert len(run) == answered + 1, (len(run), answered)
+    assert responder.steps[-answered:] == list(range(answered))
+    rtf = (len(run) - 1) * PERIOD / (run[-1][0] - run[0][0])
+    assert rtf > 1.0, f"lockstep ran at {rtf:.2f}x real time"
+
+
+def test_lockstep_without_responder_holds_and_counts_missed_deadlines(ros_env, procs, ros):
+    from sensor_msgs.msg import JointState
+
+    sim = start_sim(procs, ros_env, mode="lockstep", lockstep_timeout=0.2, stats_period=1.0)
+    states = ros.collect("/joint_states", JointState)
+    connect(ros, sim, "/joint_states")
+    assert ros.wait_until(lambda: len(states) >= 6, timeout=10), sim.output()
+    items = states.items
+    gaps = np.diff([t for t, _ in items])
+    assert np.all(gaps > 0.15), gaps  # one period per lockstep_timeout, not 50 Hz
+    stamps = [t_of(m) for _, m in items]
+    np.testing.assert_allclose(np.diff(stamps), PERIOD, atol=1e-9)
+    assert sim.wait_for_output("lockstep: step", timeout=5), sim.output()
+    counts = re.findall(r"missed deadlines (\d+) of (\d+)", sim.output())
+    missed, ticks = (int(v) for v in counts[-1])
+    assert ticks >= 3 and missed == ticks, counts
+
+
+# ---------------------------------------------------------------------------------------------- episode
+def test_hold_targets_terminate_by_orientation_and_exit(ros_env, procs, ros):
+    """Lockstep with the responder (hold targets): the robot tips over at ~1.4 s -> TERMINATION
+    "orientation" before max_steps; exit_when_done makes the process exit with 0."""
+    from fly_g1_msgs.msg import EpisodeEvent
+    from test_support.rosclient import Responder, latched_qos
+
+    sim = start_sim(
+        procs, ros_env, mode="lockstep", lockstep_timeout=30.0, max_steps=200, exit_when_done=True
+    )
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    responder = Responder(ros)
+    lockstep_start(ros, sim, responder)
+    assert ros.wait_until(lambda: any(e.kind != EpisodeEvent.RESET for e in events.messages), 15), (
+        sim.output()
+    )
+    end = next(e for e in events.messages if e.kind != EpisodeEvent.RESET)
+    assert end.kind == EpisodeEvent.TERMINATION and end.reason == "orientation", end
+    assert 1.0 < end.time < 2.0 and end.step == round(end.time / PERIOD), end
+    assert sim.proc.wait(timeout=10) == 0, sim.output()
+    assert "Traceback" not in sim.output(), sim.output()
+
+
+def test_max_steps_ends_with_insufficient_progress_and_exit(ros_env, procs, ros):
+    from fly_g1_msgs.msg import EpisodeEvent
+    from test_support.rosclient import latched_qos
+
+    sim = start_sim(procs, ros_env, mode="realtime", max_steps=40, exit_when_done=True)
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    assert ros.wait_until(lambda: len(events) >= 2, timeout=15), sim.output()
+    kinds = [e.kind for e in events.messages]
+    assert kinds == [EpisodeEvent.RESET, EpisodeEvent.INSUFFICIENT_PROGRESS], kinds
+    end = events.messages[-1]
+    assert end.step == 40 and "steps=40" in end.reason, end
+    assert sim.proc.wait(timeout=10) == 0, sim.output()
+    assert "Traceback" not in sim.output(), sim.output()
+
+
+# ---------------------------------------------------------------------------------------------- shutdown
+def test_sigint_shuts_down_cleanly(ros_env, procs):
+    sim = start_sim(procs, ros_env, mode="realtime")
+    time.sleep(2.0)  # past the orientation termination (~1.4 s): the loop keeps publishing the held state
+    sim.proc.send_signal(signal.SIGINT)
+    assert sim.proc.wait(timeout=10) == 0, sim.output()
+    assert "Traceback" not in sim.output(), sim.output()
