@@ -6,7 +6,7 @@ sim_node:
     speed: 0.5                # forward speed command v [m/s] announced on /cmd_vel at reset
     yaw_offset: 0.0           # initial yaw offset [rad]
     seed: 0                   # terrain seed; 0 = the evaluation instance
-    wait_for_policy: 15.0     # [s] lockstep: before step 0, wait this long for a policy to connect (0 = no wait)
+    wait_for_policy: 15.0     # [s] lockstep: re-send observation 0 every 0.5 s until a policy answers, at most this long
     lockstep_timeout: 1.0     # [s] wall time to wait for targets in lockstep before holding the previous ones
     max_steps: 0              # policy periods per episode before the episode ends (0 = unlimited; the study: 600)
     end_on_termination: true  # stop advancing (hold the state) when a termination rule fires

@@ -14,9 +14,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _ros_available() -> bool:
     try:
-        import rclpy  # noqa: F401
-
         import fly_g1_msgs.msg  # noqa: F401
+        import rclpy  # noqa: F401
     except ImportError:
         return False
     return shutil.which("ros2") is not None

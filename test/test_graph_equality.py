@@ -20,11 +20,11 @@ STEPS = 100
 
 @pytest.mark.parametrize("controller", ["reference", "t_graph"])
 def test_lockstep_graph_matches_headless_runner(ros_env, procs, controller):
+    from fly_g1_msgs.msg import EpisodeEvent
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    from test_support.rosclient import RosClient, latched_qos, stamp_sec
 
-    from fly_g1_msgs.msg import EpisodeEvent
+    from test_support.rosclient import RosClient, latched_qos, stamp_sec
 
     record = run_episode(make_controller(controller), "flat", 0.5, 0.0, max_calls=STEPS)
 
@@ -32,10 +32,7 @@ def test_lockstep_graph_matches_headless_runner(ros_env, procs, controller):
         deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
         states = client.collect("/joint_states", JointState, deep)
         events = client.collect("/fly_g1/events", EpisodeEvent, latched_qos())
-        procs.start(
-            ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", f"controller:={controller}"],
-            ros_env,
-        )
+        sim_args = ["mode:=lockstep", f"max_steps:={STEPS}", "lockstep_timeout:=5.0", "wait_for_policy:=60.0"]
         sim = procs.start(
             [
                 "ros2",
@@ -43,15 +40,14 @@ def test_lockstep_graph_matches_headless_runner(ros_env, procs, controller):
                 "fly_g1_sim",
                 "sim_node",
                 "--ros-args",
-                "-p",
-                "mode:=lockstep",
-                "-p",
-                f"max_steps:={STEPS}",
-                "-p",
-                "lockstep_timeout:=5.0",
+                *[x for a in sim_args for x in ("-p", a)],
             ],
             ros_env,
         )
+        # the sim re-sends observation 0 until a policy answers: once we hear it, we are matched
+        assert client.wait_until(lambda: len(states) > 0, 60), sim.output()
+        policy_args = ["--ros-args", "-p", f"controller:={controller}"]
+        procs.start(["ros2", "run", "fly_g1_sim", "policy_node", *policy_args], ros_env)
         ended = client.wait_until(lambda: any(e.kind != EpisodeEvent.RESET for e in events.messages), 90)
         assert ended, sim.output()
         client.wait_until(lambda: len(states) >= record.steps + 1, 5)

@@ -59,13 +59,11 @@ def reset_request(terrain="", speed=0.5, yaw=0.0, seed=0):
 
 
 def lockstep_start(ros, sim, responder) -> None:
-    """Make a lockstep sim publish observation 0 to ``responder``: its first one went out before discovery."""
-    from fly_g1_msgs.srv import Reset
-
+    """Connect ``responder`` to a lockstep sim: the sim waits for a policy (wait_for_policy) before step 0
+    and re-sends observation 0 once one has connected (the first one went out before discovery)."""
     connect(ros, sim, "/joint_states")
     assert ros.wait_for_subscribers(responder.topic, timeout=15), sim.output()
-    res = ros.call(Reset, f"{NODE}/reset", reset_request(), timeout=10)
-    assert res.success, res.message
+    assert ros.wait_until(lambda: responder.answered > 0, timeout=20), sim.output()
 
 
 # ---------------------------------------------------------------------------------------------- realtime
@@ -112,9 +110,8 @@ def test_bad_targets_are_rejected_and_previous_targets_held(ros_env, procs, ros)
     """Lockstep, so the effect is exact: at step 5 only bad targets arrive (wrong length, unknown name, NaN,
     out of range); all four are rejected, the node times out, holds the previous (valid, non-spawn) targets
     and goes on; the state at step 12 is bit-identical to a headless run with those targets throughout."""
-    from test_support.rosclient import Responder, hold_targets, joint_targets
-
     from fly_g1_sim.joints import SDK_JOINT_NAMES
+    from test_support.rosclient import Responder, hold_targets, joint_targets
 
     good = hold_targets()
     good[SDK_JOINT_NAMES.index("left_knee_joint")] += 0.3
@@ -199,7 +196,7 @@ def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
     stamps = [t_of(m) for m in states.messages]
     assert len(stamps) == 5, stamps
     np.testing.assert_allclose(stamps, PERIOD * np.arange(1, 6), atol=1e-9)  # t: 0 -> 0.1 s
-    assert answered.wait(3.0), "~/step_simulation advanced 5 periods but did not answer within 4 s"
+    assert answered.wait(3.0), "~/step_simulation advanced 5 periods but did not answer within 3 s"
     res = future.result()
     assert res.success and res.message == "at step 5", res
 
@@ -217,6 +214,7 @@ def _reset_setup(ros_env, procs, ros):
     from fly_g1_msgs.msg import EpisodeEvent
     from geometry_msgs.msg import Twist
     from rosgraph_msgs.msg import Clock
+
     from test_support.rosclient import latched_qos
 
     sim = start_sim(procs, ros_env, mode="realtime", end_on_termination=False)
@@ -229,6 +227,10 @@ def _reset_setup(ros_env, procs, ros):
     return sim, events, cmd, clock
 
 
+def resets(events) -> int:
+    return sum(e.kind == 0 for e in events.messages)  # EpisodeEvent.RESET
+
+
 def t_of_clock(msg) -> float:
     return msg.clock.sec + 1e-9 * msg.clock.nanosec
 
@@ -237,16 +239,17 @@ def test_reset_applies_condition_and_restarts_time(ros_env, procs, ros):
     from fly_g1_msgs.msg import EpisodeEvent
     from fly_g1_msgs.srv import Reset
     from geometry_msgs.msg import Twist
+
     from test_support.rosclient import latched_qos
 
-    sim, events, cmd, clock = _reset_setup(ros_env, procs, ros)
-    n_events, t_before = len(events), t_of_clock(clock.last())
+    _sim, events, cmd, clock = _reset_setup(ros_env, procs, ros)
+    n_events, t_before = resets(events), t_of_clock(clock.last())
     clock.clear()
     res = ros.call(Reset, f"{NODE}/reset", reset_request("rough", 0.8, 0.05), timeout=20)
     assert res.success, res.message
-    assert ros.wait_until(lambda: len(events) > n_events and len(clock) >= 3, timeout=5)
-    ev = events.messages[-1]
-    assert ev.kind == EpisodeEvent.RESET and ev.terrain == "rough"
+    assert ros.wait_until(lambda: resets(events) > n_events and len(clock) >= 3, timeout=5)
+    ev = [e for e in events.messages if e.kind == EpisodeEvent.RESET][-1]
+    assert ev.terrain == "rough"
     assert ev.speed == pytest.approx(0.8) and ev.yaw_offset == pytest.approx(0.05)
     assert ev.step == 0 and ev.time == 0.0
     times = [t_of_clock(m) for m in clock.messages]
@@ -263,7 +266,7 @@ def test_bad_reset_is_refused_and_changes_nothing(ros_env, procs, ros):
     from fly_g1_msgs.srv import Reset
 
     sim, events, cmd, clock = _reset_setup(ros_env, procs, ros)
-    n_events, n_cmd = len(events), len(cmd)
+    n_events, n_cmd = resets(events), len(cmd)
     for args, needle in (
         (("mars", 0.5, 0.0), "unknown terrain 'mars'"),
         (("flat", math.nan, 0.0), "speed must be finite"),
@@ -273,7 +276,8 @@ def test_bad_reset_is_refused_and_changes_nothing(ros_env, procs, ros):
         res = ros.call(Reset, f"{NODE}/reset", reset_request(*args), timeout=10)
         assert not res.success and needle in res.message, (args, res.message)
         time.sleep(0.3)
-        assert len(events) == n_events and len(cmd) == n_cmd, args
+        assert resets(events) == n_events, args
+        assert len(cmd) == n_cmd, args
         times = [t_of_clock(m) for m in clock.messages]
         assert len(times) >= 5 and times == sorted(times) and times[0] > 0.5, (args, times[:5])
     assert sim.proc.poll() is None
@@ -290,22 +294,23 @@ def test_lockstep_advances_only_when_answered(ros_env, procs, ros):
     assert ros.wait_until(lambda: responder.answered >= 150, timeout=20), sim.output()
     responder.enabled = False
     time.sleep(0.5)  # the node now waits (30 s) for the answer to its last observation
-    answered = responder.answered
     items = obs.items
-    start = max(i for i, (_, m) in enumerate(items) if t_of(m) == 0.0)
-    run = items[start:]
-    steps = [round(t_of(m) / PERIOD) for _, m in run]
-    assert steps == list(range(len(run))), steps[:10]
-    assert len(run) == answered + 1, (len(run), answered)
-    assert responder.steps[-answered:] == list(range(answered))
-    rtf = (len(run) - 1) * PERIOD / (run[-1][0] - run[0][0])
+    seen = sorted({round(t_of(m) / PERIOD) for _, m in items})
+    answered = sorted(set(responder.steps))
+    assert answered == list(range(len(answered))), answered[:10]
+    assert seen == list(range(len(answered) + 1)), (seen[-3:], answered[-3:])  # one per answer, +1
+    first = min(t for t, m in items if t_of(m) == 0.0)
+    last = min(t for t, m in items if round(t_of(m) / PERIOD) == seen[-1])
+    rtf = seen[-1] * PERIOD / (last - first)
     assert rtf > 1.0, f"lockstep ran at {rtf:.2f}x real time"
 
 
 def test_lockstep_without_responder_holds_and_counts_missed_deadlines(ros_env, procs, ros):
     from sensor_msgs.msg import JointState
 
-    sim = start_sim(procs, ros_env, mode="lockstep", lockstep_timeout=0.2, stats_period=1.0)
+    sim = start_sim(
+        procs, ros_env, mode="lockstep", lockstep_timeout=0.2, wait_for_policy=0.0, stats_period=1.0
+    )
     states = ros.collect("/joint_states", JointState)
     connect(ros, sim, "/joint_states")
     assert ros.wait_until(lambda: len(states) >= 6, timeout=10), sim.output()
@@ -325,6 +330,7 @@ def test_hold_targets_terminate_by_orientation_and_exit(ros_env, procs, ros):
     """Lockstep with the responder (hold targets): the robot tips over at ~1.4 s -> TERMINATION
     "orientation" before max_steps; exit_when_done makes the process exit with 0."""
     from fly_g1_msgs.msg import EpisodeEvent
+
     from test_support.rosclient import Responder, latched_qos
 
     sim = start_sim(
@@ -345,6 +351,7 @@ def test_hold_targets_terminate_by_orientation_and_exit(ros_env, procs, ros):
 
 def test_max_steps_ends_with_insufficient_progress_and_exit(ros_env, procs, ros):
     from fly_g1_msgs.msg import EpisodeEvent
+
     from test_support.rosclient import latched_qos
 
     sim = start_sim(procs, ros_env, mode="realtime", max_steps=40, exit_when_done=True)
@@ -356,6 +363,26 @@ def test_max_steps_ends_with_insufficient_progress_and_exit(ros_env, procs, ros)
     assert end.step == 40 and "steps=40" in end.reason, end
     assert sim.proc.wait(timeout=10) == 0, sim.output()
     assert "Traceback" not in sim.output(), sim.output()
+
+
+def test_max_steps_ends_episode_when_termination_does_not(ros_env, procs, ros):
+    """end_on_termination:=false keeps a fallen robot running, but max_steps still ends the episode."""
+    from fly_g1_msgs.msg import EpisodeEvent
+
+    from test_support.rosclient import latched_qos
+
+    sim = start_sim(
+        procs, ros_env, mode="realtime", max_steps=90, end_on_termination=False, exit_when_done=True
+    )
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    connect(ros, sim, "/fly_g1/events")
+    ended = sim.wait_for_output("episode over", timeout=8)  # 90 periods = 1.8 s (tips over at ~1.4 s)
+    kinds = [e.kind for e in events.messages]
+    assert EpisodeEvent.TERMINATION in kinds, kinds
+    assert ended and EpisodeEvent.INSUFFICIENT_PROGRESS in kinds, (
+        f"no episode end at max_steps=90; events {kinds}\n{sim.output()}"
+    )
+    assert sim.proc.wait(timeout=10) == 0, sim.output()
 
 
 # ---------------------------------------------------------------------------------------------- shutdown

@@ -42,12 +42,11 @@ PARAM_HELP = {
 
 
 def make_node():
+    from fly_g1_msgs.msg import CoreState, JointTargets
     from geometry_msgs.msg import Twist
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
-
-    from fly_g1_msgs.msg import CoreState, JointTargets
 
     class PolicyNode(Node):
         def __init__(self) -> None:

@@ -51,7 +51,7 @@ PARAM_HELP = {
     "speed": "forward command [m/s] published on /cmd_vel at reset",
     "yaw_offset": "initial yaw offset [rad]",
     "seed": "terrain seed (0 = evaluation instance)",
-    "wait_for_policy": "[s] lockstep: wait for a policy to connect before step 0",
+    "wait_for_policy": "[s] lockstep: re-send observation 0 until a policy answers, at most this long",
     "lockstep_timeout": "[s] wait for targets before holding the previous ones",
     "max_steps": "policy periods per episode (0 = unlimited)",
     "end_on_termination": "stop advancing when a termination rule fires",
@@ -67,6 +67,8 @@ PARAM_HELP = {
 
 def make_node():
     import rclpy
+    from fly_g1_msgs.msg import EpisodeEvent, JointTargets
+    from fly_g1_msgs.srv import Reset, StepSimulation
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     from rclpy.callback_groups import ReentrantCallbackGroup
@@ -75,9 +77,6 @@ def make_node():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, JointState
     from std_srvs.srv import SetBool
-
-    from fly_g1_msgs.msg import EpisodeEvent, JointTargets
-    from fly_g1_msgs.srv import Reset, StepSimulation
 
     latched = QoSProfile(
         depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -112,7 +111,9 @@ def make_node():
                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
                 ),
             )
-            self.create_subscription(JointTargets, TOPIC_TARGETS, self._on_targets, 10, callback_group=group)
+            self.sub_targets = self.create_subscription(
+                JointTargets, TOPIC_TARGETS, self._on_targets, 10, callback_group=group
+            )
             self.create_service(Reset, "~/reset", self._srv_reset, callback_group=group)
             self.create_service(SetBool, "~/set_pause", self._srv_pause, callback_group=group)
             self.create_service(StepSimulation, "~/step_simulation", self._srv_step, callback_group=group)
@@ -124,6 +125,7 @@ def make_node():
             self._pending_steps = 0
             self._stop = False
             self.rejected = 0
+            self.stale = 0
             self.stats = TimingStats(self.period)
             self._reset_locked(
                 self.cfg["terrain"],
@@ -235,10 +237,14 @@ def make_node():
                 )
                 return
             with self._cond:
+                answer = (int(msg.step), (msg.header.stamp.sec, msg.header.stamp.nanosec))
+                if self.cfg["mode"] == "lockstep" and answer != (self.step, self.obs_stamp):
+                    self.stale += 1  # an answer to an earlier observation (e.g. a re-sent step 0)
+                    return
                 self.targets = q
                 if kp is not None or kd is not None:
                     self.sim.set_gains(kp, kd)
-                self._answer = (int(msg.step), (msg.header.stamp.sec, msg.header.stamp.nanosec))
+                self._answer = answer
                 self._cond.notify_all()
 
         def _srv_reset(self, req, res):
@@ -318,27 +324,29 @@ def make_node():
                     last_stats = time.monotonic()
                     self.get_logger().info(
                         f"{self.cfg['mode']}: step {self.step}, {self.stats.line()}, "
-                        f"rejected targets {self.rejected}"
+                        f"rejected targets {self.rejected}, stale answers {self.stale}"
                     )
-
-        def _policy_connected(self) -> bool:
-            return self.pub_js.get_subscription_count() > 0 and self.count_publishers(TOPIC_TARGETS) > 0
 
         def _advance_lockstep(self) -> None:
             with self._cond:
                 if self.done:
                     self._cond.wait(0.05)
                     return
-                if self.step == 0 and not self._policy_connected():
-                    # Discovery takes ~1-2 s: messages sent before the policy matched are lost, so the
-                    # first observation is re-sent once it has connected (or after wait_for_policy).
+                if self.step == 0:
+                    # Discovery takes ~1-2 s and messages sent before a policy has matched are lost, so
+                    # the first observation is re-sent every 0.5 s until it is answered (at most
+                    # wait_for_policy seconds); the policy resets on every t = 0 observation.
                     deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
-                    while not self._policy_connected() and time.monotonic() < deadline and not self._stop:
-                        self._cond.wait(0.1)
+                    want0 = (0, self.obs_stamp)
+                    while self._answer != want0 and time.monotonic() < deadline and not self._stop:
+                        if self._cond.wait_for(lambda w=want0: self._answer == w or self._stop, timeout=0.5):
+                            break
+                        if self.step != 0:
+                            return  # a reset or step happened meanwhile
+                        self._publish_observation()
+                        want0 = (0, self.obs_stamp)
                     if self._stop:
                         return
-                    self._cond.wait(0.3)
-                    self._publish_observation()
                 want = (self.step, self.obs_stamp)
                 ok = self._cond.wait_for(
                     lambda: self._answer == want or self._stop, timeout=float(self.cfg["lockstep_timeout"])

@@ -195,6 +195,7 @@ def hold_targets() -> np.ndarray:
 def joint_targets(step: int, stamp, positions, names=None):
     """A fly_g1_msgs/JointTargets answering the observation ``stamp`` (policy call ``step``)."""
     from fly_g1_msgs.msg import JointTargets
+
     from fly_g1_sim.joints import SDK_JOINT_NAMES
 
     msg = JointTargets()
@@ -215,9 +216,9 @@ class Responder:
     """
 
     def __init__(self, client: RosClient, targets_for: Callable[[int, Any], Any] | None = None) -> None:
+        from fly_g1_msgs.msg import JointTargets
         from sensor_msgs.msg import JointState
 
-        from fly_g1_msgs.msg import JointTargets
         from fly_g1_sim.bridge import TOPIC_JOINT_STATES, TOPIC_TARGETS
 
         self.enabled = True

@@ -1,0 +1,213 @@
+"""ROS loop throughput and timing of sim_node: lockstep with a trivial responder, and realtime jitter.
+
+Usage: ``source env.sh && python benchmarks/bench_ros.py [--steps 600] [--realtime-s 10]``. Prints the
+machine, then
+
+(a) lockstep: sim_node (``mode:=lockstep``) answered by the trivial responder policy (hold targets, one
+    JointTargets per /joint_states, test_support.rosclient.Responder) running in a separate process:
+    policy periods per wall second and the real-time factor over ``--steps`` periods (target >= 5x), as
+    measured by the responder (observation 0 to observation N), and sim_node's own loop rate;
+(b) realtime: sim_node (``mode:=realtime``) over ``--realtime-s``: achieved rate, period error p50/p99
+    and missed deadlines from sim_node's own log line (wall time of each loop tick, the number that
+    matters for the deadline; target p99 < 2 ms), and the inter-arrival period error of /joint_states
+    at a subscriber in this process (includes DDS delivery and the subscriber's executor).
+
+Both runs use ``end_on_termination:=false`` so physics runs every period (the hold targets tip the robot
+over at ~1.4 s). Every process runs on a random ROS_DOMAIN_ID with the loopback-only Fast DDS profile,
+like the tests' ``ros_env`` fixture, and is always stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "test"))
+
+from test_support.processes import ProcessGroup  # noqa: E402
+
+PERIOD = 0.02
+STATS = re.compile(
+    r"rate ([\d.]+) Hz, period error p50 ([\d.na]+) ms p99 ([\d.na]+) ms max ([\d.na]+) ms, "
+    r"missed deadlines (\d+) of (\d+)"
+)
+
+
+def ros_env() -> dict[str, str]:
+    env = os.environ.copy()
+    env["ROS_DOMAIN_ID"] = str(random.randint(1, 101))
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ROOT / "ros" / "fastdds_loopback.xml")
+    env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+    for var in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
+        env.pop(var, None)
+    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = ""
+    if hasattr(os, "getloadavg"):
+        load = ", load avg " + " ".join(f"{v:.2f}" for v in os.getloadavg())
+    return f"{model}, {os.cpu_count()} CPUs ({usable} usable){load}, Python {platform.python_version()}"
+
+
+def sim_cmd(**params) -> list[str]:
+    cmd = ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args"]
+    for key, value in params.items():
+        cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return cmd
+
+
+def last_stats(text: str) -> dict[str, float] | None:
+    found = STATS.findall(text)
+    if not found:
+        return None
+    rate, p50, p99, mx, missed, ticks = found[-1]
+    return {
+        "rate_hz": float(rate),
+        "p50_ms": float(p50),
+        "p99_ms": float(p99),
+        "max_ms": float(mx),
+        "missed": int(missed),
+        "ticks": int(ticks),
+    }
+
+
+# ---------------------------------------------------------------------------------------------- responder
+def run_responder(steps: int, timeout: float) -> int:
+    """Child process: answer observations 0..steps-1 until observation ``steps`` arrives; print JSON."""
+    from test_support.rosclient import Responder, RosClient, hold_targets, stamp_sec
+
+    hold = hold_targets()
+    with RosClient(dict(os.environ)) as ros:
+        responder = Responder(ros, lambda step, _obs: None if step >= steps else hold)
+        obs = responder.observations
+
+        def reached() -> bool:
+            last = obs.last()
+            return last is not None and round(stamp_sec(last.header.stamp) / PERIOD) >= steps
+
+        ok = ros.wait_until(reached, timeout=timeout, interval=0.005)
+        items = obs.items
+    first = min((t for t, m in items if stamp_sec(m.header.stamp) == 0.0), default=None)
+    last = min((t for t, m in items if round(stamp_sec(m.header.stamp) / PERIOD) >= steps), default=None)
+    out = {"ok": ok, "answered": responder.answered, "observations": len(items)}
+    if ok and first is not None and last is not None:
+        out["wall_s"] = last - first
+    print("RESULT " + json.dumps(out), flush=True)
+    return 0 if ok else 1
+
+
+# ---------------------------------------------------------------------------------------------- benchmarks
+def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None:
+    sim = group.start(
+        sim_cmd(mode="lockstep", lockstep_timeout=1.0, end_on_termination=False, stats_period=1.0), env
+    )
+    if not sim.wait_for_output("sim_node ready", timeout=60):
+        raise RuntimeError("sim_node did not start:\n" + sim.output())
+    resp = group.start([sys.executable, __file__, "--responder", "--steps", str(steps)], env)
+    resp.proc.wait(timeout=120 + steps * 0.1)
+    line = next((x for x in resp.output().splitlines() if x.startswith("RESULT ")), None)
+    if line is None:
+        raise RuntimeError("responder gave no result:\n" + resp.output() + "\n" + sim.output())
+    res = json.loads(line[len("RESULT ") :])
+    group.stop(sim)
+    misses = re.findall(r"missed deadlines (\d+)", sim.output())
+    print(f"(a) lockstep, trivial responder in a separate process, {steps} policy periods:")
+    if not res.get("ok") or "wall_s" not in res:
+        print(f"    FAILED: {res}")
+        return
+    wall = res["wall_s"]
+    rate = steps / wall
+    rtf = steps * PERIOD / wall
+    verdict = "meets" if rtf >= 5.0 else "MISSES"
+    print(
+        f"    {rate:.1f} policy periods per wall second, real-time factor {rtf:.2f}x "
+        f"({verdict} the >= 5x target); wall {wall:.2f} s for {steps * PERIOD:.1f} s of sim time"
+    )
+    print(
+        f"    responder answered {res['answered']} observations (received {res['observations']}); "
+        f"sim_node missed deadlines {misses[-1] if misses else 'n/a'} "
+        f"(measured at the responder: observation 0 -> observation {steps} receipt)"
+    )
+
+
+def bench_realtime(group: ProcessGroup, env: dict[str, str], seconds: float) -> None:
+    from sensor_msgs.msg import JointState
+
+    from test_support.rosclient import RosClient
+
+    sim = group.start(sim_cmd(mode="realtime", end_on_termination=False, stats_period=seconds), env)
+    if not sim.wait_for_output("sim_node ready", timeout=60):
+        raise RuntimeError("sim_node did not start:\n" + sim.output())
+    with RosClient(env) as ros:
+        states = ros.collect("/joint_states", JointState)
+        ros.wait_until(lambda: len(states) > 0, timeout=20)
+        states.clear()
+        sim.wait_for_output("realtime: step", timeout=seconds + 20)
+        arrivals = np.array([t for t, _ in states.items])
+    group.stop(sim)
+    s = last_stats(sim.output())
+    print(f"(b) realtime, {seconds:.0f} s:")
+    if s is None:
+        print("    FAILED: no timing line in sim_node's log\n" + sim.output())
+        return
+    verdict = "meets" if s["p99_ms"] < 2.0 else "MISSES"
+    print(
+        f"    sim_node's own log (loop tick wall times, {s['ticks']} ticks since start): rate "
+        f"{s['rate_hz']:.2f} Hz, period error p50 {s['p50_ms']:.3f} ms p99 {s['p99_ms']:.3f} ms "
+        f"max {s['max_ms']:.3f} ms ({verdict} the p99 < 2 ms target), missed deadlines {s['missed']}"
+    )
+    if arrivals.size > 2:
+        periods = np.diff(arrivals)
+        err = np.abs(periods - PERIOD) * 1e3
+        print(
+            f"    at a subscriber in this process (/joint_states arrival, {arrivals.size} messages): rate "
+            f"{1.0 / periods.mean():.2f} Hz, period error p50 {np.percentile(err, 50):.3f} ms "
+            f"p99 {np.percentile(err, 99):.3f} ms max {err.max():.3f} ms"
+        )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=600, help="lockstep policy periods (default 600)")
+    parser.add_argument("--realtime-s", type=float, default=10.0, help="realtime run length (default 10 s)")
+    parser.add_argument("--responder", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.responder:
+        return run_responder(args.steps, timeout=60 + args.steps * 0.1)
+    print(f"machine: {machine()}")
+    env = ros_env()
+    print(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, profile {env['FASTRTPS_DEFAULT_PROFILES_FILE']}")
+    for var in ("ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        os.environ[var] = env[var]  # this process's own participant (b) joins the same domain
+    group = ProcessGroup()
+    try:
+        bench_lockstep(group, env, args.steps)
+        bench_realtime(group, env, args.realtime_s)
+    finally:
+        group.stop_all()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
