@@ -131,10 +131,10 @@ def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None
         raise RuntimeError("responder gave no result:\n" + resp.output() + "\n" + sim.output())
     res = json.loads(line[len("RESULT ") :])
     group.stop(sim)
-    misses = re.findall(r"missed deadlines (\d+)", sim.output())
+    s = last_stats(sim.output())
     print(f"(a) lockstep, trivial responder in a separate process, {steps} policy periods:")
     if not res.get("ok") or "wall_s" not in res:
-        print(f"    FAILED: {res}")
+        print(f"    FAILED: {res}; sim_node's last timing line: {s}")
         return
     wall = res["wall_s"]
     rate = steps / wall
@@ -145,10 +145,14 @@ def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None
         f"({verdict} the >= 5x target); wall {wall:.2f} s for {steps * PERIOD:.1f} s of sim time"
     )
     print(
-        f"    responder answered {res['answered']} observations (received {res['observations']}); "
-        f"sim_node missed deadlines {misses[-1] if misses else 'n/a'} "
+        f"    responder answered {res['answered']} observations (received {res['observations']}) "
         f"(measured at the responder: observation 0 -> observation {steps} receipt)"
     )
+    if s is not None:
+        print(
+            f"    sim_node's own log: loop rate {s['rate_hz']:.1f} Hz, missed deadlines {s['missed']} "
+            f"of {s['ticks']}"
+        )
 
 
 def bench_realtime(group: ProcessGroup, env: dict[str, str], seconds: float) -> None:
@@ -194,7 +198,7 @@ def main() -> int:
     parser.add_argument("--responder", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.responder:
-        return run_responder(args.steps, timeout=60 + args.steps * 0.1)
+        return run_responder(args.steps, timeout=30 + args.steps * 0.05)
     print(f"machine: {machine()}")
     env = ros_env()
     print(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, profile {env['FASTRTPS_DEFAULT_PROFILES_FILE']}")

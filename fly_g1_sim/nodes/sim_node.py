@@ -179,6 +179,7 @@ def make_node():
             self.speed, self.yaw_offset, self.seed = speed, yaw, seed
             self.step = 0
             self.done = False
+            self.terminated = False
             self.start_x = float(self.sim.base_pos()[0])
             self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
             self._answer = None
@@ -299,33 +300,42 @@ def make_node():
         # ------------------------------------------------------------------ loop
         def _loop(self) -> None:
             lockstep = self.cfg["mode"] == "lockstep"
-            next_tick = time.perf_counter()
+            self._next_tick = time.perf_counter()
             last_stats = time.monotonic()
             while not self._stop and rclpy.ok(context=self.context):
                 with self._cond:
                     if self._paused and self._pending_steps == 0:
                         self._cond.wait(0.05)
-                        next_tick = time.perf_counter()
+                        self._next_tick = time.perf_counter()
                         continue
-                if lockstep:
-                    self._advance_lockstep()
-                else:
-                    next_tick += self.period
-                    delay = next_tick - time.perf_counter()
-                    if delay > 0:
-                        time.sleep(delay)
-                    elif delay < -self.period:
-                        self.stats.miss()
-                        next_tick = time.perf_counter()
-                    self.stats.tick(time.perf_counter())
-                    with self._cond:
-                        self._advance_locked()
+                try:
+                    self._tick(lockstep)
+                except Exception:  # Ctrl-C shuts the context down under the loop
+                    if self._stop or not rclpy.ok(context=self.context):
+                        return
+                    raise
                 if time.monotonic() - last_stats >= float(self.cfg["stats_period"]):
                     last_stats = time.monotonic()
                     self.get_logger().info(
                         f"{self.cfg['mode']}: step {self.step}, {self.stats.line()}, "
                         f"rejected targets {self.rejected}, stale answers {self.stale}"
                     )
+
+        def _tick(self, lockstep: bool) -> None:
+            """One loop iteration: a lockstep exchange, or one realtime period on the wall clock."""
+            if lockstep:
+                self._advance_lockstep()
+                return
+            self._next_tick += self.period
+            delay = self._next_tick - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -self.period:
+                self.stats.miss()
+                self._next_tick = time.perf_counter()
+            self.stats.tick(time.perf_counter())
+            with self._cond:
+                self._advance_locked()
 
         def _advance_lockstep(self) -> None:
             with self._cond:
@@ -367,17 +377,19 @@ def make_node():
             self.step += 1
             if self._pending_steps > 0:
                 self._pending_steps -= 1
+            self._cond.notify_all()  # ~/step_simulation waits on the step count
             self._publish_observation()
-            term = self.sim.termination(self.protocol)
+            term = None if self.terminated else self.sim.termination(self.protocol)
             max_steps = int(self.cfg["max_steps"])
             if term is not None:
+                self.terminated = True  # announced once; with end_on_termination false the sim runs on
                 self._event(1, term)
                 self.done = bool(self.cfg["end_on_termination"])
-            elif max_steps and self.step >= max_steps:
+            if not self.done and max_steps and self.step >= max_steps:
                 dx = float(self.sim.base_pos()[0]) - self.start_x
                 need = self.protocol.required_displacement(self.speed)
                 full = self.step >= self.protocol.policy_calls
-                success = full and dx >= need
+                success = full and dx >= need and not self.terminated
                 self._event(2 if success else 3, f"dx={dx:.3f} m required={need:.3f} m steps={self.step}")
                 self.done = True
             if self.done:
@@ -392,6 +404,9 @@ def make_node():
         def _exit_soon(self) -> None:
             time.sleep(1.0)  # let subscribers (recorder, policy) receive the final messages
             self._stop = True
+            with self._cond:
+                self._cond.notify_all()
+            self._thread.join(timeout=5.0)  # the loop must stop publishing before the context goes
             self.context.try_shutdown()
 
         def destroy_node(self) -> None:
