@@ -299,10 +299,7 @@ def test_lockstep_advances_only_when_answered(ros_env, procs, ros):
     answered = sorted(set(responder.steps))
     assert len(answered) >= 20 and answered == list(range(len(answered))), answered[:10]
     assert seen == list(range(len(answered) + 1)), (seen[-3:], answered[-3:])  # one per answer, +1
-    first = min(t for t, m in items if t_of(m) == 0.0)
-    last = min(t for t, m in items if round(t_of(m) / PERIOD) == seen[-1])
-    rtf = seen[-1] * PERIOD / (last - first)
-    assert rtf > 1.0, f"lockstep ran at {rtf:.2f}x real time ({seen[-1]} periods in {last - first:.2f} s)"
+    # speed is measured in benchmarks/bench_ros.py, not asserted here (it depends on machine load)
 
 
 def test_lockstep_without_responder_holds_and_counts_missed_deadlines(ros_env, procs, ros):

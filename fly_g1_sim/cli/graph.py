@@ -61,7 +61,8 @@ def settle_discovery(
         current = lister()
         if current != last:
             last, last_change = current, now
-        if now - start >= maximum or (now - start >= minimum and now - last_change >= quiet):
+        settled = current and now - start >= minimum and now - last_change >= quiet
+        if now - start >= maximum or settled:
             return current
 
 
