@@ -51,6 +51,7 @@ def test_lockstep_graph_matches_headless_runner(ros_env, procs, controller):
         ended = client.wait_until(lambda: any(e.kind != EpisodeEvent.RESET for e in events.messages), 90)
         assert ended, sim.output()
         client.wait_until(lambda: len(states) >= record.steps + 1, 5)
+        client.wait_until(lambda: "episode over" in sim.output(), 10)  # logged just after the event
 
     assert "missed deadlines 0" in sim.output(), sim.output()
     got = {round(stamp_sec(m.header.stamp) * 50): np.asarray(m.position) for m in states.messages}

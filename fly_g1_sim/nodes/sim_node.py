@@ -9,7 +9,11 @@ Subscribes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries). Bad tar
 unknown names, NaN/inf, out of range) are rejected with a throttled error and counted; the previous
 targets are held.
 Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
-  ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused).
+  ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused; it answers
+  when they are done, so it is served by a hidden helper node `_sim_node_step` on its own executor thread
+  and never blocks the target subscription).
+Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
+issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
 previous ones and count a missed deadline) and realtime (50 Hz against the wall clock; logs achieved rate,
 period-error p50/p99 and missed deadlines).
@@ -71,7 +75,6 @@ def make_node():
     from fly_g1_msgs.srv import Reset, StepSimulation
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
-    from rclpy.callback_groups import ReentrantCallbackGroup
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -96,7 +99,6 @@ def make_node():
             self.limits = TargetLimits(low=jr[:, 0] - margin, high=jr[:, 1] + margin)
             self._accel_adr = int(self.sim.model.sensor("base_accel").adr[0])
 
-            group = ReentrantCallbackGroup()
             self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, 10)
             self.pub_imu = self.create_publisher(Imu, TOPIC_IMU, 10)
             self.pub_clock = self.create_publisher(Clock, "/clock", 10)
@@ -112,11 +114,20 @@ def make_node():
                 ),
             )
             self.sub_targets = self.create_subscription(
-                JointTargets, TOPIC_TARGETS, self._on_targets, 10, callback_group=group
+                JointTargets, TOPIC_TARGETS, self._on_targets, 10
             )
-            self.create_service(Reset, "~/reset", self._srv_reset, callback_group=group)
-            self.create_service(SetBool, "~/set_pause", self._srv_pause, callback_group=group)
-            self.create_service(StepSimulation, "~/step_simulation", self._srv_step, callback_group=group)
+            self.create_service(Reset, "~/reset", self._srv_reset)
+            self.create_service(SetBool, "~/set_pause", self._srv_pause)
+            self.step_node = rclpy.create_node(
+                f"_{NAME}_step",
+                namespace=self.get_namespace(),
+                context=self.context,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            self.step_node.create_service(
+                StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
+            )
             self._msgs = (JointState, Imu, Clock, Odometry, EpisodeEvent, Twist)
 
             self._lock = threading.Lock()
@@ -415,6 +426,7 @@ def make_node():
                 self._cond.notify_all()
             if getattr(self, "_thread", None) is not None and self._thread is not threading.current_thread():
                 self._thread.join(timeout=2.0)
+            self.step_node.destroy_node()
             super().destroy_node()
 
     return SimNode()
@@ -431,16 +443,27 @@ def _rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def spin(node) -> None:
-    import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    """Spin ``node`` in this thread and its step-service helper node in a second one."""
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
+    main, helper = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
+    main.add_node(node)
+    helper.add_node(node.step_node)
+
+    def spin_helper() -> None:
+        try:
+            helper.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin_helper, name="step_service", daemon=True)
+    thread.start()
     try:
-        executor.spin()
+        main.spin()
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        del rclpy
+        helper.shutdown(timeout_sec=1.0)
+        main.shutdown(timeout_sec=1.0)
+        thread.join(timeout=2.0)
 
 
 def main(argv: list[str] | None = None) -> int:

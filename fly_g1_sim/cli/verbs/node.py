@@ -17,8 +17,10 @@ def list_nodes(args) -> int:
     with cli_node("node") as node:
 
         def lister() -> list[str]:
+            # Our own node is known at once; leaving it out makes the settle wait for real peers.
             names = node.get_node_names_and_namespaces()
-            return sorted((ns.rstrip("/") + "/" + n) for n, ns in names)
+            me = node.get_name()
+            return sorted((ns.rstrip("/") + "/" + n) for n, ns in names if n != me)
 
         for name in settle_discovery(node, lister):
             if args.all or not is_hidden(name):
