@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast lint format bench lock clean
+.PHONY: help setup demo test test-fast lint format bench train lock clean
 
 help:
 	@echo "make demo       set up, then run the graph demo (headless episodes + ROS graph in lockstep)"
@@ -12,6 +12,7 @@ help:
 	@echo "make test-fast  tests without the slow ones"
 	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
+	@echo "make train      distil models/t_graph.onnx from the reference walker (resumable, runs/t_graph)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -34,6 +35,9 @@ format: setup
 
 bench: setup
 	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py
+
+train: setup
+	@$(ENV) python -m fly_g1_policy.train --out runs/t_graph --export models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh

@@ -1,10 +1,9 @@
 """`fly-g1`: the project's command line (no ROS needed).
 
-    fly-g1 episode [--controller t_graph|reference|hold] [--terrain T] [--speed V] [--yaw Y] [--reset-h]
-    fly-g1 components [--checkpoint FILE]
-    fly-g1 terrains
-
-Later issues add `study`, `analyze`, `report`, `train` and `render`.
+fly-g1 episode [--controller t_graph|reference|hold] [--terrain T] [--speed V] [--yaw Y] [--reset-h]
+fly-g1 components [--checkpoint FILE]
+fly-g1 terrains
+fly-g1 train [--config train] [--out runs/t_graph] [--export models/t_graph.onnx] ...   (see --help)
 """
 
 from __future__ import annotations
@@ -74,6 +73,12 @@ def _terrains(args) -> int:
     return 0
 
 
+def _train(args) -> int:
+    from fly_g1_policy.train.__main__ import main as train_main
+
+    return train_main(args.rest)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fly_g1_policy.controllers import CONTROLLERS
     from fly_g1_sim.terrain import terrain_names
@@ -96,10 +101,22 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=_components)
     tp = sub.add_parser("terrains", help="list the terrain instances")
     tp.set_defaults(func=_terrains)
+    tr = sub.add_parser(
+        "train",
+        help="distil T_graph from the reference walker (python -m fly_g1_policy.train)",
+        add_help=False,
+    )
+    tr.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="arguments of the trainer (see fly-g1 train --help)"
+    )
+    tr.set_defaults(func=_train)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["train"]:  # the trainer has its own parser (and --help)
+        return _train(argparse.Namespace(rest=argv[1:]))
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):

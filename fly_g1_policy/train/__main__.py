@@ -1,0 +1,52 @@
+"""``python -m fly_g1_policy.train``: distil the T_graph core from the reference walker (no ROS needed)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="fly-g1 train",
+        description=(
+            "Distil the T_graph core from the reference walker: DAgger rollouts in the headless simulator "
+            "(worker processes), truncated BPTT on CPU, periodic evaluation, resumable checkpoints in --out, "
+            "ONNX export of the best evaluation."
+        ),
+    )
+    p.add_argument("--config", default="train", help="config name in config/ or a YAML path (default: train)")
+    p.add_argument("--out", default="runs/t_graph", help="run directory (state.pt, logs, curves.png)")
+    p.add_argument("--fresh", action="store_true", help="start over even if --out holds a state")
+    p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
+    p.add_argument("--export", metavar="ONNX", help="also write the best checkpoint (+ provenance) here")
+    p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from fly_g1_policy.train.run import Trainer, TrainError, copy_export
+    from fly_g1_sim.config import ConfigError
+
+    try:
+        trainer = Trainer(args.config, Path(args.out), fresh=args.fresh, iterations=args.iterations)
+    except (ConfigError, TrainError) as exc:
+        print(f"fly-g1 train: error: {exc}", file=sys.stderr)
+        return 2
+    if trainer.resumed:
+        print(f"resuming {args.out} at iteration {trainer.state.iteration}")
+    if not args.export_only:
+        trainer.train(progress=not args.no_progress)
+    best = trainer.export(Path(args.out) / "best.onnx")
+    print(f"wrote {best} (iteration {trainer.best_params()[1]})")
+    if args.export:
+        copy_export(best, Path(args.export))
+        print(f"wrote {args.export}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

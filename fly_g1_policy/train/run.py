@@ -1,0 +1,370 @@
+"""The distillation loop: collect (workers) -> aggregate -> truncated-BPTT updates -> evaluate -> checkpoint.
+
+See :mod:`fly_g1_policy.train` for the layout and ``config/train.yaml`` for every number.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from fly_g1_policy.checkpoint import export_checkpoint
+from fly_g1_policy.connectome import Connectome, build_connectome
+from fly_g1_policy.core import Params, init_params
+from fly_g1_policy.model import TGraphModel
+from fly_g1_policy.train.curves import plot_curves, write_csv
+from fly_g1_policy.train.learner import make_batch, tbptt_update
+from fly_g1_policy.train.rollout import Episode, EpisodeSpec, RolloutPool
+from fly_g1_policy.train.settings import beta_at, config_digest, connectome_config, load_train_config
+from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, save_state
+from fly_g1_sim.config import load_config, repo_root
+
+STATE_FILE = "state.pt"
+RESUMABLE_KEYS = ("iterations", "max_wall_hours")
+"""Config entries a resumed run may change (to extend a run); any other change is refused."""
+
+
+class TrainError(RuntimeError):
+    """A run directory that cannot be resumed with this config, or nothing to export."""
+
+
+def _digest(cfg: dict[str, Any]) -> str:
+    return config_digest({k: v for k, v in cfg.items() if k not in RESUMABLE_KEYS})
+
+
+def sample_specs(cfg: dict[str, Any], iteration: int) -> list[EpisodeSpec]:
+    """The episodes of one iteration (conditions, teacher share, noise seeds) from the iteration's rng."""
+    ro = cfg["rollout"]
+    rng = iteration_rng(int(cfg["seed"]), iteration, 0)
+    names = list(ro["terrains"])
+    weights = np.asarray([float(ro["terrains"][k]) for k in names])
+    weights = weights / weights.sum()
+    seeds = list(ro["terrain_seeds"])
+    beta = beta_at(cfg, iteration)
+    specs = []
+    for _ in range(int(ro["episodes"])):
+        name = names[int(rng.choice(len(names), p=weights))]
+        specs.append(
+            EpisodeSpec(
+                terrain=name,
+                terrain_seed=int(seeds[int(rng.integers(len(seeds)))]),
+                speed=float(rng.uniform(*ro["speed_range"])),
+                yaw=float(rng.uniform(*ro["yaw_range"])),
+                beta=beta,
+                noise_std=float(ro["action_noise_std"]),
+                noise_seed=int(rng.integers(2**31)),
+                max_calls=int(ro["max_calls"]),
+            )
+        )
+    return specs
+
+
+def select_batch(cfg: dict[str, Any], state: TrainState, iteration: int, pass_index: int) -> list[int]:
+    """Buffer indices of one batch: a share from the newest iteration, the rest uniformly."""
+    ln = cfg["learner"]
+    rng = iteration_rng(int(cfg["seed"]), iteration, 1 + pass_index)
+    size = min(int(ln["batch_episodes"]), len(state.buffer))
+    recent = [i for i, e in enumerate(state.buffer) if e["iteration"] == iteration]
+    k = min(len(recent), round(float(ln["recent_fraction"]) * size))
+    chosen = list(rng.choice(recent, size=k, replace=False)) if k else []
+    rest = [i for i in range(len(state.buffer)) if i not in set(chosen)]
+    chosen += list(rng.choice(rest, size=min(size - k, len(rest)), replace=False))
+    return sorted(int(i) for i in chosen)
+
+
+def summarise_eval(results: list[dict[str, Any]], policy_hz: float) -> dict[str, Any]:
+    """Successes, mean survival and mean E_v of an evaluation, and its score (higher is better)."""
+    successes = sum(r["success"] for r in results)
+    survival = float(np.mean([r["steps"] for r in results])) / policy_hz
+    ev = [r["velocity_rmse"] for r in results if math.isfinite(r["velocity_rmse"])]
+    mean_ev = float(np.mean(ev)) if ev else float("nan")
+    score = [successes, round(survival, 3), -(mean_ev if math.isfinite(mean_ev) else 1e9)]
+    return {
+        "successes": successes,
+        "conditions": len(results),
+        "mean_survival_s": survival,
+        "mean_velocity_rmse": mean_ev,
+        "mean_forward_displacement": float(np.mean([r["forward_displacement"] for r in results])),
+        "score": score,
+    }
+
+
+class Trainer:
+    """One run directory: builds the core, resumes if a state exists, trains, exports."""
+
+    def __init__(self, config: str, out: Path, fresh: bool = False, iterations: int | None = None) -> None:
+        self.cfg = load_train_config(config)
+        if iterations is not None:
+            self.cfg["iterations"] = int(iterations)
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.connectome: Connectome = build_connectome(connectome_config(self.cfg))
+        self.core_cfg = load_config("core")
+        params0 = init_params(self.connectome, seed=int(self.cfg["core_init_seed"]), cfg=self.core_cfg)
+        torch.set_num_threads(int(self.cfg["learner"]["threads"]))
+        self.model = TGraphModel.from_params(params0, sparse=self.core_cfg["torch"]["sparse"])
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=float(self.cfg["learner"]["lr"]))
+        path = self.out / STATE_FILE
+        if path.exists() and not fresh:
+            self.state = load_state(path, self.model, self.optimizer)
+            if self.state.config_digest != _digest(self.cfg):
+                raise TrainError(
+                    f"{path} was written with another training config; use --fresh or another --out"
+                )
+            self.resumed = True
+        else:
+            self.state = TrainState(config_digest=_digest(self.cfg))
+            self.resumed = False
+        from fly_g1_sim.robot import robot_params
+
+        self.policy_hz = float(robot_params().policy_hz)
+
+    # ------------------------------------------------------------------ loop
+    def train(self, progress: bool = True) -> TrainState:
+        """Run iterations until ``iterations`` or ``max_wall_hours``; saves on exit (also on Ctrl-C)."""
+        from tqdm import tqdm
+
+        cfg, st = self.cfg, self.state
+        total = int(cfg["iterations"])
+        budget_s = float(cfg.get("max_wall_hours", 1e9)) * 3600.0
+        bar = tqdm(
+            total=total,
+            initial=st.iteration,
+            desc="distill",
+            disable=not progress,
+            mininterval=1.0 if sys.stderr.isatty() else 30.0,
+            dynamic_ncols=True,
+        )
+        pool = RolloutPool(int(cfg["workers"]), str(cfg["teacher"]))
+        try:
+            while st.iteration < total and st.wall_total_s < budget_s:
+                row = self._iteration(pool)
+                bar.update(1)
+                bar.set_postfix(
+                    loss=f"{row['loss']:.4f}",
+                    beta=f"{row['beta']:.2f}",
+                    sps=f"{row['samples_per_s']:.0f}",
+                    ep_s=f"{row['mean_episode_s']:.1f}",
+                    best=self._best_text(),
+                )
+                if "eval_successes" in row:
+                    bar.write(
+                        f"after iteration {row['iteration'] + 1}: eval {row['eval_successes']}/"
+                        f"{row['eval_conditions']} successes, survival {row['eval_survival_s']:.2f} s, "
+                        f"E_v {row['eval_velocity_rmse']:.3f}"
+                    )
+                if st.iteration % int(cfg["checkpoint_every"]) == 0:
+                    self.save()
+        except KeyboardInterrupt:
+            bar.write("interrupted: saving the state (resume with the same command)")
+        finally:
+            pool.close()
+            bar.close()
+            self.save()
+        return st
+
+    def _best_text(self) -> str:
+        b = self.state.best
+        return (
+            "-" if b is None else f"{b['summary']['successes']}/{b['summary']['conditions']}@{b['iteration']}"
+        )
+
+    def _iteration(self, pool: RolloutPool) -> dict[str, Any]:
+        cfg, st = self.cfg, self.state
+        i = st.iteration
+        t_start = time.perf_counter()
+        specs = sample_specs(cfg, i)
+        params = self.model.to_params()
+        episodes: list[Episode] = pool.collect(params, specs)
+        t_roll = time.perf_counter()
+        for ep in episodes:
+            st.buffer.append({"p": ep.p, "labels": ep.labels, "iteration": i})
+        cap = int(cfg["learner"]["buffer_episodes"])
+        if len(st.buffer) > cap:
+            st.buffer = st.buffer[-cap:]
+        collected = sum(ep.steps for ep in episodes)
+        st.samples_collected += collected
+        losses, steps, used, gnorm = [], 0, 0, []
+        for k in range(int(cfg["learner"]["passes"])):
+            idx = select_batch(cfg, st, i, k)
+            batch = make_batch([(st.buffer[j]["p"], st.buffer[j]["labels"]) for j in idx])
+            stats = tbptt_update(
+                self.model,
+                self.optimizer,
+                batch,
+                int(cfg["learner"]["bptt"]),
+                float(cfg["learner"]["grad_clip"]),
+            )
+            losses.append(stats.loss)
+            gnorm.append(stats.grad_norm)
+            steps += stats.steps
+            used += stats.samples
+        t_learn = time.perf_counter()
+        st.samples_trained += used
+        st.gradient_steps += steps
+        st.wall_rollout_s += t_roll - t_start
+        st.wall_learn_s += t_learn - t_roll
+        row: dict[str, Any] = {
+            "iteration": i,
+            "beta": specs[0].beta,
+            "loss": float(np.mean(losses)),
+            "grad_norm": float(np.mean(gnorm)),
+            "gradient_steps": st.gradient_steps,
+            "samples_collected": st.samples_collected,
+            "samples_trained": st.samples_trained,
+            "mean_episode_s": collected / len(episodes) / self.policy_hz,
+            "falls": sum(ep.terminated for ep in episodes),
+            "rollout_s": t_roll - t_start,
+            "learn_s": t_learn - t_roll,
+            "samples_per_s": collected / max(t_learn - t_start, 1e-9),
+        }
+        st.iteration += 1
+        every = int(cfg["eval"]["every"])
+        if st.iteration % every == 0 or st.iteration == int(cfg["iterations"]):
+            row.update(self._evaluate(pool))
+        st.wall_total_s += time.perf_counter() - t_start
+        row["wall_total_s"] = st.wall_total_s
+        st.log.append(row)
+        return row
+
+    def _evaluate(self, pool: RolloutPool) -> dict[str, Any]:
+        st = self.state
+        t0 = time.perf_counter()
+        results = pool.evaluate(self.model.to_params(), [tuple(c) for c in self.cfg["eval"]["conditions"]])
+        summary = summarise_eval(results, self.policy_hz)
+        st.wall_eval_s += time.perf_counter() - t0
+        st.evals.append({"iteration": st.iteration, **{k: v for k, v in summary.items() if k != "score"}})
+        if st.best is None or summary["score"] > st.best["score"]:
+            st.best = {
+                "iteration": st.iteration,
+                "score": summary["score"],
+                "summary": summary,
+                "results": results,
+                "model": copy.deepcopy(self.model.state_dict()),
+            }
+        return {
+            "eval_successes": summary["successes"],
+            "eval_conditions": summary["conditions"],
+            "eval_survival_s": summary["mean_survival_s"],
+            "eval_velocity_rmse": summary["mean_velocity_rmse"],
+        }
+
+    # ------------------------------------------------------------------ files
+    def save(self) -> None:
+        """state.pt, log.csv, eval.csv, curves.png."""
+        save_state(self.out / STATE_FILE, self.state, self.model, self.optimizer)
+        write_csv(self.out / "log.csv", self.state.log)
+        write_csv(self.out / "eval.csv", self.state.evals)
+        try:
+            plot_curves(self.out / "curves.png", self.state.log, self.state.evals)
+        except Exception as exc:  # a plot must never cost the run
+            print(f"warning: could not plot curves: {exc}", file=sys.stderr)
+
+    def best_params(self) -> tuple[Params, int]:
+        """Parameters of the best evaluation (or the current ones if none) and their iteration."""
+        if self.state.best is None:
+            return self.model.to_params(), self.state.iteration
+        model = TGraphModel.from_params(self.model.to_params())
+        model.load_state_dict(self.state.best["model"])
+        return model.to_params(), int(self.state.best["iteration"])
+
+    def export(self, path: Path) -> Path:
+        """Write the best parameters as the ONNX checkpoint ``path`` and ``<stem>.provenance.json``."""
+        from fly_g1_sim.interface import interface_metadata
+
+        params, iteration = self.best_params()
+        provenance = self.provenance(iteration)
+        export_checkpoint(
+            params,
+            self.connectome,
+            path,
+            dict(interface_metadata()),
+            cfg=self.core_cfg,
+            provenance={"kind": "distilled student", "training": provenance},
+        )
+        side = path.with_name(path.stem + ".provenance.json")
+        side.write_text(json.dumps(provenance, indent=1, sort_keys=True) + "\n")
+        return path
+
+    def provenance(self, iteration: int) -> dict[str, Any]:
+        """Config, seeds, commit, wall times, sample counts, teacher identity/hash, curve summary."""
+        st = self.state
+        log = st.log
+        return {
+            "config": self.cfg,
+            "seed": int(self.cfg["seed"]),
+            "core_init_seed": int(self.cfg["core_init_seed"]),
+            "commit": _git_commit(),
+            "teacher": _teacher_identity(str(self.cfg["teacher"])),
+            "connectome_source": self.connectome.provenance.get("source"),
+            "exported_iteration": iteration,
+            "iterations_run": st.iteration,
+            "samples_collected": st.samples_collected,
+            "samples_trained": st.samples_trained,
+            "gradient_steps": st.gradient_steps,
+            "wall_s": {
+                "total": st.wall_total_s,
+                "rollout": st.wall_rollout_s,
+                "learn": st.wall_learn_s,
+                "eval": st.wall_eval_s,
+            },
+            "curves": {
+                "first_loss": log[0]["loss"] if log else None,
+                "last_loss": log[-1]["loss"] if log else None,
+                "min_loss": min(r["loss"] for r in log) if log else None,
+                "evaluations": st.evals,
+                "best": None if st.best is None else st.best["summary"],
+            },
+            "machine": _machine(),
+        }
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=repo_root(), capture_output=True, text=True, timeout=10
+        )
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _teacher_identity(kind: str) -> dict[str, Any]:
+    if kind == "reference":
+        from fly_g1_policy.reference import ReferenceWalker, reference_model_file
+
+        path = reference_model_file()
+        return {
+            "kind": kind,
+            "name": ReferenceWalker.name,
+            "file": str(path.name),
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        }
+    return {"kind": kind}
+
+
+def _machine() -> dict[str, Any]:
+    import os
+    import platform
+
+    return {"cpus": os.cpu_count(), "processor": platform.processor(), "python": platform.python_version()}
+
+
+def copy_export(src: Path, dst: Path) -> None:
+    """Copy an exported checkpoint and its provenance JSON to ``dst``."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    side = src.with_name(src.stem + ".provenance.json")
+    if side.exists():
+        shutil.copyfile(side, dst.with_name(dst.stem + ".provenance.json"))

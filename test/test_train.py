@@ -1,0 +1,78 @@
+"""Distillation smoke run (tiny core, config/train_smoke.yaml): the loss falls, resume is exact, the
+constraints of the core hold after training, and the export loads as a checkpoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from fly_g1_policy.checkpoint import load_checkpoint
+from fly_g1_policy.train.run import Trainer, TrainError
+from fly_g1_policy.train.settings import beta_at, load_train_config
+
+SMOKE = "train_smoke"
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> Trainer:
+    trainer = Trainer(SMOKE, tmp_path_factory.mktemp("full"))
+    trainer.train(progress=False)
+    return trainer
+
+
+def test_loss_falls(uninterrupted: Trainer) -> None:
+    losses = [r["loss"] for r in uninterrupted.state.log]
+    assert len(losses) == 4
+    assert losses[-1] < 0.5 * losses[0], losses
+
+
+def test_resume_continues_exactly(uninterrupted: Trainer, tmp_path: Path) -> None:
+    first = Trainer(SMOKE, tmp_path, iterations=2)
+    first.train(progress=False)
+    resumed = Trainer(SMOKE, tmp_path)
+    assert resumed.resumed and resumed.state.iteration == 2
+    resumed.train(progress=False)
+    a, b = uninterrupted.model.state_dict(), resumed.model.state_dict()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    assert [r["loss"] for r in resumed.state.log] == [r["loss"] for r in uninterrupted.state.log]
+    assert resumed.state.samples_collected == uninterrupted.state.samples_collected
+
+
+def test_constraints_hold_after_training(uninterrupted: Trainer) -> None:
+    params = uninterrupted.model.to_params()
+    init = uninterrupted.connectome
+    assert np.all(params.w_mag >= 0.0)
+    signs = np.sign(params.w_values()[params.w_values() != 0])
+    assert np.all(signs == params.dale[params.src][params.w_values() != 0])
+    assert params.nnz == init.nnz
+    alpha = params.alpha()
+    assert alpha.min() > params.alpha_lo and alpha.max() < params.alpha_hi
+
+
+def test_export_is_a_checkpoint_with_training_provenance(uninterrupted: Trainer, tmp_path: Path) -> None:
+    path = uninterrupted.export(tmp_path / "student.onnx")
+    ckpt = load_checkpoint(path)
+    training = ckpt.metadata["provenance"]["training"]
+    assert training["iterations_run"] == 4
+    assert training["teacher"]["sha256"] and training["samples_collected"] > 0
+    assert (tmp_path / "student.provenance.json").is_file()
+
+
+def test_changed_config_refuses_to_resume(uninterrupted: Trainer, tmp_path: Path) -> None:
+    cfg = load_train_config(SMOKE)
+    cfg["learner"]["lr"] = 0.5
+    import yaml
+
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(TrainError, match="another training config"):
+        Trainer(str(other), Path(uninterrupted.out))
+
+
+def test_beta_schedule_is_linear_then_constant() -> None:
+    cfg = {"mixing": {"beta_start": 1.0, "beta_end": 0.2, "decay_iterations": 4}}
+    assert [beta_at(cfg, i) for i in (0, 2, 4, 9)] == pytest.approx([1.0, 0.6, 0.2, 0.2])
