@@ -73,10 +73,35 @@ def _terrains(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from fly_g1_sim.study.cli import run
+
+    return run(args)
+
+
 def _train(args) -> int:
     from fly_g1_policy.train.__main__ import main as train_main
 
     return train_main(args.rest)
+
+
+def _replay_check(args) -> int:
+    from fly_g1_sim.bag import BagError
+    from fly_g1_sim.bag.exact import ENDINGS, check_replay
+
+    try:
+        result = check_replay(args.bag)
+    except BagError as exc:
+        raise ValueError(str(exc)) from None
+    ep = result.episode
+    print(
+        f"{args.bag}: {ep.controller} on {ep.terrain} at {ep.speed} m/s, yaw {ep.yaw_offset:+.2f} rad: "
+        f"{ENDINGS[ep.ending]} at step {ep.steps}; replayed {result.steps_replayed} steps, "
+        f"compared {result.compared_states} states: {'EXACT' if result.ok else 'MISMATCH'}"
+    )
+    for line in result.mismatches:
+        print(f"  {line}")
+    return 0 if result.ok else 3
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,6 +126,14 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=_components)
     tp = sub.add_parser("terrains", help="list the terrain instances")
     tp.set_defaults(func=_terrains)
+    rc = sub.add_parser("replay-check", help="re-simulate a recorded episode bag and compare it exactly")
+    rc.add_argument("bag", help="bag directory of one episode (ros2 bag record --custom-data controller=...)")
+    rc.set_defaults(func=_replay_check)
+    st = sub.add_parser("study", help="run the study's planned runs (headless or ROS graph)")
+    from fly_g1_sim.study.cli import add_arguments as study_arguments
+
+    study_arguments(st)
+    st.set_defaults(func=_study)
     tr = sub.add_parser(
         "train",
         help="distil T_graph from the reference walker (python -m fly_g1_policy.train)",

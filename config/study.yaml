@@ -1,0 +1,17 @@
+# The study protocol (paper "Evaluation"; issue 7): `fly-g1 study`. Terrains, speeds and yaw offsets come from
+# config/terrains.yaml and config/protocol.yaml (one source of truth for the conditions).
+output: results/study            # study directory (relative to the checkout)
+controllers:
+  t_graph: ""                    # checkpoint; empty = config/models.yaml t_graph
+  reference: ""                  # the reference walker (from its package)
+runs:
+  intact: [t_graph, reference]   # every terrain x speed x yaw offset
+  reset:                         # motor-state reset (h = 0 before every call)
+    controller: t_graph
+    yaw_offsets: [0.0]           # the study: nominal yaw only (21 runs)
+probes:
+  controller: t_graph
+  yaw_offsets: [0.0]             # probe the intact nominal-yaw trajectories (21 runs)
+  every: 50                      # calls: steps 0, 50, 100, ... (the study: 252 states, 1,512 calls)
+  depth_value: 0.5               # magnitude of the depth substitutions (normalised units)
+workers: 2                       # headless back end: processes (0 = in-process)

@@ -1,0 +1,81 @@
+"""``fly-g1 study``: run the study's planned runs with one back end and write the study directory."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from fly_g1_sim.config import repo_root
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", default="study", help="config name in config/ (default: study)")
+    p.add_argument("--out", help="study directory (default: study.yaml output)")
+    p.add_argument("--backend", choices=("headless", "ros"), default="headless")
+    p.add_argument(
+        "--checkpoint", default="", help="T_graph ONNX checkpoint (default: study.yaml / models.yaml)"
+    )
+    p.add_argument("--workers", type=int, help="headless worker processes (default: study.yaml workers)")
+    p.add_argument("--only", default="", help="run only planned runs whose id contains this text")
+    p.add_argument("--fresh", action="store_true", help="delete the study directory first")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    from fly_g1_sim.study.headless import run_headless
+    from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+    from fly_g1_sim.study.records import read_jsonl
+
+    cfg = load_study_config(args.config)
+    if args.checkpoint:
+        cfg["controllers"]["t_graph"] = args.checkpoint
+    out = Path(args.out or cfg["output"])
+    if not out.is_absolute():
+        out = Path.cwd() / out if args.out else repo_root() / out
+    if args.fresh and out.exists():
+        shutil.rmtree(out)
+    runs = plan_runs(cfg)
+    if args.only:
+        runs = [r for r in runs if args.only in r.run_id]
+        if not runs:
+            raise ValueError(f"--only '{args.only}' matches no planned run")
+    write_protocol(out, build_protocol(cfg, plan_runs(cfg), args.backend))
+    workers = int(cfg["workers"] if args.workers is None else args.workers)
+    start = time.perf_counter()
+    if args.backend == "headless":
+        run_headless(
+            runs, out, cfg["controllers"], float(cfg["probes"]["depth_value"]), workers, not args.no_progress
+        )
+    else:
+        from fly_g1_sim.study.ros_backend import run_ros
+
+        run_ros(runs, out, cfg, progress=not args.no_progress)
+    wall = time.perf_counter() - start
+    rows = {r["run_id"]: r for r in read_jsonl(out / "results.jsonl")}
+    print(
+        f"study directory: {out} ({len(rows)} of {len(plan_runs(cfg))} planned runs done; {wall:.1f} s wall)"
+    )
+    for (controller, intervention), label in {
+        ("t_graph", "intact"): "t_graph intact",
+        ("reference", "intact"): "reference",
+        ("t_graph", "reset"): "t_graph reset",
+    }.items():
+        sel = [
+            r for r in rows.values() if r["controller"] == controller and r["intervention"] == intervention
+        ]
+        if sel:
+            print(f"  {label:<15} {sum(r['success'] for r in sel)}/{len(sel)} successes")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="fly-g1 study", description=__doc__)
+    add_arguments(p)
+    return run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

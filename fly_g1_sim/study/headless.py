@@ -1,0 +1,211 @@
+"""The headless back end of the study: every planned run through :func:`fly_g1_sim.runner.run_episode`,
+in worker processes, with the probes as counterfactual calls that leave the rollout unchanged.
+
+A run writes ``episodes/<run_id>.npz`` first, then its probe lines, then its row in ``results.jsonl``; a
+resumed study skips every run whose row exists (a run killed half-way is redone from the start).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fly_g1_sim.runner import ControllerOutput, Observation
+from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_sim.study.protocol import PlannedRun
+from fly_g1_sim.study.records import append_jsonl, read_jsonl, save_episode
+
+_WORKER: dict[str, Any] = {}
+
+
+class StudyController:
+    """Wraps a controller; for T_graph logs z, class and group means per call and probes every k-th call.
+
+    The probe at call t uses the inputs of call t (p_t, zero depth, beta_(t-1), h_(t-1), i.e. the state the
+    call saw) through :func:`fly_g1_policy.intervention_probe.probe`, which only makes counterfactual calls.
+    """
+
+    def __init__(self, inner: Any, probe_every: int, depth_value: float) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.probe_every = int(probe_every)
+        self.depth_value = float(depth_value)
+        self.is_graph = hasattr(inner, "tgraph")
+        self.reset()
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.z: list[np.ndarray] = []
+        self.class_means: list[np.ndarray] = []
+        self.group_means: list[np.ndarray] = []
+        self.probes: list[dict[str, Any]] = []
+
+    def act(self, obs: Observation) -> ControllerOutput:
+        out = self.inner.act(obs)
+        if self.is_graph:
+            tg = self.inner.tgraph
+            h = tg.h
+            self.z.append(np.asarray(self.inner.last_z, np.float32).copy())
+            self.class_means.append(self.inner.labels.class_means(h).astype(np.float32))
+            self.group_means.append(self.inner.labels.group_means(h).astype(np.float32))
+            if self.probe_every and obs.step % self.probe_every == 0:
+                from fly_g1_policy.intervention_probe import ProbeInputs, probe
+
+                deltas = probe(tg, ProbeInputs.last_call(tg), self.depth_value)
+                self.probes.append(
+                    {"step": int(obs.step), "kinds": list(deltas), "delta": list(deltas.values())}
+                )
+        return out
+
+
+def _init_worker(controllers: dict[str, str]) -> None:
+    from fly_g1_sim.episode import load_protocol
+    from fly_g1_sim.robot import subtree_mass
+    from fly_g1_sim.runner import Simulator
+    from fly_g1_sim.terrain import make_terrain
+
+    _WORKER["checkpoints"] = dict(controllers)
+    _WORKER["sim"] = Simulator(make_terrain("flat"))
+    _WORKER["mass"] = subtree_mass(_WORKER["sim"].model)
+    _WORKER["protocol"] = load_protocol()
+    _WORKER["terrains"] = {}
+
+
+def _controller(kind: str, reset: bool) -> Any:
+    from fly_g1_policy.controllers import make_controller
+
+    key = ("controller", kind, reset)
+    if key not in _WORKER:
+        _WORKER[key] = make_controller(
+            kind, _WORKER["checkpoints"].get(kind, ""), reset_state_every_call=reset
+        )
+    return _WORKER[key]
+
+
+def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any]:
+    """Run one planned episode in this process and write its files; returns its row."""
+    from fly_g1_sim.runner import run_episode
+    from fly_g1_sim.terrain import make_terrain
+
+    sim = _WORKER["sim"]
+    terrains = _WORKER["terrains"]
+    if run.terrain not in terrains:
+        terrains[run.terrain] = make_terrain(run.terrain)
+    if run.intervention not in ("intact", "reset"):
+        raise ValueError(f"run {run.run_id}: unknown intervention '{run.intervention}'")
+    inner = _controller(run.controller, run.intervention == "reset")
+    ctl = StudyController(inner, run.probe_every, depth_value)
+    start = time.perf_counter()
+    rec = run_episode(ctl, terrains[run.terrain], run.speed, run.yaw_offset, simulator=sim)
+    wall = time.perf_counter() - start
+    arrays = {
+        "time": rec.time,
+        "base_pos": rec.base_pos,
+        "base_quat": rec.base_quat,
+        "base_lin_vel": rec.base_lin_vel,
+        "base_ang_vel": rec.base_ang_vel,
+        "q": rec.q,
+        "qd": rec.qd,
+        "height_above_ground": rec.height_above_ground,
+        "observation": rec.observation,
+        "raw_action": rec.raw_action,
+        "targets": rec.targets,
+        "actuator_force": rec.actuator_force,
+    }
+    if ctl.is_graph:
+        arrays.update(
+            z=np.asarray(ctl.z),
+            class_means=np.asarray(ctl.class_means),
+            group_means=np.asarray(ctl.group_means),
+        )
+    save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
+    for p in ctl.probes:
+        append_jsonl(out / "probes.jsonl", {"run_id": run.run_id, **p})
+    m = rec.metrics
+    row = {
+        "run_id": run.run_id,
+        "controller": run.controller,
+        "intervention": run.intervention,
+        "terrain": run.terrain,
+        "terrain_seed": rec.terrain_seed,
+        "speed": run.speed,
+        "yaw_offset": run.yaw_offset,
+        "success": bool(m.success),
+        "terminated": bool(m.terminated),
+        "termination_type": m.termination_type or "",
+        "termination_time": m.termination_time,
+        "steps": int(m.steps),
+        "forward_displacement": m.forward_displacement,
+        "lateral_displacement": m.lateral_displacement,
+        "velocity_rmse": m.velocity_rmse if np.isfinite(m.velocity_rmse) else None,
+        "required_displacement": m.required_displacement,
+        "cost_of_transport": cost_of_transport(
+            rec.actuator_force, rec.qd, m.forward_displacement, _WORKER["mass"], sim.params.policy_hz
+        ),
+        "action_smoothness": action_smoothness(rec.targets),
+        "yaw_drift": yaw_drift(rec.base_quat),
+        "backend": "headless",
+        "wall_s": wall,
+        "probes": len(ctl.probes),
+    }
+    return row
+
+
+def _task(args: tuple[PlannedRun, str, float]) -> dict[str, Any]:
+    run, out, depth_value = args
+    return run_planned(run, Path(out), depth_value)
+
+
+def run_headless(
+    runs: list[PlannedRun],
+    out: Path,
+    controllers: dict[str, str],
+    depth_value: float,
+    workers: int,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run every planned run without a row in ``results.jsonl`` and append the rows as they finish."""
+    from tqdm import tqdm
+
+    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    todo = [r for r in runs if r.run_id not in done]
+    if not todo:
+        return []
+    _drop_partial_probes(out, {r.run_id for r in todo})
+    bar = tqdm(total=len(runs), initial=len(runs) - len(todo), desc="study", unit="run", disable=not progress)
+    rows = []
+    tasks = [(r, str(out), depth_value) for r in todo]
+    try:
+        if workers > 0:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(workers, initializer=_init_worker, initargs=(controllers,)) as pool:
+                for row in pool.imap_unordered(_task, tasks):
+                    append_jsonl(out / "results.jsonl", row)
+                    rows.append(row)
+                    bar.update(1)
+        else:
+            _init_worker(controllers)
+            for t in tasks:
+                row = _task(t)
+                append_jsonl(out / "results.jsonl", row)
+                rows.append(row)
+                bar.update(1)
+    finally:
+        bar.close()
+    return rows
+
+
+def _drop_partial_probes(out: Path, redo: set[str]) -> None:
+    """Remove probe lines of runs that will be redone (left by a run killed before its row was written)."""
+    path = out / "probes.jsonl"
+    lines = read_jsonl(path)
+    keep = [p for p in lines if p["run_id"] not in redo]
+    if len(keep) != len(lines):
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text("".join(json.dumps(p, sort_keys=True) + "\n" for p in keep))
+        tmp.replace(path)

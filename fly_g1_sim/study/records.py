@@ -1,0 +1,120 @@
+"""The one record format of a study, shared by both back ends and the analysis.
+
+A run row (``results.jsonl``) has :data:`ROW_FIELDS`; an episode file ``episodes/<run_id>.npz`` has the
+arrays of :data:`ARRAY_FIELDS` (state arrays have steps + 1 rows, spawn first; call arrays have steps rows)
+plus, for t_graph runs, :data:`CORE_FIELDS`. Probe lines (``probes.jsonl``): ``{"run_id", "step", "kinds",
+"delta"}`` with delta[i] = ||pi(I_i(xi)) - pi(xi)||_inf over the 15 raw actions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROW_FIELDS = (
+    "run_id",  # e.g. "t_graph-intact-flat-0.5-+0.00"
+    "controller",  # t_graph | reference
+    "intervention",  # intact | reset
+    "terrain",
+    "terrain_seed",
+    "speed",  # m/s
+    "yaw_offset",  # rad
+    "success",
+    "terminated",
+    "termination_type",  # "" | height | orientation | domain
+    "termination_time",  # s, null when not terminated
+    "steps",  # policy calls executed
+    "forward_displacement",  # m
+    "lateral_displacement",  # m
+    "velocity_rmse",  # E_v, m/s
+    "required_displacement",  # m
+    "cost_of_transport",  # sum |tau qdot| dt / (m g dx), dimensionless (null if dx <= 0)
+    "action_smoothness",  # mean over calls of ||q*_t - q*_{t-1}||^2 / 15 over the policy joints, rad^2
+    "yaw_drift",  # rad, final yaw minus initial yaw
+    "backend",  # headless | ros
+    "wall_s",
+)
+ARRAY_FIELDS = (
+    "time",  # (S+1,) s
+    "base_pos",  # (S+1, 3) m, world
+    "base_quat",  # (S+1, 4) w x y z
+    "base_lin_vel",  # (S+1, 3) m/s, world
+    "base_ang_vel",  # (S+1, 3) rad/s, body
+    "q",  # (S+1, 29) rad, SDK order
+    "qd",  # (S+1, 29) rad/s
+    "height_above_ground",  # (S+1,) m
+    "observation",  # (S, 82) p
+    "raw_action",  # (S, 15 | 29)
+    "targets",  # (S, 29) rad
+    "actuator_force",  # (S, 29) N m at the end of each call
+)
+CORE_FIELDS = (
+    "z",  # (S, 128) descending bottleneck
+    "class_means",  # (S, 3) means of h' over DN, IN, MN
+    "group_means",  # (S, 37) means of h' over the visualisation groups
+)
+
+
+class RecordError(RuntimeError):
+    """A study directory or record that is missing, truncated or malformed (message names the file)."""
+
+
+def append_jsonl(path: Path, row: dict[str, Any]) -> None:
+    """Append one JSON line and fsync (a killed study keeps every finished line)."""
+    with path.open("a") as f:
+        f.write(json.dumps(row, sort_keys=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def read_jsonl(path: Path) -> list[dict[str, Any]]:
+    """All complete lines of ``path`` (a torn last line from a kill is skipped); [] if missing."""
+    if not path.exists():
+        return []
+    rows = []
+    lines = path.read_text().splitlines()
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError as exc:
+            if k == len(lines) - 1:
+                break  # torn final line
+            raise RecordError(f"{path}: line {k + 1} is not JSON ({exc})") from exc
+    return rows
+
+
+def save_episode(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write an episode's arrays (atomic: temp file + rename)."""
+    missing = [k for k in ARRAY_FIELDS if k not in arrays]
+    if missing:
+        raise RecordError(f"episode {path.name} lacks arrays {missing}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def load_episode(path: Path) -> dict[str, np.ndarray]:
+    """Read an episode file; RecordError naming it when missing or malformed."""
+    try:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError as exc:
+        raise RecordError(f"episode record not found: {path}") from exc
+    except (OSError, ValueError) as exc:
+        raise RecordError(f"episode record {path} is unreadable: {exc}") from exc
+    missing = [k for k in ARRAY_FIELDS if k not in arrays]
+    if missing:
+        raise RecordError(f"episode record {path} lacks arrays {missing}")
+    return arrays
+
+
+def run_id(controller: str, intervention: str, terrain: str, speed: float, yaw: float) -> str:
+    """Stable id of a planned run, used as file name."""
+    return f"{controller}-{intervention}-{terrain}-{speed:.1f}-{yaw:+.2f}"

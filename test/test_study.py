@@ -1,0 +1,123 @@
+"""The study protocol runner (headless back end) and its record format."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.study.headless import run_headless
+from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+from fly_g1_sim.study.records import ARRAY_FIELDS, CORE_FIELDS, ROW_FIELDS, load_episode, read_jsonl
+
+INIT = "models/t_graph_init.onnx"  # falls in ~1.3 s: short, fast episodes
+
+
+@pytest.fixture(scope="module")
+def cfg() -> dict:
+    c = load_study_config()
+    c["controllers"]["t_graph"] = INIT
+    return c
+
+
+def test_plan_has_the_studys_runs_and_probe_states(cfg: dict) -> None:
+    runs = plan_runs(cfg)
+    count = {}
+    for r in runs:
+        count[(r.controller, r.intervention)] = count.get((r.controller, r.intervention), 0) + 1
+    assert count == {("t_graph", "intact"): 63, ("reference", "intact"): 63, ("t_graph", "reset"): 21}
+    probed = [r for r in runs if r.probe_every]
+    assert len(probed) == 21 and all(r.yaw_offset == 0.0 and r.controller == "t_graph" for r in probed)
+    assert len({r.run_id for r in runs}) == len(runs)
+    # 12 s at 50 Hz probed every 50 calls from call 0: 12 states per run -> 252 states, 1,512 calls
+    assert len(probed) * len(range(0, 600, probed[0].probe_every)) == 252
+
+
+def test_protocol_file_refuses_other_runs(cfg: dict, tmp_path: Path) -> None:
+    runs = plan_runs(cfg)
+    write_protocol(tmp_path, build_protocol(cfg, runs, "headless"))
+    assert json.loads((tmp_path / "protocol.json").read_text())["checkpoints"]["t_graph"]["sha256"]
+    with pytest.raises(ConfigError, match="other runs"):
+        write_protocol(tmp_path, build_protocol(cfg, runs[:-1], "headless"))
+
+
+@pytest.fixture(scope="module")
+def small_study(cfg: dict, tmp_path_factory) -> tuple[Path, list]:
+    out = tmp_path_factory.mktemp("study")
+    runs = [r for r in plan_runs(cfg) if "flat-0.5-+0.00" in r.run_id]
+    write_protocol(out, build_protocol(cfg, plan_runs(cfg), "headless"))
+    run_headless(runs, out, cfg["controllers"], 0.5, workers=0, progress=False)
+    return out, runs
+
+
+def test_every_run_has_a_row_and_a_complete_episode_file(small_study) -> None:
+    out, runs = small_study
+    rows = read_jsonl(out / "results.jsonl")
+    assert sorted(r["run_id"] for r in rows) == sorted(r.run_id for r in runs)
+    for row in rows:
+        assert set(ROW_FIELDS) <= set(row)
+        ep = load_episode(out / "episodes" / f"{row['run_id']}.npz")
+        assert len(ep["time"]) == row["steps"] + 1 and len(ep["targets"]) == row["steps"]
+        assert set(ARRAY_FIELDS) <= set(ep)
+        assert (row["controller"] == "t_graph") == (set(CORE_FIELDS) <= set(ep))
+
+
+def test_probes_are_counterfactual_and_leave_the_rollout_unchanged(
+    small_study, cfg: dict, tmp_path: Path
+) -> None:
+    out, runs = small_study
+    probed = next(r for r in runs if r.probe_every)
+    probes = [p for p in read_jsonl(out / "probes.jsonl") if p["run_id"] == probed.run_id]
+    row = next(r for r in read_jsonl(out / "results.jsonl") if r["run_id"] == probed.run_id)
+    assert [p["step"] for p in probes] == list(range(0, row["steps"], probed.probe_every))
+    assert all(len(p["delta"]) == 6 and all(math.isfinite(d) for d in p["delta"]) for p in probes)
+    assert probes[0]["delta"][probes[0]["kinds"].index("zero_motor_state")] == 0.0  # h = 0 at call 0 anyway
+    from dataclasses import replace
+
+    run_headless(
+        [replace(probed, probe_every=0)], tmp_path, cfg["controllers"], 0.5, workers=0, progress=False
+    )
+    a = load_episode(out / "episodes" / f"{probed.run_id}.npz")
+    b = load_episode(tmp_path / "episodes" / f"{probed.run_id}.npz")
+    assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["raw_action"], b["raw_action"])
+
+
+def test_resume_skips_finished_runs(small_study, cfg: dict) -> None:
+    out, runs = small_study
+    before = (out / "results.jsonl").read_text()
+    assert run_headless(runs, out, cfg["controllers"], 0.5, workers=0, progress=False) == []
+    assert (out / "results.jsonl").read_text() == before
+
+
+def test_reset_run_differs_from_intact(small_study) -> None:
+    out, _ = small_study
+    rows = {r["run_id"]: r for r in read_jsonl(out / "results.jsonl")}
+    intact = load_episode(out / "episodes" / "t_graph-intact-flat-0.5-+0.00.npz")
+    reset = load_episode(out / "episodes" / "t_graph-reset-flat-0.5-+0.00.npz")
+    n = min(len(intact["raw_action"]), len(reset["raw_action"]))
+    assert np.array_equal(intact["raw_action"][0], reset["raw_action"][0])  # h = 0 at call 0 either way
+    assert not np.array_equal(intact["raw_action"][:n], reset["raw_action"][:n])
+    assert rows["t_graph-reset-flat-0.5-+0.00"]["intervention"] == "reset"
+
+
+def test_cost_of_transport_is_work_over_weight_times_distance() -> None:
+    force = np.full((50, 29), 2.0)
+    qd = np.full((51, 29), 0.5)
+    cot = cost_of_transport(force, qd, 1.0, mass=10.0, policy_hz=50.0)
+    assert cot == pytest.approx(50 * 29 * 1.0 / 50.0 / (10.0 * 9.81 * 1.0))
+    assert cost_of_transport(force, qd, -0.1, 10.0, 50.0) is None
+
+
+def test_action_smoothness_and_yaw_drift() -> None:
+    assert action_smoothness(np.ones((10, 29))) == 0.0
+    q = np.zeros((3, 29))
+    q[1] = 0.1
+    assert action_smoothness(q) > 0
+    a, b = 3.1, -3.1  # crossing +-pi: drift is small
+    quat = np.array([[math.cos(a / 2), 0, 0, math.sin(a / 2)], [math.cos(b / 2), 0, 0, math.sin(b / 2)]])
+    assert yaw_drift(quat) == pytest.approx(2 * math.pi - 6.2)
