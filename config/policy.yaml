@@ -7,4 +7,6 @@ policy_node:
     command_vy: 0.0
     command_yaw_rate: 0.0
     publish_full_state: false # include the full 3,609-state h in /fly_g1/core_state
+    substitution_depth: 0.5   # |d| of the depth substitutions (depth_neg/pos/alt), normalised depth units
+    error_throttle: 2.0       # [s] throttle of bad-input error logs
 

@@ -9,6 +9,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JointTargets.msg"
   "msg/CoreState.msg"
   "msg/EpisodeEvent.msg"
+  "msg/InterventionState.msg"
   "srv/Reset.srv"
   "srv/Substitute.srv"
   "srv/Probe.srv"

@@ -4,7 +4,8 @@ Independent of the simulator. Intervention hooks (paper, "State and input interv
     * ``reset_state_every_call``: h = 0 before every call (beta is carried as usual);
     * one-call substitutions of p, depth, beta or h, passed to :meth:`TGraph.step` or queued with
       :meth:`TGraph.substitute` and consumed by the next call;
-    * :meth:`TGraph.counterfactual`: a probe call that leaves the carried state untouched.
+    * :meth:`TGraph.counterfactual`: a probe call that leaves the carried state untouched;
+    * ``last_inputs``: the inputs (p, depth, beta, h) the latest call used (the probe's recorded state).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class TGraph:
         self._zero_depth = np.zeros(self._shapes["depth"], np.float32)
         self._pending: dict[str, np.ndarray] = {}
         self.n_calls = 0
+        self.last_inputs: dict[str, np.ndarray] | None = None
         self.reset()
 
     @property
@@ -68,6 +70,7 @@ class TGraph:
         self._beta = np.zeros(self._shapes["beta"], np.float32)
         self._pending.clear()
         self.n_calls = 0
+        self.last_inputs = None
 
     def substitute(
         self,
@@ -127,6 +130,7 @@ class TGraph:
         else:
             hin = self._h
         a, beta_next, h_next, z = self._call(pin, din, bin_, hin)
+        self.last_inputs = {"p": pin, "depth": din, "beta": bin_, "h": hin}  # read-only references
         self._beta, self._h = beta_next, h_next
         self.n_calls += 1
         return a[0], z[0]

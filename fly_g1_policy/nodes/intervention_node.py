@@ -1,26 +1,197 @@
-"""intervention_node: placeholder; starts, declares its parameters (config/intervention.yaml), spins.
+"""intervention_node: the study's interventions as ROS services, and their start/end events.
 
-The issue that owns this node makes it real; until then it does nothing else.
+Services (public; names in fly_g1_policy.intervention_names):
+  /fly_g1/intervention/motor_state_reset (std_srvs/srv/SetBool): while true, policy_node sets h = 0 before
+      every policy call; false restores normal operation. The reply says what is now in force.
+  /fly_g1/intervention/substitute (fly_g1_msgs/srv/Substitute): one of depth_neg | depth_pos | depth_alt |
+      zero_upstream | zero_motor_state | zero_input for calls = 1 (next call), N, or -1 (until cleared);
+      kind "clear" ends it. Unknown kinds or bad durations get an error reply listing the valid ones and
+      change nothing.
+  /fly_g1/intervention/probe (fly_g1_msgs/srv/Probe): Delta = ||pi(I(xi)) - pi(xi)||_inf per substitution
+      (eq. 5) at the inputs of the latest policy call, as counterfactual calls; the rollout is untouched.
+Interface to policy_node: each request is validated here, then forwarded to its twin service
+/fly_g1/policy/{motor_state_reset,substitute,probe} (policy_node applies it and answers what is in force;
+the reply is passed back). The forwarding clients live on a hidden helper node `_intervention_node_client`
+spun on its own single-threaded executor thread, so a service callback can wait for the policy's answer.
+Events: policy_node publishes every change of what it applies on /fly_g1/intervention/state
+(fly_g1_msgs/msg/InterventionState, latched, exact steps); this node turns each change into
+fly_g1_msgs/msg/EpisodeEvent INTERVENTION_START (4) / INTERVENTION_END (5) on /fly_g1/events (latched, as
+sim_node), reason = the intervention's name (motor_state_reset or the substitution kind), step / time /
+stamp = the first call it acted on (START) or the last one + 1 (END), terrain / speed / yaw / seed from the
+latest RESET event.
 """
 
 from __future__ import annotations
 
+import threading
+
+from fly_g1_policy import intervention_names as names
+from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
+from fly_g1_policy.intervention_events import transitions
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, sec_to_stamp, stamp_to_sec
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
 
 NAME = "intervention_node"
-DESCRIPTION = (
-    "intervention node of the fly_g1 graph (not implemented yet: starts, declares parameters, spins)."
-)
+PARAM_HELP = {
+    "publish_events": "publish every intervention start/end on /fly_g1/events",
+    "policy_timeout": "[s] wait for policy_node's service and its answer",
+}
+INTERVENTION_START, INTERVENTION_END, RESET = 4, 5, 0
 
 
 def make_node():
+    import rclpy
+    from fly_g1_msgs.msg import EpisodeEvent, InterventionState
+    from fly_g1_msgs.srv import Probe, Substitute
     from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_srvs.srv import SetBool
 
-    node = Node(NAME)
-    values = declare_parameters(node, "intervention", NAME)
-    node.get_logger().info(f"{NAME} started with {values} (placeholder: no function yet)")
-    return node
+    def latched(depth: int) -> QoSProfile:
+        return QoSProfile(
+            depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
+
+    class InterventionNode(Node):
+        def __init__(self) -> None:
+            super().__init__(NAME)
+            self.cfg = declare_parameters(self, "intervention", NAME)
+            self.timeout = float(self.cfg["policy_timeout"])
+            self._state = Applied()
+            self._episode = EpisodeEvent()  # terrain / speed / yaw / seed of the latest RESET
+            self.pub_events = self.create_publisher(EpisodeEvent, TOPIC_EVENTS, latched(100))
+            self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched(100))
+            self.create_subscription(InterventionState, TOPIC_INTERVENTION, self._on_state, latched(10))
+            self.client_node = rclpy.create_node(
+                f"_{NAME}_client",
+                namespace=self.get_namespace(),
+                context=self.context,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            self._policy_clients = {
+                SetBool: self.client_node.create_client(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET),
+                Substitute: self.client_node.create_client(Substitute, names.POLICY_SRV_SUBSTITUTE),
+                Probe: self.client_node.create_client(Probe, names.POLICY_SRV_PROBE),
+            }
+            self.create_service(SetBool, names.SRV_MOTOR_STATE_RESET, self._srv_reset)
+            self.create_service(Substitute, names.SRV_SUBSTITUTE, self._srv_substitute)
+            self.create_service(Probe, names.SRV_PROBE, self._srv_probe)
+            self._msg_types = (EpisodeEvent,)
+            self.get_logger().info(f"{NAME} started with {self.cfg}")
+
+        # ------------------------------------------------------------------ forwarding
+        def _forward(self, srv_type, request):
+            """policy_node's answer to ``request`` on the twin service, or an error text."""
+            client = self._policy_clients[srv_type]
+            if not client.wait_for_service(timeout_sec=self.timeout):
+                return None, f"policy_node not available (service {client.srv_name} not found)"
+            done = threading.Event()
+            future = client.call_async(request)
+            future.add_done_callback(lambda _f: done.set())
+            if not done.wait(self.timeout):
+                future.cancel()
+                return None, f"no answer from {client.srv_name} within {self.timeout:g} s"
+            return future.result(), ""
+
+        def _srv_reset(self, req, res):
+            answer, error = self._forward(SetBool, req)
+            if answer is None:
+                res.success, res.message = False, error
+            else:
+                res.success, res.message = answer.success, answer.message
+            return res
+
+        def _srv_substitute(self, req, res):
+            res.valid_kinds = list(valid_kinds())
+            try:
+                validate_request(req.kind, int(req.calls))
+            except InterventionError as exc:
+                res.success, res.message = False, f"{exc}; nothing changed"
+                return res
+            answer, error = self._forward(Substitute, req)
+            if answer is None:
+                res.success, res.message = False, error
+            else:
+                res.success, res.message = answer.success, answer.message
+            return res
+
+        def _srv_probe(self, req, res):
+            answer, error = self._forward(Probe, req)
+            if answer is None:
+                res.success, res.message = False, error
+                return res
+            return answer
+
+        # ------------------------------------------------------------------ events
+        def _on_event(self, msg) -> None:
+            if msg.kind == RESET:
+                self._episode = msg
+
+        def _on_state(self, msg) -> None:
+            new = Applied(bool(msg.motor_state_reset), str(msg.substitution))
+            ended, started = transitions(self._state, new)
+            self._state = new
+            for kind, group in ((INTERVENTION_END, ended), (INTERVENTION_START, started)):
+                for name in group:
+                    self._publish_event(kind, name, int(msg.step), stamp_to_sec(msg.header.stamp))
+
+        def _publish_event(self, kind: int, reason: str, step: int, time: float) -> None:
+            what = "start" if kind == INTERVENTION_START else "end"
+            self.get_logger().info(f"intervention {reason} {what} at step {step} (t={time:.3f} s)")
+            if not self.cfg["publish_events"]:
+                return
+            (EpisodeEvent,) = self._msg_types
+            ep = self._episode
+            ev = EpisodeEvent(
+                kind=kind,
+                reason=reason,
+                terrain=ep.terrain,
+                speed=ep.speed,
+                yaw_offset=ep.yaw_offset,
+                seed=ep.seed,
+                step=step,
+                time=time,
+            )
+            sec_to_stamp(time, ev.header.stamp)
+            self.pub_events.publish(ev)
+
+        def destroy_node(self) -> None:
+            self.client_node.destroy_node()
+            super().destroy_node()
+
+    return InterventionNode()
+
+
+def spin(node) -> None:
+    """Spin ``node`` in this thread and its forwarding-client helper node in a second one."""
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    main, helper = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
+    main.add_node(node)
+    helper.add_node(node.client_node)
+
+    def spin_helper() -> None:
+        try:
+            helper.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin_helper, name="policy_clients", daemon=True)
+    thread.start()
+    try:
+        main.spin()
+    finally:
+        helper.shutdown(timeout_sec=1.0)
+        main.shutdown(timeout_sec=1.0)
+        thread.join(timeout=2.0)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(NAME, make_node, lambda: usage(NAME, DESCRIPTION, "intervention", NAME), argv)
+    return run_node(
+        NAME,
+        make_node,
+        lambda: usage(NAME, __doc__.split("\n\n")[0], "intervention", NAME, PARAM_HELP),
+        argv,
+        spin=spin,
+    )

@@ -8,22 +8,48 @@ stamp, step = round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_ms
 An observation stamped earlier than the previous one (or at t = 0) starts a new episode: the controller
 is reset (h = beta = 0, previous action 0). Malformed messages are rejected, counted and logged
 (throttled); the node keeps running.
+
+Interventions (t_graph only; paper, "State and input interventions"; names in
+fly_g1_policy.intervention_names). intervention_node forwards the public /fly_g1/intervention/* services
+to these internal ones, served here in the observation callbacks' executor (no race with a call):
+  /fly_g1/policy/motor_state_reset (std_srvs/srv/SetBool): while true, h = 0 before every call;
+  /fly_g1/policy/substitute (fly_g1_msgs/srv/Substitute): one of the six substitutions for the next call,
+      the next N calls, or until cleared (kind "clear"); a bad request changes nothing;
+  /fly_g1/policy/probe (fly_g1_msgs/srv/Probe): eq. 5 at the inputs the latest call used, as
+      counterfactual calls that leave the rollout untouched.
+Replies say what is now in force; with another controller they fail with a clear message. Each call's
+CoreState carries what it got (motor_state_reset, substitution); every change of that is published latched
+on /fly_g1/intervention/state (fly_g1_msgs/msg/InterventionState, exact first/last+1 steps, see
+fly_g1_policy.intervention_events). The schedule survives episode resets.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from fly_g1_policy import intervention_names as names
 from fly_g1_policy.controllers import CONTROLLERS, make_controller
+from fly_g1_policy.intervention import (
+    KINDS,
+    Applied,
+    InterventionError,
+    InterventionSchedule,
+    substitution,
+    valid_kinds,
+)
+from fly_g1_policy.intervention_events import AppliedTracker, StateChange
+from fly_g1_policy.intervention_probe import ProbeInputs, probe
 from fly_g1_sim import joints
 from fly_g1_sim.bridge import (
     TOPIC_CMD_VEL,
     TOPIC_CORE_STATE,
     TOPIC_IMU,
+    TOPIC_INTERVENTION,
     TOPIC_JOINT_STATES,
     TOPIC_TARGETS,
     MessageError,
     reading_from_msgs,
+    sec_to_stamp,
     stamp_to_sec,
 )
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
@@ -38,15 +64,23 @@ PARAM_HELP = {
     "command_vy": "[m/s] lateral command until /cmd_vel arrives",
     "command_yaw_rate": "[rad/s] yaw-rate command until /cmd_vel arrives",
     "publish_full_state": "include the full core state h in /fly_g1/core_state",
+    "substitution_depth": "magnitude of the depth substitutions (normalised depth units)",
+    "error_throttle": "[s] throttle of bad-input error logs",
 }
 
 
 def make_node():
-    from fly_g1_msgs.msg import CoreState, JointTargets
+    from fly_g1_msgs.msg import CoreState, InterventionState, JointTargets
+    from fly_g1_msgs.srv import Probe, Substitute
     from geometry_msgs.msg import Twist
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
+    from std_srvs.srv import SetBool
+
+    latched = QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
 
     class PolicyNode(Node):
         def __init__(self) -> None:
@@ -77,7 +111,20 @@ def make_node():
                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
                 ),
             )
-            self._msg_types = (JointTargets, CoreState)
+            self._msg_types = (JointTargets, CoreState, InterventionState)
+            self.tgraph = getattr(self.controller, "tgraph", None)
+            self.schedule = InterventionSchedule()
+            self.tracker = AppliedTracker(1.0 / self.hz)
+            self._last_step: int | None = None
+            self._substitutions = {}
+            if self.tgraph is not None:
+                shapes = {k: tuple(v) for k, v in self.tgraph.checkpoint.input_shapes.items()}
+                depth = float(self.cfg["substitution_depth"])
+                self._substitutions = {k: substitution(k, shapes, depth) for k in KINDS}
+            self.pub_state = self.create_publisher(InterventionState, TOPIC_INTERVENTION, latched)
+            self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
+            self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
+            self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
             source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
             self.get_logger().info(
                 f"policy_node ready: controller={self.controller.name}"
@@ -87,8 +134,71 @@ def make_node():
         def _reject(self, what: str, exc: Exception) -> None:
             self.rejected += 1
             self.get_logger().error(
-                f"rejected {what} ({self.rejected} so far): {exc}", throttle_duration_sec=2.0
+                f"rejected {what} ({self.rejected} so far): {exc}",
+                throttle_duration_sec=float(self.cfg["error_throttle"]),
             )
+
+        # ------------------------------------------------------------------ interventions
+        def _no_interventions(self) -> str | None:
+            if self.tgraph is None:
+                running = self.controller.name
+                return f"interventions need controller t_graph (this policy_node runs '{running}')"
+            return None
+
+        def _publish_changes(self, changes: list[StateChange]) -> None:
+            InterventionState = self._msg_types[2]
+            for change in changes:
+                msg = InterventionState(
+                    step=change.step,
+                    motor_state_reset=change.applied.motor_state_reset,
+                    substitution=change.applied.substitution,
+                )
+                sec_to_stamp(change.time, msg.header.stamp)
+                self.pub_state.publish(msg)
+
+        def _srv_reset(self, req, res):
+            problem = self._no_interventions()
+            if problem:
+                res.success, res.message = False, problem
+                return res
+            self.schedule.set_motor_state_reset(bool(req.data))
+            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+            res.success, res.message = True, self.schedule.describe()
+            self.get_logger().info(f"motor_state_reset request data={req.data}: {res.message}")
+            return res
+
+        def _srv_substitute(self, req, res):
+            res.valid_kinds = list(valid_kinds())
+            problem = self._no_interventions()
+            if problem:
+                res.success, res.message = False, problem
+                return res
+            try:
+                self.schedule.set_substitution(req.kind, int(req.calls))
+            except InterventionError as exc:
+                res.success, res.message = False, f"{exc}; nothing changed ({self.schedule.describe()})"
+                return res
+            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+            res.success, res.message = True, self.schedule.describe()
+            self.get_logger().info(f"substitute request {req.kind} calls={req.calls}: {res.message}")
+            return res
+
+        def _srv_probe(self, req, res):
+            problem = self._no_interventions()
+            if problem is None and self.tgraph.last_inputs is None:
+                problem = "no policy call yet in this episode: nothing recorded to probe"
+            if problem:
+                res.success, res.message = False, problem
+                return res
+            deltas = probe(
+                self.tgraph, ProbeInputs.last_call(self.tgraph), float(self.cfg["substitution_depth"])
+            )
+            res.success = True
+            res.step = int(self._last_step or 0)
+            res.kinds = list(deltas)
+            res.delta = [float(v) for v in deltas.values()]
+            res.message = f"probe at the inputs of call {res.step} (eq. 5, raw action inf-norm)"
+            return res
 
         def _on_cmd(self, msg) -> None:
             cmd = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=np.float64)
@@ -124,9 +234,15 @@ def make_node():
             self._last_stamp = t
             step = round(t * self.hz)
             obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw)
+            applied = Applied()
+            if self.tgraph is not None:
+                applied = self.schedule.take_call()
+                self.tgraph.reset_state_every_call = applied.motor_state_reset
+                if applied.substitution:
+                    self.tgraph.substitute(**self._substitutions[applied.substitution])
             out = self.controller.act(obs)
             self.prev_raw = np.asarray(out.raw_action, dtype=np.float64)
-            JointTargets, CoreState = self._msg_types
+            JointTargets, CoreState, _ = self._msg_types
             msg = JointTargets(
                 step=step,
                 name=list(joints.SDK_JOINT_NAMES),
@@ -135,7 +251,8 @@ def make_node():
             msg.header.stamp = js.header.stamp
             self.pub_targets.publish(msg)
             self.calls += 1
-            tg = getattr(self.controller, "tgraph", None)
+            self._last_step = step
+            tg = self.tgraph
             if tg is not None:
                 h = tg.h
                 labels = self.controller.labels
@@ -148,11 +265,12 @@ def make_node():
                     z_norm=float(np.linalg.norm(self.controller.last_z)),
                     action=np.asarray(out.raw_action, np.float32).tolist(),
                     h=h.tolist() if self.cfg["publish_full_state"] else [],
-                    motor_state_reset=bool(tg.reset_state_every_call),
-                    substitution="",
+                    motor_state_reset=applied.motor_state_reset,
+                    substitution=applied.substitution,
                 )
                 core.header.stamp = js.header.stamp
                 self.pub_core.publish(core)
+                self._publish_changes(self.tracker.on_call(step, t, applied, self.schedule.upcoming()))
 
     return PolicyNode()
 

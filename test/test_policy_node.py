@@ -1,0 +1,160 @@
+"""policy_node over ROS: malformed observations are rejected with a clear, throttled error and the node
+answers the next good one; an unknown controller is a clear error exit.
+
+An in-test publisher plays the simulator (JointState + Imu pairs with the same stamp, one per call).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+PERIOD = 0.02
+
+
+def observation(t: float):
+    """A valid (JointState, Imu) pair at sim time ``t``: zero joint angles, upright, at rest."""
+    from sensor_msgs.msg import Imu, JointState
+
+    from fly_g1_sim.bridge import fill_imu, fill_joint_state, sec_to_stamp
+    from fly_g1_sim.interface import SensorReading
+
+    reading = SensorReading(
+        quat_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
+        gyro_body=np.zeros(3),
+        q_sdk=np.zeros(29),
+        qd_sdk=np.zeros(29),
+    )
+    js, imu = JointState(), Imu()
+    sec_to_stamp(t, js.header.stamp)
+    imu.header.stamp = js.header.stamp
+    fill_joint_state(js, reading, np.zeros(29))
+    fill_imu(imu, reading, np.array([0.0, 0.0, 9.81]), "imu_in_pelvis")
+    return js, imu
+
+
+def _short_joint_state(js, imu):
+    js.name, js.position, js.velocity = js.name[:28], js.position[:28], js.velocity[:28]
+
+
+def _nan_position(js, imu):
+    js.position = [math.nan, *js.position[1:]]
+
+
+def _unknown_joint(js, imu):
+    js.name = ["no_such_joint", *js.name[1:]]
+
+
+def _missing_velocity(js, imu):
+    js.velocity = []
+
+
+def _nan_gyro(js, imu):
+    imu.angular_velocity.y = math.nan
+
+
+def _not_unit_quaternion(js, imu):
+    imu.orientation.w = 0.5
+
+
+BAD = {
+    "short_joint_state": (
+        _short_joint_state,
+        "joint state needs 29 names/positions/velocities, got 28/28/28",
+    ),
+    "nan_position": (_nan_position, "joint state contains NaN or inf"),
+    "unknown_joint": (_unknown_joint, "unknown or repeated joint name 'no_such_joint'"),
+    "missing_velocity": (_missing_velocity, "joint state needs 29 names/positions/velocities, got 29/29/0"),
+    "nan_gyro": (_nan_gyro, "imu contains NaN or inf"),
+    "not_unit_quaternion": (_not_unit_quaternion, "imu orientation is not a unit quaternion"),
+}
+
+
+class Policy:
+    """A running policy_node and an in-test client publishing observations and collecting targets."""
+
+    def __init__(self, ros, proc) -> None:
+        from fly_g1_msgs.msg import JointTargets
+        from sensor_msgs.msg import Imu, JointState
+
+        from fly_g1_sim.bridge import TOPIC_IMU, TOPIC_JOINT_STATES, TOPIC_TARGETS
+
+        self.ros, self.proc, self.step = ros, proc, 0
+        self.targets = ros.collect(TOPIC_TARGETS, JointTargets, 100)
+        self.pub_js = ros.publisher(TOPIC_JOINT_STATES, JointState)
+        self.pub_imu = ros.publisher(TOPIC_IMU, Imu)
+        for topic in (TOPIC_JOINT_STATES, TOPIC_IMU):
+            assert ros.wait_for_subscribers(topic, timeout=20), proc.output()
+        assert ros.wait_for_publishers(TOPIC_TARGETS, timeout=20), proc.output()
+
+    def send(self, spoil=None) -> int:
+        """Publish the next observation (``spoil(js, imu)`` may corrupt it); returns its step."""
+        self.step += 1
+        js, imu = observation(self.step * PERIOD)
+        if spoil is not None:
+            spoil(js, imu)
+        self.pub_imu.publish(imu)
+        self.pub_js.publish(js)
+        return self.step
+
+    def answered(self, step: int, timeout: float = 10.0) -> bool:
+        return self.ros.wait_until(lambda: any(m.step == step for m in self.targets.messages), timeout)
+
+
+def _start_policy(procs, env, **params):
+    cmd = ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args"]
+    for key, value in params.items():
+        cmd += ["-p", f"{key}:={value}"]
+    proc = procs.start(cmd, env)
+    assert proc.wait_for_output("policy_node ready", timeout=40), proc.output()
+    return proc
+
+
+@pytest.fixture
+def policy(ros_env, procs):
+    from test_support.rosclient import RosClient
+
+    proc = _start_policy(procs, ros_env, controller="t_graph", error_throttle=0.0)
+    with RosClient(ros_env) as ros:
+        node = Policy(ros, proc)
+        assert node.answered(node.send()), proc.output()  # a good observation is answered
+        yield node
+
+
+@pytest.mark.parametrize("bad", list(BAD))
+def test_bad_observation_rejected_and_next_good_answered(policy, bad: str) -> None:
+    spoil, reason = BAD[bad]
+    rejected = policy.send(spoil)
+    good = policy.send()
+    assert policy.answered(good), policy.proc.output()
+    assert not any(m.step == rejected for m in policy.targets.messages)
+    assert policy.proc.wait_for_output(f"rejected observation (1 so far): {reason}", timeout=5), (
+        policy.proc.output()
+    )
+    assert policy.proc.proc.poll() is None
+
+
+def test_rejection_errors_are_throttled(ros_env, procs) -> None:
+    from test_support.rosclient import RosClient
+
+    proc = _start_policy(procs, ros_env, controller="hold", error_throttle=30.0)
+    with RosClient(ros_env) as ros:
+        node = Policy(ros, proc)
+        assert node.answered(node.send()), proc.output()
+        for _ in range(5):
+            node.send(_nan_position)
+        assert node.answered(node.send()), proc.output()
+    assert proc.output().count("rejected observation") == 1, proc.output()
+
+
+def test_unknown_controller_is_a_clear_error_exit(ros_env) -> None:
+    cmd = ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", "controller:=bogus"]
+    result = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0
+    assert "unknown controller 'bogus' (valid: t_graph, reference, hold)" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
