@@ -30,5 +30,7 @@ export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"
 # above alone keeps every socket on 127.0.0.1 (test/test_loopback.py checks it).
 unset ROS_AUTOMATIC_DISCOVERY_RANGE ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
+# headless MuJoCo rendering: Mesa software EGL works here (libOSMesa is not installed)
+export MUJOCO_GL=${MUJOCO_GL:-egl}
 export PYTHONPATH="$FLY_G1_ROOT${PYTHONPATH:+:$PYTHONPATH}"
 unset _fly_g1_root _fly_g1_venv _fly_g1_real_ros2

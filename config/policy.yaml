@@ -9,4 +9,5 @@ policy_node:
     publish_full_state: false # include the full 3,609-state h in /fly_g1/core_state
     substitution_depth: 0.5   # |d| of the depth substitutions (depth_neg/pos/alt), normalised depth units
     error_throttle: 2.0       # [s] throttle of bad-input error logs
+    motor_state_reset: false  # start with the motor-state reset on (the study's reset runs); toggle via the service
 

@@ -66,6 +66,7 @@ PARAM_HELP = {
     "publish_full_state": "include the full core state h in /fly_g1/core_state",
     "substitution_depth": "magnitude of the depth substitutions (normalised depth units)",
     "error_throttle": "[s] throttle of bad-input error logs",
+    "motor_state_reset": "start with the motor-state reset on (h = 0 before every call; t_graph only)",
 }
 
 
@@ -114,6 +115,10 @@ def make_node():
             self._msg_types = (JointTargets, CoreState, InterventionState)
             self.tgraph = getattr(self.controller, "tgraph", None)
             self.schedule = InterventionSchedule()
+            if self.cfg["motor_state_reset"]:
+                if self.tgraph is None:
+                    raise ValueError("motor_state_reset:=true needs controller t_graph")
+                self.schedule.set_motor_state_reset(True)
             self.tracker = AppliedTracker(1.0 / self.hz)
             self._last_step: int | None = None
             self._substitutions = {}
