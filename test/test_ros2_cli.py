@@ -134,7 +134,8 @@ def test_topic_list_shows_types(ros_env, procs):
     assert "/fly_g1_test_list [std_msgs/msg/String]" in listed
 
 
-def test_bag_verb_without_backend_is_clear(ros_env):
-    result = ros2(ros_env, "bag", "info", "/tmp/none")
-    if result.returncode != 0:
-        assert "Traceback" not in result.stderr and "ros2: error:" in result.stderr
+def test_bag_info_on_a_missing_bag_is_one_clear_line(ros_env, tmp_path):
+    result = ros2(ros_env, "bag", "info", str(tmp_path / "none"))
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    assert f"bag '{tmp_path / 'none'}' does not exist" in result.stderr

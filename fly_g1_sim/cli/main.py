@@ -143,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
         "rest", nargs=argparse.REMAINDER, help="arguments of the trainer (see fly-g1 train --help)"
     )
     tr.set_defaults(func=_train)
+    from fly_g1_sim.study.analysis_cli import add_commands as analysis_commands
+
+    analysis_commands(sub)  # analyze, report, render
     return parser
 
 

@@ -1,24 +1,133 @@
-"""replay_node: placeholder that starts, declares its parameters (config/replay.yaml), logs and spins.
+"""replay_node: plays a bag back onto the graph's topics (like ``ros2 bag play``), /clock included.
 
-The issue that owns this node makes it real; until then it does nothing else.
+Each recorded topic gets a publisher with the recorded reliability/durability (latched topics stay
+latched); messages are published as the CDR bytes in the bag, at their recorded spacing divided by
+``rate`` (0 = as fast as possible). /clock comes from the bag when recorded; otherwise it is synthesized
+from the log times at ``clock_hz``. The bag is validated before anything is published: a malformed,
+truncated or foreign bag is a one-line error naming the bag (a bag whose recorder was killed plays up to
+its last complete chunk, with a warning). Nothing is written to the bag.
 """
 
 from __future__ import annotations
 
+import threading
+import time
+
+from fly_g1_sim.bag import BagError
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
 
 NAME = "replay_node"
-DESCRIPTION = "replay node of the fly_g1 graph (not implemented yet: starts, declares parameters, spins)."
+PARAM_HELP = {
+    "bag": "bag directory or .mcap file",
+    "rate": "playback rate factor (0 = as fast as possible)",
+    "topics": "only these topics (empty = all)",
+    "start_delay": "[s] wait for discovery before playing",
+    "clock_hz": "[Hz] synthesized /clock rate if the bag has none (0 = off)",
+    "qos_depth": "[messages] publisher history depth",
+    "loop": "play again and again",
+    "exit_when_done": "shut down after the last message",
+}
 
 
 def make_node():
+    import yaml
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
 
-    node = Node(NAME)
-    values = declare_parameters(node, "replay", NAME)
-    node.get_logger().info(f"{NAME} started with {values} (placeholder: no function yet)")
-    return node
+    from fly_g1_sim.bag.playback import check_rate, due_times, sorted_by_log_time
+    from fly_g1_sim.bag.qos import publisher_qos
+    from fly_g1_sim.bag.reader import open_bag
+    from fly_g1_sim.rosmsg import resolve_type
+
+    class ReplayNode(Node):
+        def __init__(self) -> None:
+            super().__init__(NAME)
+            self.cfg = cfg = declare_parameters(self, "replay", NAME)
+            if not cfg["bag"]:
+                raise BagError("parameter 'bag' is empty: give the bag to play")
+            self.rate = check_rate(float(cfg["rate"]))
+            self.bag = open_bag(cfg["bag"])
+            scans = self.bag.scan()  # validates every file before anything is published
+            for s in scans:
+                if s.problem:
+                    self.get_logger().warning(f"bag '{self.bag.path}': {s.path.name}: {s.problem}")
+            wanted = {t for t in cfg["topics"] if t}
+            types: dict[str, str] = {}
+            qos: dict[str, list] = {}
+            for s in scans:
+                types.update(s.types)
+                for topic, text in s.qos.items():
+                    qos.setdefault(topic, yaml.safe_load(text or "[]") or [])
+            unknown = wanted - set(types)
+            if unknown:
+                raise BagError(f"bag '{self.bag.path}' has no topic(s) {sorted(unknown)}")
+            self.topics = {t for t in types if not wanted or t in wanted}
+            depth = int(cfg["qos_depth"])
+            self.pubs = {
+                t: self.create_publisher(resolve_type(types[t]), t, publisher_qos(qos.get(t, []), depth))
+                for t in sorted(self.topics)
+            }
+            self.synth_clock = "/clock" not in self.topics and float(cfg["clock_hz"]) > 0
+            self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.synth_clock else None
+            self._clock_cls = Clock
+            self.published = 0
+            self.done = threading.Event()
+            self._stop = False
+            self._due, self._sorted = due_times, sorted_by_log_time
+            self._thread = threading.Thread(target=self._play, name="bag_play", daemon=True)
+            self._thread.start()
+            self.get_logger().info(
+                f"playing '{self.bag.path}' ({len(self.pubs)} topics, rate {self.rate or 'max'})"
+            )
+
+        def _publish_clock(self, t_ns: int) -> None:
+            msg = self._clock_cls()
+            msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+            self.clock_pub.publish(msg)
+
+        def _play(self) -> None:
+            time.sleep(float(self.cfg["start_delay"]))
+            clock_period = 1e9 / float(self.cfg["clock_hz"]) if self.synth_clock else 0.0
+            try:
+                while not self._stop:
+                    start = time.perf_counter()
+                    last_clock = None
+                    messages = self._sorted(self.bag.messages(self.topics))
+                    for due, msg in self._due(messages, self.rate):
+                        if self._stop:
+                            return
+                        delay = start + due - time.perf_counter()
+                        if delay > 0:
+                            time.sleep(delay)
+                        if self.synth_clock and (
+                            last_clock is None or msg.log_time_ns - last_clock >= clock_period
+                        ):
+                            last_clock = msg.log_time_ns
+                            self._publish_clock(msg.log_time_ns)
+                        self.pubs[msg.topic].publish(msg.data)
+                        self.published += 1
+                    if not self.cfg["loop"]:
+                        break
+            except Exception as exc:  # a context shut down under us, or a bag error mid-file
+                if not self._stop:
+                    self.get_logger().error(f"playback stopped: {exc}")
+            finally:
+                self.done.set()
+                self.get_logger().info(f"played {self.published} messages from '{self.bag.path}'")
+                if self.cfg["exit_when_done"] and not self._stop:
+                    time.sleep(0.5)  # let DDS deliver the last messages
+                    self.context.try_shutdown()
+
+        def destroy_node(self) -> None:
+            self._stop = True
+            if self._thread.is_alive() and self._thread is not threading.current_thread():
+                self._thread.join(timeout=2.0)
+            super().destroy_node()
+
+    return ReplayNode()
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(NAME, make_node, lambda: usage(NAME, DESCRIPTION, "replay", NAME), argv)
+    return run_node(
+        NAME, make_node, lambda: usage(NAME, __doc__.split("\n\n")[0], "replay", NAME, PARAM_HELP), argv
+    )

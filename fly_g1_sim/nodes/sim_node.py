@@ -113,9 +113,7 @@ def make_node():
                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
                 ),
             )
-            self.sub_targets = self.create_subscription(
-                JointTargets, TOPIC_TARGETS, self._on_targets, 10
-            )
+            self.sub_targets = self.create_subscription(JointTargets, TOPIC_TARGETS, self._on_targets, 10)
             self.create_service(Reset, "~/reset", self._srv_reset)
             self.create_service(SetBool, "~/set_pause", self._srv_pause)
             self.step_node = rclpy.create_node(

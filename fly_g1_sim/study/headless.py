@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim.runner import ControllerOutput, Observation
-from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_sim.study.metrics import extra_measures
 from fly_g1_sim.study.protocol import PlannedRun
 from fly_g1_sim.study.records import append_jsonl, read_jsonl, save_episode
 
@@ -144,11 +144,7 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
         "lateral_displacement": m.lateral_displacement,
         "velocity_rmse": m.velocity_rmse if np.isfinite(m.velocity_rmse) else None,
         "required_displacement": m.required_displacement,
-        "cost_of_transport": cost_of_transport(
-            rec.actuator_force, rec.qd, m.forward_displacement, _WORKER["mass"], sim.params.policy_hz
-        ),
-        "action_smoothness": action_smoothness(rec.targets),
-        "yaw_drift": yaw_drift(rec.base_quat),
+        **extra_measures(arrays, m.forward_displacement, _WORKER["mass"], sim.params.policy_hz),
         "backend": "headless",
         "wall_s": wall,
         "probes": len(ctl.probes),

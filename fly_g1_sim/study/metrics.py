@@ -46,3 +46,24 @@ def yaw_drift(base_quat: np.ndarray) -> float:
     y1 = roll_pitch_yaw(base_quat[-1])[2]
     d = (y1 - y0 + math.pi) % (2 * math.pi) - math.pi
     return float(d)
+
+
+def extra_measures(
+    arrays: dict[str, np.ndarray], forward_displacement: float, mass: float, policy_hz: float
+) -> dict[str, float | None]:
+    """The three measures of a record's arrays (both back ends use this one function)."""
+    return {
+        "cost_of_transport": cost_of_transport(
+            arrays["actuator_force"], arrays["qd"], forward_displacement, mass, policy_hz
+        ),
+        "action_smoothness": action_smoothness(arrays["targets"]),
+        "yaw_drift": yaw_drift(arrays["base_quat"]),
+    }
+
+
+def robot_mass() -> float:
+    """Total mass (kg) of the contract robot (flat-terrain model)."""
+    from fly_g1_sim.robot import build_model, subtree_mass
+    from fly_g1_sim.terrain import make_terrain
+
+    return subtree_mass(build_model(make_terrain("flat"))[0])

@@ -1,0 +1,155 @@
+"""Exact replay (the study's "exact replays"): re-simulate a recorded episode and compare it with its bag.
+
+The bag of one episode holds its condition in the /fly_g1/events RESET event (terrain, speed, yaw_offset,
+seed), its controller in metadata.yaml ``custom_data`` (``controller``, optional ``checkpoint`` and
+``reset_h``: record with ``ros2 bag record ... --custom-data controller=t_graph``), the joint positions of
+every step on /joint_states (step = round(stamp x 50 Hz)), the base pose on /fly_g1/odom and the final
+event (termination, success or insufficient progress, with its step). The condition is re-run headless
+with :func:`fly_g1_sim.runner.run_episode` for the recorded number of steps; the lockstep graph is
+bit-identical to it, so every comparison is exact equality (no tolerance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fly_g1_sim.bag import BagError
+from fly_g1_sim.bag.reader import open_bag
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM
+
+RESET, TERMINATION = 0, 1
+ENDINGS = {1: "termination", 2: "success", 3: "insufficient progress"}
+
+
+@dataclass
+class RecordedEpisode:
+    """What a bag says about its episode."""
+
+    controller: str
+    checkpoint: str
+    reset_h: bool
+    terrain: str
+    speed: float
+    yaw_offset: float
+    seed: int
+    steps: int
+    ending: int
+    """Final event kind (1 termination, 2 success, 3 insufficient progress)."""
+    reason: str
+    q: dict[int, np.ndarray]
+    """Step -> (29,) joint positions [rad], SDK order."""
+    base_pos: dict[int, np.ndarray] = field(default_factory=dict)
+    """Step -> (3,) world base position [m] (from /fly_g1/odom, if recorded)."""
+
+
+@dataclass
+class ReplayCheck:
+    """The comparison: ``ok`` when every item of ``mismatches`` is absent."""
+
+    episode: RecordedEpisode
+    steps_replayed: int
+    compared_states: int
+    mismatches: list[str]
+
+    @property
+    def ok(self) -> bool:
+        return not self.mismatches
+
+
+def _stamp_step(stamp, hz: float) -> int:
+    return round((stamp.sec + 1e-9 * stamp.nanosec) * hz)
+
+
+def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
+    """The recorded episode of the bag at ``path``; BagError naming the bag if something is missing."""
+    from fly_g1_msgs.msg import EpisodeEvent
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    bag = open_bag(path)
+    custom = bag.custom_data
+    if not custom.get("controller"):
+        raise BagError(
+            f"bag '{bag.path}': no controller in metadata.yaml custom_data (record with "
+            "'ros2 bag record ... --custom-data controller=<t_graph|reference|hold>')"
+        )
+    events, q, base = [], {}, {}
+    for msg in bag.messages({TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM}):
+        if msg.topic == TOPIC_EVENTS:
+            events.append(deserialize_message(msg.data, EpisodeEvent))
+        elif msg.topic == TOPIC_JOINT_STATES:
+            js = deserialize_message(msg.data, JointState)
+            q[_stamp_step(js.header.stamp, hz)] = np.asarray(js.position, dtype=np.float64)
+        else:
+            od = deserialize_message(msg.data, Odometry)
+            p = od.pose.pose.position
+            base[_stamp_step(od.header.stamp, hz)] = np.array([p.x, p.y, p.z])
+    resets = [e for e in events if e.kind == RESET]
+    if len(resets) != 1:
+        raise BagError(
+            f"bag '{bag.path}': {len(resets)} RESET events on {TOPIC_EVENTS} (an exact replay needs one "
+            "bag per episode)"
+        )
+    ends = [e for e in events if e.kind in ENDINGS]
+    if not ends:
+        raise BagError(f"bag '{bag.path}': no final event (termination/success) on {TOPIC_EVENTS}")
+    if not q:
+        raise BagError(f"bag '{bag.path}': no {TOPIC_JOINT_STATES} messages")
+    r, end = resets[0], ends[0]
+    return RecordedEpisode(
+        controller=custom["controller"],
+        checkpoint=custom.get("checkpoint", ""),
+        reset_h=custom.get("reset_h", "false").lower() == "true",
+        terrain=r.terrain,
+        speed=float(r.speed),
+        yaw_offset=float(r.yaw_offset),
+        seed=int(r.seed),
+        steps=int(end.step),
+        ending=int(end.kind),
+        reason=end.reason,
+        q=q,
+        base_pos=base,
+    )
+
+
+def check_replay(path: str | Path) -> ReplayCheck:
+    """Re-simulate the episode recorded in the bag at ``path`` and compare it exactly."""
+    from fly_g1_policy.controllers import make_controller
+    from fly_g1_sim.runner import run_episode
+    from fly_g1_sim.terrain import make_terrain
+
+    ep = read_episode(path)
+    controller = make_controller(ep.controller, ep.checkpoint, reset_state_every_call=ep.reset_h)
+    terrain = make_terrain(ep.terrain, ep.seed or None)
+    record = run_episode(controller, terrain, ep.speed, ep.yaw_offset, max_calls=ep.steps)
+    bad: list[str] = []
+    if record.steps != ep.steps:
+        bad.append(f"step count: bag {ep.steps}, replay {record.steps}")
+    terminated = ep.ending == TERMINATION
+    if terminated != record.metrics.terminated:
+        bad.append(f"termination flag: bag {terminated}, replay {record.metrics.terminated}")
+    elif terminated and ep.reason != record.metrics.termination_type:
+        bad.append(f"termination type: bag '{ep.reason}', replay '{record.metrics.termination_type}'")
+    n = min(record.steps, ep.steps)
+    missing = [k for k in range(n + 1) if k not in ep.q]
+    if missing:
+        bad.append(f"bag lacks joint states of {len(missing)} steps (first {missing[:5]})")
+    compared = 0
+    for k in range(n + 1):
+        if k in ep.q:
+            compared += 1
+            if not np.array_equal(ep.q[k], record.q[k]):
+                diff = float(np.abs(ep.q[k] - record.q[k]).max())
+                bad.append(f"joint positions differ from step {k} (max {diff:.3g} rad)")
+                break
+    if ep.base_pos:
+        last = max(k for k in ep.base_pos if k <= n) if any(k <= n for k in ep.base_pos) else None
+        if last is not None and not np.array_equal(ep.base_pos[last], record.base_pos[last]):
+            bad.append(
+                f"base position at step {last}: bag {ep.base_pos[last]}, replay {record.base_pos[last]}"
+            )
+    return ReplayCheck(ep, record.steps, compared, bad)

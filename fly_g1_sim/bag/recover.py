@@ -1,0 +1,82 @@
+"""``ros2 bag reindex``: make a bag whose recorder was killed complete again.
+
+For every MCAP file without its footer (or with a torn last chunk) the readable part is copied into a
+new, finished MCAP file (summary, indexes, statistics); the original is kept next to it as
+``<file>.mcap.unfinished``. ``metadata.yaml`` is then rebuilt from what the files really contain (also
+when it is missing). Complete files are left untouched.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from fly_g1_sim.bag import MCAP_PROFILE, METADATA_FILE, SCHEMA_ENCODING, SERIALIZATION, BagError, metadata
+from fly_g1_sim.bag.metadata import FileInfo, TopicInfo
+from fly_g1_sim.bag.reader import FileScan, iter_file, scan_file
+
+
+def _rewrite(path: Path, scan: FileScan) -> FileScan:
+    """Copy the readable messages of ``path`` into a finished MCAP file at the same path."""
+    tmp = path.with_name(path.name + ".reindex.tmp")
+    with open(tmp, "wb") as out:
+        writer = Writer(out, compression=CompressionType.ZSTD)
+        writer.start(profile=MCAP_PROFILE, library="fly_g1 reindex")
+        schema_ids: dict[str, int] = {}
+        channel_ids: dict[str, int] = {}
+        for msg in iter_file(path):
+            if msg.topic not in channel_ids:
+                if msg.type not in schema_ids:
+                    schema_ids[msg.type] = writer.register_schema(
+                        msg.type, SCHEMA_ENCODING, scan.schemas[msg.type].encode("utf-8")
+                    )
+                channel_ids[msg.topic] = writer.register_channel(
+                    msg.topic,
+                    SERIALIZATION,
+                    schema_ids[msg.type],
+                    {"offered_qos_profiles": scan.qos.get(msg.topic, ""), "topic_type_hash": ""},
+                )
+            writer.add_message(channel_ids[msg.topic], msg.log_time_ns, msg.data, msg.log_time_ns)
+        writer.finish()
+        out.flush()
+        os.fsync(out.fileno())
+    keep = path.with_name(path.name + ".unfinished")
+    os.replace(path, keep)
+    os.replace(tmp, path)
+    return scan_file(path)
+
+
+def reindex(bag_dir: str | Path) -> list[str]:
+    """Finish every unfinished file of ``bag_dir`` and rewrite its metadata.yaml; returns what was done."""
+    bag_dir = Path(bag_dir)
+    if not bag_dir.is_dir():
+        raise BagError(f"bag '{bag_dir}' is not a bag directory")
+    old: dict = {}
+    if (bag_dir / METADATA_FILE).is_file():
+        try:
+            old = metadata.load(bag_dir)
+        except BagError:
+            old = {}
+    files = sorted(bag_dir.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
+    if not files:
+        raise BagError(f"bag '{bag_dir}': no .mcap files to reindex")
+    done: list[str] = []
+    topics: dict[str, TopicInfo] = {}
+    infos: list[FileInfo] = []
+    for path in files:
+        scan = scan_file(path)
+        if not scan.complete:
+            done.append(f"{path.name}: {scan.problem}; kept {scan.count} messages in {scan.chunks} chunks")
+            scan = _rewrite(path, scan)
+        for topic, count in scan.counts.items():
+            if topic not in topics:
+                qos = yaml.safe_load(scan.qos.get(topic) or "[]") or []
+                topics[topic] = TopicInfo(topic, scan.types[topic], qos if isinstance(qos, list) else [])
+            topics[topic].count += count
+        infos.append(FileInfo(path.name, scan.start_ns, scan.end_ns, scan.count))
+    metadata.write(bag_dir, metadata.build(topics, infos, old.get("custom_data")))
+    done.append(f"{METADATA_FILE}: {sum(f.count for f in infos)} messages in {len(infos)} file(s)")
+    return done

@@ -1,0 +1,187 @@
+"""The ROS-graph back end of the study: each planned run as a live lockstep graph, one bag per episode.
+
+Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node``
+(lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's
+controller; the motor-state reset on from the first call for reset runs). Once the recorder has
+subscribed to every topic of the graph the sim is un-paused; when it exits, the policy and the recorder
+are stopped with SIGINT and the bag is converted into the study's row and episode arrays
+(:mod:`fly_g1_sim.study.bag_episode`). Probes are not run here (the headless back end makes them as
+counterfactual calls); rows carry ``probes: 0``. Every process runs in this environment (source env.sh:
+loopback-only DDS profile) with ``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from fly_g1_sim.bridge import TOPIC_CORE_STATE, TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS
+from fly_g1_sim.episode import load_protocol
+from fly_g1_sim.robot import robot_params
+from fly_g1_sim.study.metrics import extra_measures, robot_mass
+from fly_g1_sim.study.protocol import PlannedRun, checkpoint_identity
+from fly_g1_sim.study.records import RecordError, append_jsonl, read_jsonl, save_episode
+
+REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
+
+
+class GraphProcess:
+    """A started ROS process with its log file; :meth:`stop` is idempotent and always reaps it."""
+
+    def __init__(self, cmd: list[str], env: dict[str, str], log_dir: Path, name: str) -> None:
+        self.name = name
+        self.log = log_dir / f"{name}.log"
+        self._file = self.log.open("w")
+        self.proc = subprocess.Popen(
+            cmd, env=env, stdout=self._file, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    def text(self) -> str:
+        return self.log.read_text(errors="replace")
+
+    def wait_text(self, needles: tuple[str, ...], timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            out = self.text()
+            if all(n in out for n in needles):
+                return True
+            if self.proc.poll() is not None:
+                return False
+            time.sleep(0.1)
+        return False
+
+    def stop(self, grace: float = 10.0) -> int | None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+            try:
+                self.proc.wait(grace)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._file.close()
+        return self.proc.returncode
+
+
+def _ros_env() -> dict[str, str]:
+    env = os.environ.copy()
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env:
+        raise RuntimeError("the ROS back end needs the project environment: source env.sh first")
+    env["ROS_DOMAIN_ID"] = env.get("FLY_G1_STUDY_DOMAIN", env.get("ROS_DOMAIN_ID", "42"))
+    env["PYTHONUNBUFFERED"] = "1"
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    return env
+
+
+def _params(**kw: Any) -> list[str]:
+    out = ["--ros-args"]
+    for k, v in kw.items():
+        out += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return out
+
+
+def run_one(run: PlannedRun, out: Path, checkpoint: str, timeout: float = 300.0) -> dict[str, Any]:
+    """Run one planned run through the live graph; writes its bag, episode file and returns its row."""
+    from fly_g1_sim.study.bag_episode import read_bag_episode
+
+    env = _ros_env()
+    bag = out / "bags" / run.run_id
+    if bag.exists():
+        shutil.rmtree(bag)  # a run that did not finish is redone
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    reset = run.intervention == "reset"
+    ckpt = checkpoint_identity(run.controller, checkpoint)["path"] if run.controller == "t_graph" else ""
+    logs = Path(tempfile.mkdtemp(prefix=f"fly_g1_{run.run_id}_"))
+    custom = [f"controller={run.controller}", f"reset_h={str(reset).lower()}"] + (
+        [f"checkpoint={ckpt}"] if ckpt else []
+    )
+    started: list[GraphProcess] = []
+    start = time.perf_counter()
+    try:
+        rec = GraphProcess(
+            ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", *custom], env, logs, "recorder"
+        )
+        started.append(rec)
+        if not rec.wait_text(("recording to",), 30):
+            raise RuntimeError(f"recorder did not start: {rec.text()[-2000:]}")
+        sim_args = _params(
+            mode="lockstep",
+            terrain=run.terrain,
+            speed=run.speed,
+            yaw_offset=run.yaw_offset,
+            max_steps=load_protocol().policy_calls,
+            exit_when_done=True,
+            start_paused=True,
+            wait_for_policy=60.0,
+        )
+        started.append(
+            GraphProcess(["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node")
+        )
+        sim = started[-1]
+        pol_args = _params(
+            controller=run.controller, motor_state_reset=reset, **({"checkpoint": ckpt} if ckpt else {})
+        )
+        started.append(
+            GraphProcess(["ros2", "run", "fly_g1_sim", "policy_node", *pol_args], env, logs, "policy_node")
+        )
+        topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
+        if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
+            raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
+        time.sleep(1.0)  # let the new subscriptions match their publishers
+        call = subprocess.run(
+            ["ros2", "service", "call", "/sim_node/set_pause", "std_srvs/srv/SetBool", "{data: false}"],
+            env=env, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        if call.returncode != 0:
+            raise RuntimeError(f"could not un-pause sim_node: {call.stderr.strip()}")
+        try:
+            sim.proc.wait(timeout)
+        except subprocess.TimeoutExpired as exc:
+            raise RuntimeError(f"{run.run_id}: episode did not end within {timeout} s") from exc
+    finally:
+        for p in reversed(started):
+            p.stop()
+    wall = time.perf_counter() - start
+    try:
+        row, arrays = read_bag_episode(bag)
+    except RecordError as exc:
+        raise RecordError(f"{run.run_id}: {exc} (logs in {logs})") from exc
+    shutil.rmtree(logs, ignore_errors=True)
+    save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
+    row.update(extra_measures(arrays, row["forward_displacement"], robot_mass(), robot_params().policy_hz))
+    row.update(
+        run_id=run.run_id,
+        controller=run.controller,
+        intervention=run.intervention,
+        backend="ros",
+        wall_s=wall,
+        probes=0,
+        bag=str(bag.relative_to(out)),
+        terrain_seed=row.get("terrain_seed") or None,  # 0 in the reset event = the evaluation instance
+    )
+    return row
+
+
+def run_ros(
+    runs: list[PlannedRun], out: Path, cfg: dict[str, Any], progress: bool = True
+) -> list[dict[str, Any]]:
+    """Run every planned run without a row in ``results.jsonl``, one after another."""
+    from tqdm import tqdm
+
+    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    todo = [r for r in runs if r.run_id not in done]
+    rows = []
+    with tqdm(
+        total=len(runs), initial=len(runs) - len(todo), desc="study (ros)", unit="run", disable=not progress
+    ) as bar:
+        for run in todo:
+            row = run_one(run, out, str(cfg["controllers"].get(run.controller, "")))
+            append_jsonl(out / "results.jsonl", row)
+            rows.append(row)
+            bar.update(1)
+    return rows
