@@ -44,9 +44,14 @@ class StudyController:
         self.class_means: list[np.ndarray] = []
         self.group_means: list[np.ndarray] = []
         self.probes: list[dict[str, Any]] = []
+        self.policy_s = 0.0
+        self.probe_s = 0.0
 
     def act(self, obs: Observation) -> ControllerOutput:
+        t0 = time.perf_counter()
         out = self.inner.act(obs)
+        t1 = time.perf_counter()
+        self.policy_s += t1 - t0
         if self.is_graph:
             tg = self.inner.tgraph
             h = tg.h
@@ -123,9 +128,11 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
             class_means=np.asarray(ctl.class_means),
             group_means=np.asarray(ctl.group_means),
         )
+    t_io = time.perf_counter()
     save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
     for p in ctl.probes:
         append_jsonl(out / "probes.jsonl", {"run_id": run.run_id, **p})
+    io_s = time.perf_counter() - t_io
     m = rec.metrics
     row = {
         "run_id": run.run_id,
@@ -147,6 +154,9 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
         **extra_measures(arrays, m.forward_displacement, _WORKER["mass"], sim.params.policy_hz),
         "backend": "headless",
         "wall_s": wall,
+        "policy_s": ctl.policy_s,  # inside run_episode: the controller calls only (no logging, no probes)
+        "probe_s": ctl.probe_s,
+        "io_s": io_s,  # episode file + probe lines (the row line is written by the caller)
         "probes": len(ctl.probes),
     }
     return row
