@@ -24,6 +24,7 @@ ARGUMENTS = {
     "yaw_offset": {"default": "0.0", "description": "initial yaw offset [rad]"},
     "max_steps": {"default": "600", "description": "policy periods per episode (0 = unlimited)"},
     "exit_when_done": {"default": "false", "description": "end the graph when the episode ends"},
+    "start_paused": {"default": "false", "description": "start sim_node paused (un-pause with ~/set_pause)"},
     "record": {"default": "false", "description": "also start recorder_node"},
 }
 
@@ -41,6 +42,7 @@ GRAPH = [
             "yaw_offset": "$(var yaw_offset)",
             "max_steps": "$(var max_steps)",
             "exit_when_done": "$(var exit_when_done)",
+            "start_paused": "$(var start_paused)",
         },
     },
     {

@@ -1,35 +1,80 @@
 #!/usr/bin/env bash
 # make demo: the fly_g1 graph end to end on this machine (loopback only, its own ROS_DOMAIN_ID).
 #  1. headless: one 12 s flat-ground episode at 0.5 m/s with the reference walker and with T_graph;
-#  2. the ROS graph in lockstep (sim_node + policy_node + intervention_node) for the same condition,
-#     inspected with `ros2 node list`, `ros2 service list`, `ros2 topic hz` and `ros2 topic echo`;
-#     the graph exits by itself when the episode ends.
+#  2. the ROS graph (sim_node + policy_node with the shipped T_graph + intervention_node) recorded by
+#     `ros2 bag record -a`: an intact 12 s episode in lockstep (inspected while paused, then checked by
+#     an exact headless replay), and a realtime episode in which the motor-state reset is switched on live
+#     with `ros2 service call` after 3 s;
+#  3. the summary of both bags (`ros2 bag info`, `fly-g1 analyze`).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
-source ./env.sh
+set +u; source ./env.sh; set -u  # colcon setup scripts read unset variables
 export ROS_DOMAIN_ID=${FLY_G1_DEMO_DOMAIN:-$((RANDOM % 90 + 10))}
-CONTROLLER=${FLY_G1_DEMO_CONTROLLER:-reference}
+CONTROLLER=${FLY_G1_DEMO_CONTROLLER:-t_graph}
+BAGS=${FLY_G1_DEMO_BAGS:-bags/demo-$(date +%Y%m%d-%H%M%S)}
+LOGS=$(mktemp -d /tmp/fly_g1_demo.XXXXXX)
 hr() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
+PIDS=()
+cleanup() { for p in "${PIDS[@]}"; do kill -INT "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
+trap cleanup EXIT
+wait_log() {  # wait_log FILE TEXT SECONDS
+  local end=$((SECONDS + $3))
+  until grep -q -- "$2" "$1" 2>/dev/null; do
+    ((SECONDS < end)) || { echo "timed out waiting for '$2' in $1:"; tail -20 "$1"; exit 1; }
+    sleep 0.2
+  done
+}
+
+# run_graph NAME MODE LIVE_RESET: record the graph for one episode into $BAGS/NAME
+run_graph() {
+  local name=$1 mode=$2 live_reset=$3
+  ros2 bag record -a -o "$BAGS/$name" --custom-data controller="$CONTROLLER" \
+    intervention="$([[ $live_reset == yes ]] && echo live_motor_state_reset || echo none)" \
+    >"$LOGS/$name.recorder.log" 2>&1 &
+  local rec=$!
+  PIDS+=("$rec")
+  wait_log "$LOGS/$name.recorder.log" "recording to" 30
+  ros2 launch fly_g1_sim graph.launch.py mode:="$mode" controller:="$CONTROLLER" start_paused:=true \
+    exit_when_done:=true >"$LOGS/$name.graph.log" 2>&1 &
+  local graph=$!
+  PIDS+=("$graph")
+  wait_log "$LOGS/$name.recorder.log" "subscribed to /fly_g1/core_state" 60
+  wait_log "$LOGS/$name.recorder.log" "subscribed to /fly_g1/joint_targets" 30
+  sleep 1
+  if [[ $name == intact ]]; then
+    hr "ros2 node list (graph paused)"; ros2 node list
+    hr "ros2 service list"; ros2 service list | grep -v "/_\|parameter" || true
+  fi
+  hr "$name: un-pause ($mode)"
+  ros2 service call /sim_node/set_pause std_srvs/srv/SetBool "{data: false}"
+  if [[ $live_reset == yes ]]; then
+    hr "ros2 topic hz /joint_states (3 s, realtime 50 Hz)"
+    timeout -s INT 4 ros2 topic hz /joint_states --window 100 || true
+    hr "switch the motor-state reset on, live: h = 0 before every policy call"
+    ros2 service call /fly_g1/intervention/motor_state_reset std_srvs/srv/SetBool "{data: true}" ||
+      echo "(the episode had already ended)"
+  fi
+  wait "$graph" || { echo "graph exited with an error; log: $LOGS/$name.graph.log"; exit 1; }
+  kill -INT "$rec"
+  wait "$rec" || true
+  grep -E "episode over" "$LOGS/$name.graph.log" | sed 's/^\[sim_node\] //' || true
+}
 
 hr "headless episodes (flat, 0.5 m/s, 12 s)"
 fly-g1 episode --controller reference
 fly-g1 episode --controller t_graph
-echo "(t_graph is the initialised, untrained core until the trained checkpoint lands)"
 
-hr "ROS 2 graph in lockstep: controller=$CONTROLLER, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, loopback-only Fast DDS"
-LOG=$(mktemp /tmp/fly_g1_demo.XXXXXX.log)
-ros2 launch fly_g1_sim graph.launch.py controller:="$CONTROLLER" exit_when_done:=true >"$LOG" 2>&1 &
-LAUNCH=$!
-trap 'kill -INT $LAUNCH 2>/dev/null || true; wait $LAUNCH 2>/dev/null || true' EXIT
-sleep 4
-hr "ros2 node list"; ros2 node list
-hr "ros2 service list"; ros2 service list
-hr "ros2 topic hz /joint_states (5 s; lockstep runs as fast as the policy answers)"
-timeout -s INT 7 ros2 topic hz /joint_states --window 200 || true
-hr "ros2 topic echo /fly_g1/joint_targets --once --no-arr"
-ros2 topic echo /fly_g1/joint_targets --once --no-arr --timeout 20
-wait $LAUNCH || { echo "graph exited with an error; log: $LOG"; exit 1; }
+hr "ROS 2 graph: controller=$CONTROLLER, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, loopback-only Fast DDS, bags in $BAGS"
+run_graph intact lockstep no
+run_graph reset_live realtime yes
+
+for name in intact reset_live; do
+  hr "ros2 bag info $BAGS/$name"
+  ros2 bag info "$BAGS/$name"
+done
+hr "exact replay of the intact episode (headless re-simulation vs the bag)"
+fly-g1 replay-check "$BAGS/intact"
+hr "fly-g1 analyze (both bags)"
+fly-g1 analyze "$BAGS/intact" "$BAGS/reset_live" --out "$BAGS/analysis" --no-images
 trap - EXIT
-hr "episode (from sim_node's log, $LOG)"
-grep -E "sim_node ready|episode over" "$LOG" | sed 's/^\[sim_node\] //'

@@ -68,6 +68,7 @@ def make_node():
                 context=self.context,
                 start_parameter_services=False,
                 enable_rosout=False,
+                use_global_arguments=False,  # a launch file's __node remap must not rename the helper
             )
             self._policy_clients = {
                 SetBool: self.client_node.create_client(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET),

@@ -47,7 +47,7 @@ def wait_for(node: Any, predicate: Callable[[], Any], timeout: float) -> Any:
 
 
 def settle_discovery(
-    node: Any, lister: Callable[[], list], minimum: float = 1.0, quiet: float = 0.6, maximum: float = 5.0
+    node: Any, lister: Callable[[], list], minimum: float = 2.0, quiet: float = 1.0, maximum: float = 6.0
 ) -> list:
     """Spin until ``lister()`` has been stable for ``quiet`` s (after ``minimum`` s, at most ``maximum`` s).
 

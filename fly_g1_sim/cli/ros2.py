@@ -48,7 +48,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def restore_sigint() -> None:
+    """Take SIGINT (Ctrl-C, ``kill -INT``) even when started as a background job of a script, where the
+    shell starts it ignored (Python then keeps ignoring it, and so would every child we start)."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv: list[str] | None = None) -> int:
+    restore_sigint()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and not argv[0].startswith("-") and argv[0] not in VERBS:
         sys.stderr.write(f"ros2: error: unknown verb '{argv[0]}': {REAL_ROS2.format(verb=argv[0])}\n")

@@ -59,6 +59,9 @@ def run_node(
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from fly_g1_sim.cli.ros2 import restore_sigint
+
+    restore_sigint()  # before rclpy.init, which installs its handler only over a non-ignored SIGINT
     argv = list(sys.argv if argv is None else argv)
     user_args = rclpy.utilities.remove_ros_args(argv)[1:]
     if any(a in ("-h", "--help") for a in user_args):

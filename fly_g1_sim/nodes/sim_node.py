@@ -122,6 +122,7 @@ def make_node():
                 context=self.context,
                 start_parameter_services=False,
                 enable_rosout=False,
+                use_global_arguments=False,  # a launch file's __node remap must not rename the helper
             )
             self.step_node.create_service(
                 StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
