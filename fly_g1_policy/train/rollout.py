@@ -10,6 +10,10 @@ Per call t of a collected episode:
     y_t   = teacher's raw action at state_t, policy joints (15)   (label; teacher prev action = a_exec)
     a_S   = student(p_t; carried beta, h)                          (NumPy float64 core)
     a_exec = beta y_t + (1 - beta) a_S + noise                     (executed, clipped by the action map)
+Teacher takeover (HG-DAgger-like; ``takeover_threshold`` > 0): when ||a_S - y_t||_inf exceeds the threshold,
+the teacher's action alone is executed for ``takeover_calls`` calls, then control returns to the mix. The
+student thus drives its own state distribution most of the time, and the states where it went wrong are
+labelled together with the teacher's recovery, instead of ending the episode in a fall after ~1-2 s.
 """
 
 from __future__ import annotations
@@ -39,6 +43,9 @@ class EpisodeSpec:
     noise_std: float
     noise_seed: int
     max_calls: int
+    takeover_threshold: float = 0.0
+    """Raw-action inf-norm deviation that hands control to the teacher (0 = never)."""
+    takeover_calls: int = 0
 
 
 @dataclass
@@ -51,6 +58,7 @@ class Episode:
     terminated: bool
     forward_displacement: float
     student_share: float
+    """Share of the executed action that came from the student, averaged over the calls."""
 
 
 def _init_worker(teacher_kind: str) -> None:
@@ -98,11 +106,19 @@ def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
     x0 = float(sim.base_pos()[0])
     steps, terminated = 0, False
     command = sim.command.copy()
+    takeover, student_calls = 0, 0
     for t in range(n):
         obs = make_observation(t, sim.time, sim.sensors(), command, prev)
         y = teacher_label(teacher.act(obs).raw_action, clip)
         a_s = student.raw_action(obs.p)
-        a = spec.beta * y + (1.0 - spec.beta) * a_s
+        if takeover == 0 and spec.takeover_threshold > 0 and np.abs(a_s - y).max() > spec.takeover_threshold:
+            takeover = spec.takeover_calls
+        if takeover > 0:
+            a = y.copy()
+            takeover -= 1
+        else:
+            a = spec.beta * y + (1.0 - spec.beta) * a_s
+            student_calls += 1
         if spec.noise_std > 0:
             a = a + rng.normal(0.0, spec.noise_std, a.shape)
         a = np.clip(a, -clip, clip)
@@ -120,7 +136,7 @@ def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
         steps=steps,
         terminated=terminated,
         forward_displacement=float(sim.base_pos()[0]) - x0,
-        student_share=1.0 - spec.beta,
+        student_share=(1.0 - spec.beta) * student_calls / max(steps, 1),
     )
 
 

@@ -65,6 +65,8 @@ def sample_specs(cfg: dict[str, Any], iteration: int) -> list[EpisodeSpec]:
                 noise_std=float(ro["action_noise_std"]),
                 noise_seed=int(rng.integers(2**31)),
                 max_calls=int(ro["max_calls"]),
+                takeover_threshold=float(ro.get("takeover_threshold", 0.0)),
+                takeover_calls=int(ro.get("takeover_calls", 0)),
             )
         )
     return specs
@@ -126,9 +128,30 @@ class Trainer:
         else:
             self.state = TrainState(config_digest=_digest(self.cfg))
             self.resumed = False
+            if self.cfg.get("init_from"):
+                self._warm_start(Path(str(self.cfg["init_from"])))
         from fly_g1_sim.robot import robot_params
 
         self.policy_hz = float(robot_params().policy_hz)
+
+    def _warm_start(self, path: Path) -> None:
+        """Start from an earlier run's weights (``state.pt``: its current model) or an ONNX checkpoint."""
+        from fly_g1_policy.checkpoint import load_checkpoint
+
+        if not path.is_absolute():
+            path = repo_root() / path
+        if not path.is_file():
+            raise TrainError(f"init_from: {path} does not exist")
+        if path.suffix == ".onnx":
+            params = load_checkpoint(path).params
+            ref = self.model.to_params()
+            if not (np.array_equal(params.src, ref.src) and np.array_equal(params.dst, ref.dst)):
+                raise TrainError(f"init_from: {path} has another recurrent support than this connectome")
+            self.model.load_state_dict(TGraphModel.from_params(params).state_dict())
+        else:
+            blob = torch.load(path, map_location="cpu", weights_only=False)
+            self.model.load_state_dict(blob["model"])
+        self.init_from = {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
 
     # ------------------------------------------------------------------ loop
     def train(self, progress: bool = True) -> TrainState:
@@ -225,6 +248,7 @@ class Trainer:
             "samples_trained": st.samples_trained,
             "mean_episode_s": collected / len(episodes) / self.policy_hz,
             "falls": sum(ep.terminated for ep in episodes),
+            "student_share": float(np.mean([ep.student_share for ep in episodes])),
             "rollout_s": t_roll - t_start,
             "learn_s": t_learn - t_roll,
             "samples_per_s": collected / max(t_learn - t_start, 1e-9),
@@ -308,6 +332,7 @@ class Trainer:
             "commit": _git_commit(),
             "teacher": _teacher_identity(str(self.cfg["teacher"])),
             "connectome_source": self.connectome.provenance.get("source"),
+            "init_from": getattr(self, "init_from", None) or self.cfg.get("init_from"),
             "exported_iteration": iteration,
             "iterations_run": st.iteration,
             "samples_collected": st.samples_collected,
