@@ -76,3 +76,17 @@ def test_changed_config_refuses_to_resume(uninterrupted: Trainer, tmp_path: Path
 def test_beta_schedule_is_linear_then_constant() -> None:
     cfg = {"mixing": {"beta_start": 1.0, "beta_end": 0.2, "decay_iterations": 4}}
     assert [beta_at(cfg, i) for i in (0, 2, 4, 9)] == pytest.approx([1.0, 0.6, 0.2, 0.2])
+
+
+def test_takeover_hands_control_to_the_teacher(uninterrupted: Trainer) -> None:
+    from fly_g1_policy.train.rollout import EpisodeSpec, _init_worker, collect_episode
+
+    _init_worker("reference")
+    params = uninterrupted.model.to_params()
+
+    def share(threshold: float) -> float:
+        spec = EpisodeSpec("flat", 101, 0.5, 0.0, 0.0, 0.0, 1, 20, threshold, 5)
+        return collect_episode(params, spec).student_share
+
+    assert share(0.0) == 1.0  # no takeover: the student drives every call
+    assert share(1e-9) == 0.0  # any deviation: the teacher drives every call
