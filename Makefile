@@ -4,15 +4,16 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast lint format bench train lock clean
+.PHONY: help setup demo test test-fast lint format bench train study lock clean
 
 help:
-	@echo "make demo       set up, then run the graph demo (headless episodes + ROS graph in lockstep)"
+	@echo "make demo       set up, then the demo: headless episodes, the recorded ROS graph (intact + live reset), bag summaries"
 	@echo "make test       set up, then ruff + the whole test suite (what CI runs)"
 	@echo "make test-fast  tests without the slow ones"
-	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop)"
+	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop, recorder, whole study)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
-	@echo "make train      distil models/t_graph.onnx from the reference walker (resumable, runs/t_graph)"
+	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
+	@echo "make train      distil models/t_graph.onnx from the reference walker (two resumable stages in runs/)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -34,10 +35,15 @@ format: setup
 	@$(ENV) ruff format . && ruff check --fix .
 
 bench: setup
-	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py
+	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py \
+	&& python benchmarks/bench_recorder.py && python benchmarks/bench_study.py
+
+study: setup
+	@$(ENV) fly-g1 study && fly-g1 report results/study
 
 train: setup
-	@$(ENV) python -m fly_g1_policy.train --out runs/t_graph --export models/t_graph.onnx
+	@$(ENV) python -m fly_g1_policy.train --out runs/t_graph && \
+	python -m fly_g1_policy.train --config train_takeover --out runs/t_graph_takeover --export models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh
