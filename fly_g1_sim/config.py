@@ -69,3 +69,16 @@ def load_config(name: str) -> dict[str, Any]:
 def repo_root() -> Path:
     """The source checkout root (parent of this package)."""
     return Path(__file__).resolve().parent.parent
+
+
+def git_commit() -> str:
+    """The checkout's HEAD commit, or "unknown" outside a git checkout (provenance of runs and studies)."""
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=repo_root(), capture_output=True, text=True, timeout=10
+        )
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"

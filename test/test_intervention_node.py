@@ -9,61 +9,18 @@ test leaves no intervention in force.
 from __future__ import annotations
 
 import math
-import os
-import random
-import shutil
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
+
+from test_support.rosenv import make_ros_env, observation
 
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
 PERIOD = 0.02
 START, END = 4, 5
-
-
-def _env() -> dict[str, str]:
-    """Like conftest's ros_env (random domain, loopback profile), for the module-scoped graph."""
-    try:
-        import fly_g1_msgs.msg  # noqa: F401
-        import rclpy  # noqa: F401
-    except ImportError:
-        pytest.skip("ROS environment not set up: run the tests through `make test` (sources env.sh)")
-    if shutil.which("ros2") is None:
-        pytest.skip("ROS environment not set up: run the tests through `make test` (sources env.sh)")
-    env = os.environ.copy()
-    env["ROS_DOMAIN_ID"] = str(random.randint(1, 101))
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ROOT / "ros" / "fastdds_loopback.xml")
-    env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
-    for var in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
-        env.pop(var, None)
-    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
-
-
-def observation(t: float):
-    """A valid (JointState, Imu) pair at sim time ``t``: zero joint angles, upright, at rest."""
-    from sensor_msgs.msg import Imu, JointState
-
-    from fly_g1_sim.bridge import fill_imu, fill_joint_state, sec_to_stamp
-    from fly_g1_sim.interface import SensorReading
-
-    reading = SensorReading(
-        quat_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
-        gyro_body=np.zeros(3),
-        q_sdk=np.zeros(29),
-        qd_sdk=np.zeros(29),
-    )
-    js, imu = JointState(), Imu()
-    sec_to_stamp(t, js.header.stamp)
-    imu.header.stamp = js.header.stamp
-    fill_joint_state(js, reading, np.zeros(29))
-    fill_imu(imu, reading, np.array([0.0, 0.0, 9.81]), "imu_in_pelvis")
-    return js, imu
 
 
 class Graph:
@@ -131,7 +88,7 @@ def graph():
     from test_support.processes import ProcessGroup
     from test_support.rosclient import RosClient
 
-    env = _env()
+    env = make_ros_env()
     procs = ProcessGroup()
     ros = None
     try:

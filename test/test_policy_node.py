@@ -9,33 +9,13 @@ from __future__ import annotations
 import math
 import subprocess
 
-import numpy as np
 import pytest
+
+from test_support.rosenv import observation
 
 pytestmark = pytest.mark.ros
 
 PERIOD = 0.02
-
-
-def observation(t: float):
-    """A valid (JointState, Imu) pair at sim time ``t``: zero joint angles, upright, at rest."""
-    from sensor_msgs.msg import Imu, JointState
-
-    from fly_g1_sim.bridge import fill_imu, fill_joint_state, sec_to_stamp
-    from fly_g1_sim.interface import SensorReading
-
-    reading = SensorReading(
-        quat_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
-        gyro_body=np.zeros(3),
-        q_sdk=np.zeros(29),
-        qd_sdk=np.zeros(29),
-    )
-    js, imu = JointState(), Imu()
-    sec_to_stamp(t, js.header.stamp)
-    imu.header.stamp = js.header.stamp
-    fill_joint_state(js, reading, np.zeros(29))
-    fill_imu(imu, reading, np.array([0.0, 0.0, 9.81]), "imu_in_pelvis")
-    return js, imu
 
 
 def _short_joint_state(js, imu):

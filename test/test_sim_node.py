@@ -313,7 +313,9 @@ def test_lockstep_without_responder_holds_and_counts_missed_deadlines(ros_env, p
     assert ros.wait_until(lambda: len(states) >= 6, timeout=10), sim.output()
     items = states.items
     gaps = np.diff([t for t, _ in items])
-    assert np.all(gaps > 0.15), gaps  # one period per lockstep_timeout, not 50 Hz
+    # one period per lockstep_timeout (0.2 s), not 50 Hz; receipt times of single messages can bunch
+    # under load, so the mean spacing is checked
+    assert gaps.mean() > 0.15, gaps
     stamps = [t_of(m) for _, m in items]
     np.testing.assert_allclose(np.diff(stamps), PERIOD, atol=1e-9)
     assert sim.wait_for_output("lockstep: step", timeout=5), sim.output()

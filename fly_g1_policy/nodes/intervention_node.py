@@ -29,7 +29,7 @@ from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
 from fly_g1_policy.intervention_events import transitions
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, sec_to_stamp, stamp_to_sec
-from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
+from fly_g1_sim.nodes.base import declare_parameters, run_node, spin_with_helper, usage
 
 NAME = "intervention_node"
 PARAM_HELP = {
@@ -165,27 +165,8 @@ def make_node():
 
 
 def spin(node) -> None:
-    """Spin ``node`` in this thread and its forwarding-client helper node in a second one."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    main, helper = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
-    main.add_node(node)
-    helper.add_node(node.client_node)
-
-    def spin_helper() -> None:
-        try:
-            helper.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=spin_helper, name="policy_clients", daemon=True)
-    thread.start()
-    try:
-        main.spin()
-    finally:
-        helper.shutdown(timeout_sec=1.0)
-        main.shutdown(timeout_sec=1.0)
-        thread.join(timeout=2.0)
+    """Spin ``node`` here and its helper node ``client_node`` in a second thread."""
+    spin_with_helper(node, node.client_node, "policy_clients")
 
 
 def main(argv: list[str] | None = None) -> int:

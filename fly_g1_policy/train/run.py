@@ -10,7 +10,6 @@ import hashlib
 import json
 import math
 import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from fly_g1_policy.train.learner import make_batch, tbptt_update
 from fly_g1_policy.train.rollout import Episode, EpisodeSpec, RolloutPool
 from fly_g1_policy.train.settings import beta_at, config_digest, connectome_config, load_train_config
 from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, save_state
-from fly_g1_sim.config import load_config, repo_root
+from fly_g1_sim.config import git_commit, load_config, repo_root
 
 STATE_FILE = "state.pt"
 RESUMABLE_KEYS = ("iterations", "max_wall_hours")
@@ -329,7 +328,7 @@ class Trainer:
             "config": self.cfg,
             "seed": int(self.cfg["seed"]),
             "core_init_seed": int(self.cfg["core_init_seed"]),
-            "commit": _git_commit(),
+            "commit": git_commit(),
             "teacher": _teacher_identity(str(self.cfg["teacher"])),
             "connectome_source": self.connectome.provenance.get("source"),
             "init_from": getattr(self, "init_from", None) or self.cfg.get("init_from"),
@@ -353,16 +352,6 @@ class Trainer:
             },
             "machine": _machine(),
         }
-
-
-def _git_commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=repo_root(), capture_output=True, text=True, timeout=10
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def _teacher_identity(kind: str) -> dict[str, Any]:

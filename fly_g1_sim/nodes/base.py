@@ -89,3 +89,31 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_with_helper(node: Any, helper: Any, thread_name: str) -> None:
+    """Spin ``node`` in this thread and its hidden ``helper`` node in a second thread, each on its own
+    single-threaded executor (a blocking service of one never stalls the callbacks of the other; rclpy
+    7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy issue #1452)."""
+    import threading
+
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    main, side = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
+    main.add_node(node)
+    side.add_node(helper)
+
+    def spin_side() -> None:
+        try:
+            side.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin_side, name=thread_name, daemon=True)
+    thread.start()
+    try:
+        main.spin()
+    finally:
+        side.shutdown(timeout_sec=1.0)
+        main.shutdown(timeout_sec=1.0)
+        thread.join(timeout=2.0)

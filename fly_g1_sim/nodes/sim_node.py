@@ -43,7 +43,7 @@ from fly_g1_sim.bridge import (
 )
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.interface import targets_from_action15
-from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
+from fly_g1_sim.nodes.base import declare_parameters, run_node, spin_with_helper, usage
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import make_terrain, terrain_names
 from fly_g1_sim.timing import TimingStats
@@ -442,27 +442,8 @@ def _rotate_inverse(quat_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def spin(node) -> None:
-    """Spin ``node`` in this thread and its step-service helper node in a second one."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    main, helper = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
-    main.add_node(node)
-    helper.add_node(node.step_node)
-
-    def spin_helper() -> None:
-        try:
-            helper.spin()
-        except ExternalShutdownException:
-            pass
-
-    thread = threading.Thread(target=spin_helper, name="step_service", daemon=True)
-    thread.start()
-    try:
-        main.spin()
-    finally:
-        helper.shutdown(timeout_sec=1.0)
-        main.shutdown(timeout_sec=1.0)
-        thread.join(timeout=2.0)
+    """Spin ``node`` here and its helper node ``step_node`` in a second thread."""
+    spin_with_helper(node, node.step_node, "step_service")
 
 
 def main(argv: list[str] | None = None) -> int:

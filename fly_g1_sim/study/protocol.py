@@ -6,12 +6,11 @@ import datetime as _dt
 import hashlib
 import json
 import platform
-import subprocess
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.config import ConfigError, load_config, repo_root
+from fly_g1_sim.config import ConfigError, git_commit, load_config
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.study.records import run_id
 from fly_g1_sim.terrain import terrain_names
@@ -83,16 +82,6 @@ def checkpoint_identity(controller: str, path: str) -> dict[str, Any]:
     else:
         return {"path": "", "sha256": ""}
     return {"path": str(file), "sha256": hashlib.sha256(Path(file).read_bytes()).hexdigest()}
-
-
-def git_commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=repo_root(), capture_output=True, text=True, timeout=10
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def build_protocol(cfg: dict[str, Any], runs: list[PlannedRun], backend: str) -> dict[str, Any]:
