@@ -7,7 +7,7 @@ teacher: reference
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph/state.pt      # stage 1's final weights
-iterations: 400
+iterations: 59                 # the shipped stage 2 ran these (stopped for stage 3, train_refine.yaml)
 max_wall_hours: 1.4
 workers: 2
 rollout:
