@@ -69,7 +69,7 @@ def outcomes_heatmap(data: StudyData, out_dir: Path) -> Path:
         raise FigureSkippedError("no runs")
     panels = [
         ("T_graph (intact)", {"controller": "t_graph", "intervention": "intact"}),
-        ("Reference (R1)", {"controller": "reference"}),
+        ("Reference walker (fastsac; the paper: R1)", {"controller": "reference"}),
         ("T_graph, h = 0 every call", {"controller": "t_graph", "intervention": "reset"}),
     ]
     fig, axes = plt.subplots(1, 3, figsize=(13, 0.55 * len(terrains) + 1.8), sharey=True)

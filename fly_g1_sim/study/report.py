@@ -122,7 +122,15 @@ def _tables(data: StudyData, summary: dict[str, Any]) -> dict[str, tuple[list[st
     ztab = [[k, _fmt(v, 6) if isinstance(v, float) else _fmt(v)] for k, v in z.items()]
     return {
         "conditions": (
-            ["Terrain", "v (m/s)", "T_graph", "Δx (m)", "E_v (m/s)", "R1", "paper: T_graph | Δx | E_v | R1"],
+            [
+                "Terrain",
+                "v (m/s)",
+                "T_graph",
+                "Δx (m)",
+                "E_v (m/s)",
+                "reference",
+                "paper: T_graph | Δx | E_v | R1",
+            ],
             cond,
         ),
         "macros": (["Macro", "This study", "Paper"], macros),
