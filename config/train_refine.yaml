@@ -7,7 +7,7 @@ teacher: reference
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph_takeover/state.pt   # stage 2's final weights
-iterations: 400
+iterations: 36                 # the shipped stage 3 ran these (stopped for stage 4, train_phase.yaml)
 max_wall_hours: 1.05
 workers: 2
 rollout:

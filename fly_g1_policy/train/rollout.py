@@ -46,6 +46,8 @@ class EpisodeSpec:
     takeover_threshold: float = 0.0
     """Raw-action inf-norm deviation that hands control to the teacher (0 = never)."""
     takeover_calls: int = 0
+    phase_sync: bool = False
+    """Re-set the teacher's gait clock at every foot touchdown (:mod:`fly_g1_policy.train.phase`)."""
 
 
 @dataclass
@@ -70,6 +72,18 @@ def _init_worker(teacher_kind: str) -> None:
     _WORKER["teacher"] = make_controller(teacher_kind)
     _WORKER["protocol"] = load_protocol()
     _WORKER["sim"] = Simulator(make_terrain("flat"))
+    _WORKER["touchdown_phase"] = None
+
+
+def _touchdown_phase() -> np.ndarray:
+    """The teacher's touchdown phases, measured once per worker (3 short flat episodes)."""
+    from fly_g1_policy.train.phase import measure_touchdown_phase
+
+    if _WORKER["touchdown_phase"] is None:
+        _WORKER["touchdown_phase"] = measure_touchdown_phase(
+            _WORKER["sim"], _WORKER["teacher"], _terrain("flat", None), (0.3, 0.5, 0.8), 250
+        )
+    return _WORKER["touchdown_phase"]
 
 
 def _terrain(name: str, seed: int | None):
@@ -90,11 +104,14 @@ def teacher_label(raw: np.ndarray, clip: float) -> np.ndarray:
 
 def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
     """Run one mixed-control episode in this worker and return its labelled observations."""
+    from fly_g1_policy.train.phase import FootContacts, resync
     from fly_g1_sim.interface import targets_from_action15
     from fly_g1_sim.runner import make_observation
 
     sim, teacher, protocol = _WORKER["sim"], _WORKER["teacher"], _WORKER["protocol"]
     clip = sim.params.action_clip
+    td_phase = _touchdown_phase() if spec.phase_sync else None
+    contacts = FootContacts()
     sim.reset(_terrain(spec.terrain, spec.terrain_seed), speed=spec.speed, yaw=spec.yaw)
     teacher.reset()
     student = CoreController(params)
@@ -124,6 +141,8 @@ def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
         a = np.clip(a, -clip, clip)
         sim.step(targets_from_action15(a))
         _sync_teacher_previous_action(teacher, a)
+        if td_phase is not None:
+            resync(teacher, td_phase, contacts.touchdowns(sim))
         ps[t], ys[t] = obs.p, y
         prev = a
         steps = t + 1

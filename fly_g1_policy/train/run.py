@@ -66,6 +66,7 @@ def sample_specs(cfg: dict[str, Any], iteration: int) -> list[EpisodeSpec]:
                 max_calls=int(ro["max_calls"]),
                 takeover_threshold=float(ro.get("takeover_threshold", 0.0)),
                 takeover_calls=int(ro.get("takeover_calls", 0)),
+                phase_sync=bool(ro.get("phase_sync", False)),
             )
         )
     return specs
@@ -137,6 +138,9 @@ class Trainer:
         """Start from an earlier run's weights (``state.pt``: its current model) or an ONNX checkpoint."""
         from fly_g1_policy.checkpoint import load_checkpoint
 
+        use_best = path.name.endswith("#best")  # state.pt#best: that run's best evaluation, not its last
+        if use_best:
+            path = path.with_name(path.name[: -len("#best")])
         if not path.is_absolute():
             path = repo_root() / path
         if not path.is_file():
@@ -149,8 +153,15 @@ class Trainer:
             self.model.load_state_dict(TGraphModel.from_params(params).state_dict())
         else:
             blob = torch.load(path, map_location="cpu", weights_only=False)
-            self.model.load_state_dict(blob["model"])
-        self.init_from = {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+            best = blob["state"].get("best") if use_best else None
+            if use_best and best is None:
+                raise TrainError(f"init_from: {path} has no evaluated best model")
+            self.model.load_state_dict(best["model"] if use_best else blob["model"])
+        self.init_from = {
+            "path": str(path),
+            "which": "best" if use_best else "last",
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        }
 
     # ------------------------------------------------------------------ loop
     def train(self, progress: bool = True) -> TrainState:
