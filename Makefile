@@ -13,7 +13,7 @@ help:
 	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop, recorder, whole study)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
-	@echo "make train      distil models/t_graph.onnx from the reference walker (three resumable stages in runs/)"
+	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -44,7 +44,8 @@ study: setup
 train: setup
 	@$(ENV) python -m fly_g1_policy.train --out runs/t_graph && \
 	python -m fly_g1_policy.train --config train_takeover --out runs/t_graph_takeover && \
-	python -m fly_g1_policy.train --config train_refine --out runs/t_graph_refine --export models/t_graph.onnx
+	python -m fly_g1_policy.train --config train_refine --out runs/t_graph_refine && \
+	python -m fly_g1_policy.train --config train_phase --out runs/t_graph_phase --export models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh

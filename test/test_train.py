@@ -90,3 +90,22 @@ def test_takeover_hands_control_to_the_teacher(uninterrupted: Trainer) -> None:
 
     assert share(0.0) == 1.0  # no takeover: the student drives every call
     assert share(1e-9) == 0.0  # any deviation: the teacher drives every call
+
+
+def test_phase_sync_keeps_the_teachers_clock_anti_phase_and_on_the_body() -> None:
+    import math
+
+    from fly_g1_policy.train.phase import resync, wrap
+    from fly_g1_policy.train.rollout import _WORKER, _init_worker, _touchdown_phase
+
+    _init_worker("reference")
+    td = _touchdown_phase()  # measured from teacher-only flat episodes
+    assert td.shape == (2,) and np.all(np.isfinite(td))
+    teacher = _WORKER["teacher"]
+    teacher.reset()
+    resync(teacher, td, (False, True))  # right foot touched down
+    assert teacher.phase[1] == pytest.approx(td[1])
+    assert abs(float(wrap(teacher.phase[0] - teacher.phase[1]))) == pytest.approx(math.pi, abs=1e-9)
+    before = teacher.phase.copy()
+    resync(teacher, td, (False, False))  # no touchdown: clock untouched
+    assert np.array_equal(teacher.phase, before)
