@@ -282,8 +282,13 @@ def make_node():
 
         def _srv_pause(self, req, res):
             with self._cond:
+                was_paused = self._paused
                 self._paused = bool(req.data)
                 self._pending_steps = 0
+                if was_paused and not self._paused and self.step == 0 and not self.done:
+                    # the spawn state was published at reset, before late subscribers (a recorder) matched:
+                    # publish it again so every record of the episode starts at step 0
+                    self._publish_observation()
                 self._cond.notify_all()
             res.success, res.message = True, "paused" if req.data else "running"
             return res
