@@ -7,7 +7,11 @@ teacher: reference
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph_refine/state.pt#best   # stage 3's best evaluation
-iterations: 400
+lineage:                      # earlier stages, summarised in the exported provenance
+  - runs/t_graph/state.pt
+  - runs/t_graph_takeover/state.pt
+  - runs/t_graph_refine/state.pt
+iterations: 70                 # the shipped stage 4 ran these (best evaluation: iteration 40)
 max_wall_hours: 0.9
 workers: 2
 rollout:

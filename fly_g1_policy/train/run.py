@@ -30,7 +30,7 @@ from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, sav
 from fly_g1_sim.config import git_commit, load_config, repo_root
 
 STATE_FILE = "state.pt"
-RESUMABLE_KEYS = ("iterations", "max_wall_hours")
+RESUMABLE_KEYS = ("iterations", "max_wall_hours", "lineage")
 """Config entries a resumed run may change (to extend a run); any other change is refused."""
 
 
@@ -362,7 +362,24 @@ class Trainer:
                 "best": None if st.best is None else st.best["summary"],
             },
             "machine": _machine(),
+            "lineage": [_stage_summary(Path(str(p))) for p in self.cfg.get("lineage", [])],
         }
+
+
+def _stage_summary(path: Path) -> dict[str, Any]:
+    """Counters of an earlier stage's ``state.pt`` (the stages this checkpoint was warm-started through)."""
+    full = path if path.is_absolute() else repo_root() / path
+    if not full.is_file():
+        return {"state": str(path), "missing": True}
+    s = torch.load(full, map_location="cpu", weights_only=False)["state"]
+    return {
+        "state": str(path),
+        "iterations": s["iteration"],
+        "samples_collected": s["samples_collected"],
+        "gradient_steps": s["gradient_steps"],
+        "wall_s": {"total": s["wall_total_s"], "rollout": s["wall_rollout_s"], "learn": s["wall_learn_s"]},
+        "best": None if s.get("best") is None else s["best"]["summary"],
+    }
 
 
 def _teacher_identity(kind: str) -> dict[str, Any]:
