@@ -121,3 +121,10 @@ def test_action_smoothness_and_yaw_drift() -> None:
     a, b = 3.1, -3.1  # crossing +-pi: drift is small
     quat = np.array([[math.cos(a / 2), 0, 0, math.sin(a / 2)], [math.cos(b / 2), 0, 0, math.sin(b / 2)]])
     assert yaw_drift(quat) == pytest.approx(2 * math.pi - 6.2)
+
+
+def test_rows_split_their_time(small_study) -> None:
+    out, _ = small_study
+    for row in read_jsonl(out / "results.jsonl"):
+        assert 0 < row["policy_s"] < row["wall_s"]
+        assert (row["probe_s"] > 0) == (row["probes"] > 0)

@@ -65,6 +65,7 @@ class StudyController:
                 self.probes.append(
                     {"step": int(obs.step), "kinds": list(deltas), "delta": list(deltas.values())}
                 )
+                self.probe_s += time.perf_counter() - t1  # includes the core-state logging of this call
         return out
 
 
