@@ -29,7 +29,7 @@ from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
 from fly_g1_policy.intervention_events import transitions
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, sec_to_stamp, stamp_to_sec
-from fly_g1_sim.nodes.base import declare_parameters, run_node, spin_with_helper, usage
+from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
 
 NAME = "intervention_node"
 PARAM_HELP = {
@@ -40,7 +40,6 @@ INTERVENTION_START, INTERVENTION_END, RESET = 4, 5, 0
 
 
 def make_node():
-    import rclpy
     from fly_g1_msgs.msg import EpisodeEvent, InterventionState
     from fly_g1_msgs.srv import Probe, Substitute
     from rclpy.node import Node
@@ -62,14 +61,7 @@ def make_node():
             self.pub_events = self.create_publisher(EpisodeEvent, TOPIC_EVENTS, latched(100))
             self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched(100))
             self.create_subscription(InterventionState, TOPIC_INTERVENTION, self._on_state, latched(10))
-            self.client_node = rclpy.create_node(
-                f"_{NAME}_client",
-                namespace=self.get_namespace(),
-                context=self.context,
-                start_parameter_services=False,
-                enable_rosout=False,
-                use_global_arguments=False,  # a launch file's __node remap must not rename the helper
-            )
+            self.client_node = create_helper_node(self, "client")
             self._policy_clients = {
                 SetBool: self.client_node.create_client(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET),
                 Substitute: self.client_node.create_client(Substitute, names.POLICY_SRV_SUBSTITUTE),

@@ -91,6 +91,22 @@ def run_node(
     return 0
 
 
+def create_helper_node(node: Any, suffix: str) -> Any:
+    """A hidden node ``_<name>_<suffix>`` in ``node``'s context and namespace, for work that must not block
+    ``node``'s executor (spin both with :func:`spin_with_helper`). Global ROS arguments are not applied, so a
+    launch file's ``__node`` remap of the process does not rename it."""
+    import rclpy
+
+    return rclpy.create_node(
+        f"_{node.get_name()}_{suffix}",
+        namespace=node.get_namespace(),
+        context=node.context,
+        start_parameter_services=False,
+        enable_rosout=False,
+        use_global_arguments=False,
+    )
+
+
 def spin_with_helper(node: Any, helper: Any, thread_name: str) -> None:
     """Spin ``node`` in this thread and its hidden ``helper`` node in a second thread, each on its own
     single-threaded executor (a blocking service of one never stalls the callbacks of the other; rclpy

@@ -43,7 +43,7 @@ from fly_g1_sim.bridge import (
 )
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.interface import targets_from_action15
-from fly_g1_sim.nodes.base import declare_parameters, run_node, spin_with_helper, usage
+from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import make_terrain, terrain_names
 from fly_g1_sim.timing import TimingStats
@@ -116,14 +116,7 @@ def make_node():
             self.sub_targets = self.create_subscription(JointTargets, TOPIC_TARGETS, self._on_targets, 10)
             self.create_service(Reset, "~/reset", self._srv_reset)
             self.create_service(SetBool, "~/set_pause", self._srv_pause)
-            self.step_node = rclpy.create_node(
-                f"_{NAME}_step",
-                namespace=self.get_namespace(),
-                context=self.context,
-                start_parameter_services=False,
-                enable_rosout=False,
-                use_global_arguments=False,  # a launch file's __node remap must not rename the helper
-            )
+            self.step_node = create_helper_node(self, "step")
             self.step_node.create_service(
                 StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
             )
