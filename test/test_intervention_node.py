@@ -74,15 +74,6 @@ class Graph:
         return find()
 
 
-def _start(procs, env, exe: str, ready: str, **params):
-    cmd = ["ros2", "run", "fly_g1_sim", exe, "--ros-args"]
-    for key, value in params.items():
-        cmd += ["-p", f"{key}:={value}"]
-    proc = procs.start(cmd, env)
-    assert proc.wait_for_output(ready, timeout=40), proc.output()
-    return proc
-
-
 @pytest.fixture(scope="module")
 def graph():
     from test_support.processes import ProcessGroup
@@ -92,8 +83,8 @@ def graph():
     procs = ProcessGroup()
     ros = None
     try:
-        policy = _start(procs, env, "policy_node", "policy_node ready", controller="t_graph")
-        iv = _start(procs, env, "intervention_node", "intervention_node started")
+        policy = procs.start_node("policy_node", env, "policy_node ready", controller="t_graph")
+        iv = procs.start_node("intervention_node", env, "intervention_node started")
         ros = RosClient(env)
         g = Graph(ros, policy, iv)
         g.env = env
@@ -222,8 +213,8 @@ def test_other_controller_refuses_interventions(ros_env, procs) -> None:
     from fly_g1_policy.intervention_names import SRV_MOTOR_STATE_RESET, SRV_PROBE
     from test_support.rosclient import RosClient
 
-    _start(procs, ros_env, "policy_node", "policy_node ready", controller="hold")
-    _start(procs, ros_env, "intervention_node", "intervention_node started")
+    procs.start_node("policy_node", ros_env, "policy_node ready", controller="hold")
+    procs.start_node("intervention_node", ros_env, "intervention_node started")
     with RosClient(ros_env) as ros:
         res = ros.call(SetBool, SRV_MOTOR_STATE_RESET, SetBool.Request(data=True), timeout=15)
         assert not res.success and "need controller t_graph" in res.message, res.message
@@ -237,7 +228,7 @@ def test_without_policy_node_the_reply_says_so(ros_env, procs) -> None:
     from fly_g1_policy.intervention_names import SRV_MOTOR_STATE_RESET
     from test_support.rosclient import RosClient
 
-    _start(procs, ros_env, "intervention_node", "intervention_node started", policy_timeout=1.0)
+    procs.start_node("intervention_node", ros_env, "intervention_node started", policy_timeout=1.0)
     with RosClient(ros_env) as ros:
         res = ros.call(SetBool, SRV_MOTOR_STATE_RESET, SetBool.Request(data=True), timeout=15)
     assert not res.success and "policy_node not available" in res.message, res.message

@@ -86,20 +86,13 @@ class Policy:
         return self.ros.wait_until(lambda: any(m.step == step for m in self.targets.messages), timeout)
 
 
-def _start_policy(procs, env, **params):
-    cmd = ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args"]
-    for key, value in params.items():
-        cmd += ["-p", f"{key}:={value}"]
-    proc = procs.start(cmd, env)
-    assert proc.wait_for_output("policy_node ready", timeout=40), proc.output()
-    return proc
-
-
 @pytest.fixture
 def policy(ros_env, procs):
     from test_support.rosclient import RosClient
 
-    proc = _start_policy(procs, ros_env, controller="t_graph", error_throttle=0.0)
+    proc = procs.start_node(
+        "policy_node", ros_env, "policy_node ready", controller="t_graph", error_throttle=0.0
+    )
     with RosClient(ros_env) as ros:
         node = Policy(ros, proc)
         assert node.answered(node.send()), proc.output()  # a good observation is answered
@@ -122,7 +115,9 @@ def test_bad_observation_rejected_and_next_good_answered(policy, bad: str) -> No
 def test_rejection_errors_are_throttled(ros_env, procs) -> None:
     from test_support.rosclient import RosClient
 
-    proc = _start_policy(procs, ros_env, controller="hold", error_throttle=30.0)
+    proc = procs.start_node(
+        "policy_node", ros_env, "policy_node ready", controller="hold", error_throttle=30.0
+    )
     with RosClient(ros_env) as ros:
         node = Policy(ros, proc)
         assert node.answered(node.send()), proc.output()

@@ -22,12 +22,7 @@ NODE = "/sim_node"
 
 
 def start_sim(procs, env, **params):
-    cmd = ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args"]
-    for key, value in params.items():
-        cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
-    sim = procs.start(cmd, env)
-    assert sim.wait_for_output("sim_node ready", timeout=30), sim.output()
-    return sim
+    return procs.start_node("sim_node", env, "sim_node ready", timeout=30, **params)
 
 
 @pytest.fixture

@@ -52,6 +52,18 @@ class ProcessGroup:
         self.started.append(item)
         return item
 
+    def start_node(
+        self, exe: str, env: dict[str, str], ready: str, timeout: float = 40.0, **params: object
+    ) -> Started:
+        """``ros2 run fly_g1_sim <exe> --ros-args -p k:=v ...`` (bools as true/false); waits until its output
+        contains ``ready`` (asserting, with the output as message)."""
+        cmd = ["ros2", "run", "fly_g1_sim", exe, "--ros-args"]
+        for key, value in params.items():
+            cmd += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+        item = self.start(cmd, env)
+        assert item.wait_for_output(ready, timeout=timeout), item.output()
+        return item
+
     def stop(self, item: Started, grace: float = 5.0) -> int | None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if item.proc.poll() is not None:
