@@ -87,13 +87,17 @@ def make_node():
                 return None, f"no answer from {client.srv_name} within {self.timeout:g} s"
             return future.result(), ""
 
-        def _srv_reset(self, req, res):
-            answer, error = self._forward(SetBool, req)
+        def _relay(self, srv_type, req, res):
+            """Forward ``req``; copy the policy's success/message into ``res`` (or the forwarding error)."""
+            answer, error = self._forward(srv_type, req)
             if answer is None:
                 res.success, res.message = False, error
             else:
                 res.success, res.message = answer.success, answer.message
             return res
+
+        def _srv_reset(self, req, res):
+            return self._relay(SetBool, req, res)
 
         def _srv_substitute(self, req, res):
             res.valid_kinds = list(valid_kinds())
@@ -102,12 +106,7 @@ def make_node():
             except InterventionError as exc:
                 res.success, res.message = False, f"{exc}; nothing changed"
                 return res
-            answer, error = self._forward(Substitute, req)
-            if answer is None:
-                res.success, res.message = False, error
-            else:
-                res.success, res.message = answer.success, answer.message
-            return res
+            return self._relay(Substitute, req, res)
 
         def _srv_probe(self, req, res):
             answer, error = self._forward(Probe, req)

@@ -80,7 +80,8 @@ def select_batch(cfg: dict[str, Any], state: TrainState, iteration: int, pass_in
     recent = [i for i, e in enumerate(state.buffer) if e["iteration"] == iteration]
     k = min(len(recent), round(float(ln["recent_fraction"]) * size))
     chosen = list(rng.choice(recent, size=k, replace=False)) if k else []
-    rest = [i for i in range(len(state.buffer)) if i not in set(chosen)]
+    taken = set(chosen)
+    rest = [i for i in range(len(state.buffer)) if i not in taken]
     chosen += list(rng.choice(rest, size=min(size - k, len(rest)), replace=False))
     return sorted(int(i) for i in chosen)
 

@@ -11,6 +11,7 @@ All are computed from the episode arrays of :mod:`fly_g1_sim.study.records` at t
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -61,8 +62,9 @@ def extra_measures(
     }
 
 
+@functools.lru_cache(maxsize=1)
 def robot_mass() -> float:
-    """Total mass (kg) of the contract robot (flat-terrain model)."""
+    """Total mass (kg) of the contract robot (flat-terrain model; compiled once per process)."""
     from fly_g1_sim.robot import build_model, subtree_mass
     from fly_g1_sim.terrain import make_terrain
 
