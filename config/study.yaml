@@ -15,3 +15,6 @@ probes:
   every: 50                      # calls: steps 0, 50, 100, ... (the study: 252 states, 1,512 calls)
   depth_value: 0.5               # magnitude of the depth substitutions (normalised units)
 workers: 2                       # headless back end: processes (0 = in-process)
+ros:                             # the ROS-graph back end (`fly-g1 study --backend ros`)
+  episode_timeout: 300.0         # [s] wall time for one episode after the graph is up, else the run fails
+  service_timeout: 60.0          # [s] per call of the study's client (un-pause, step, probe), + 2 s per step

@@ -196,6 +196,31 @@ def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
     assert res.success and res.message == "at step 5", res
 
 
+def test_step_simulation_zero_waits_for_the_answer_without_stepping(ros_env, procs, ros):
+    """Paused lockstep: steps = 0 answers once observation t is answered (at step 0 re-sending it), never
+    steps, and at t > 0 re-sends nothing (one observation per step: call t is made exactly once)."""
+    from fly_g1_msgs.srv import StepSimulation
+
+    from test_support.rosclient import Responder
+
+    sim = start_sim(procs, ros_env, mode="lockstep", start_paused=True, end_on_termination=False)
+    responder = Responder(ros)
+    connect(ros, sim, "/joint_states")
+    assert ros.wait_for_subscribers(responder.topic, timeout=15), sim.output()
+    srv = f"{NODE}/step_simulation"
+    res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
+    assert res.success and res.message == "at step 0, answered", res
+    assert set(responder.steps) == {0}
+    res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=3), timeout=20)
+    assert res.success and res.message == "at step 3", res
+    res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
+    assert res.success and res.message == "at step 3, answered", res
+    time.sleep(0.3)
+    steps = [round(t_of(m) / PERIOD) for m in responder.observations.messages]
+    assert steps[-3:] == [1, 2, 3] and set(steps[:-3]) == {0}, steps  # paused at 3, observed once each
+    assert responder.steps[-3:] == [1, 2, 3]
+
+
 def test_step_simulation_while_running_is_refused(ros_env, procs, ros):
     from fly_g1_msgs.srv import StepSimulation
 

@@ -128,3 +128,26 @@ def test_rows_split_their_time(small_study) -> None:
     for row in read_jsonl(out / "results.jsonl"):
         assert 0 < row["policy_s"] < row["wall_s"]
         assert (row["probe_s"] > 0) == (row["probes"] > 0)
+
+
+def test_a_redone_runs_partial_probe_lines_are_dropped(tmp_path: Path) -> None:
+    from fly_g1_sim.study.records import append_jsonl, drop_partial_probes
+
+    lines = [
+        {"run_id": rid, "step": s, "kinds": ["k"], "delta": [0.1]} for rid in ("a", "b") for s in (0, 50)
+    ]
+    for line in lines:
+        append_jsonl(tmp_path / "probes.jsonl", line)
+    drop_partial_probes(tmp_path, {"b", "c"})
+    assert read_jsonl(tmp_path / "probes.jsonl") == lines[:2]
+    drop_partial_probes(tmp_path / "none", {"a"})  # no probe file: nothing to do
+
+
+def test_probe_blocks_of_the_ros_back_end_probe_the_headless_calls() -> None:
+    from fly_g1_sim.study.ros_client import probe_blocks
+
+    blocks = probe_blocks(50, 600)
+    assert [t for t, _ in blocks] == list(range(0, 600, 50)) and sum(n for _, n in blocks) == 600
+    assert probe_blocks(50, 120) == [(0, 50), (50, 50), (100, 20)]
+    with pytest.raises(ValueError):
+        probe_blocks(0, 600)

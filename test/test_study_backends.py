@@ -1,4 +1,5 @@
-"""One condition through both study back ends (headless runner, live ROS graph): the same record."""
+"""One condition through both study back ends (headless runner, live ROS graph): the same record, and
+for a probed T_graph run the same probe lines (probes through intervention_node at the same calls)."""
 
 from __future__ import annotations
 
@@ -14,18 +15,26 @@ from fly_g1_sim.study.records import load_episode, read_jsonl
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-RUN = "reference-intact-flat-0.5-+0.00"
+INIT = "models/t_graph_init.onnx"  # falls in ~1.3 s: a short probed episode that ends inside a block
+# Both back ends run the same ONNX Runtime TGraph on bit-identical inputs (trajectories are compared
+# exactly below), so the probe Deltas should agree exactly; the bound is the checkpoint's float64-vs-ORT
+# tolerance (config/core.yaml numerical_check, 1e-5; measured error 3.1e-6), far below the Deltas (~1e-2).
+DELTA_TOL = 1e-5
 EXACT = ("success", "terminated", "termination_type", "steps", "forward_displacement", "lateral_displacement")
 
 
-def test_headless_and_ros_backends_write_the_same_record(ros_env, tmp_path: Path, monkeypatch) -> None:
+@pytest.mark.parametrize("run_id", ["reference-intact-flat-0.5-+0.00", "t_graph-intact-flat-0.5-+0.00"])
+def test_headless_and_ros_backends_write_the_same_record(
+    ros_env, tmp_path: Path, monkeypatch, run_id: str
+) -> None:
     from fly_g1_sim.study.ros_backend import run_ros
 
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
     monkeypatch.setenv("FLY_G1_STUDY_DOMAIN", ros_env["ROS_DOMAIN_ID"])
     cfg = load_study_config()
-    runs = [r for r in plan_runs(cfg) if r.run_id == RUN]
+    cfg["controllers"]["t_graph"] = INIT
+    runs = [r for r in plan_runs(cfg) if r.run_id == run_id]
     run_headless(runs, tmp_path / "headless", cfg["controllers"], 0.5, workers=0, progress=False)
     run_ros(runs, tmp_path / "ros", cfg, progress=False)
     (h,) = read_jsonl(tmp_path / "headless" / "results.jsonl")
@@ -34,9 +43,26 @@ def test_headless_and_ros_backends_write_the_same_record(ros_env, tmp_path: Path
     for key in EXACT:
         assert r[key] == h[key], key
     for key in ("velocity_rmse", "cost_of_transport", "action_smoothness", "yaw_drift"):
-        assert math.isclose(r[key], h[key], rel_tol=1e-9, abs_tol=1e-12), key
-    a = load_episode(tmp_path / "headless" / "episodes" / f"{RUN}.npz")
-    b = load_episode(tmp_path / "ros" / "episodes" / f"{RUN}.npz")
+        if h[key] is None:
+            assert r[key] is None, key
+        else:
+            assert math.isclose(r[key], h[key], rel_tol=1e-9, abs_tol=1e-12), key
+    a = load_episode(tmp_path / "headless" / "episodes" / f"{run_id}.npz")
+    b = load_episode(tmp_path / "ros" / "episodes" / f"{run_id}.npz")
     for key in ("q", "qd", "base_pos", "targets", "actuator_force"):
         assert np.array_equal(a[key], b[key]), key
     assert (tmp_path / "ros" / r["bag"] / "metadata.yaml").is_file()
+
+    ph = read_jsonl(tmp_path / "headless" / "probes.jsonl")
+    pr = read_jsonl(tmp_path / "ros" / "probes.jsonl")
+    assert r["probes"] == h["probes"] == len(pr) == len(ph)
+    if not runs[0].probe_every:
+        assert pr == []
+        return
+    assert [p["step"] for p in pr] == list(range(0, h["steps"], runs[0].probe_every))  # t_graph_init: 0, 50
+    assert h["terminated"]  # ... and it falls inside the second block: the driver stops there
+    assert [(p["run_id"], p["step"], p["kinds"]) for p in pr] == [
+        (p["run_id"], p["step"], p["kinds"]) for p in ph
+    ]
+    np.testing.assert_allclose([p["delta"] for p in pr], [p["delta"] for p in ph], rtol=0, atol=DELTA_TOL)
+    assert r["probe_s"] > 0

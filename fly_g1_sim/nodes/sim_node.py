@@ -11,7 +11,9 @@ targets are held.
 Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
   ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused; it answers
   when they are done, so it is served by a hidden helper node `_sim_node_step` on its own executor thread
-  and never blocks the target subscription).
+  and never blocks the target subscription). N = 0 (lockstep) advances nothing and answers once the policy
+  has answered the current observation, re-sending observation 0 every 0.5 s at step 0 (at most
+  wait_for_policy s): a paused driver then knows call t has been made before it steps past it.
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -294,6 +296,8 @@ def make_node():
                 if self.done:
                     res.success, res.message = False, "episode is over: call ~/reset first"
                     return res
+                if int(req.steps) == 0:
+                    return self._await_answer_locked(res)
                 target = self.step + int(req.steps)
                 self._pending_steps += int(req.steps)
                 self._cond.notify_all()
@@ -304,6 +308,33 @@ def make_node():
             res.success = bool(ok and self.step >= target)
             res.message = f"at step {self.step}" + ("" if res.success else " (episode ended or unpaused)")
             return res
+
+        def _await_answer_locked(self, res):
+            """~/step_simulation with steps = 0: wait (lock held) until the current observation is answered.
+
+            At step 0 the observation is (re-)sent now and every 0.5 s until answered (the one published at
+            reset may have gone out before the policy matched; the policy resets on every t = 0 observation,
+            so a repeated call 0 is the same call). At t > 0 nothing is re-sent: a second observation t
+            would be a second call t."""
+            if self.cfg["mode"] != "lockstep":
+                res.success, res.message = False, "steps = 0 (wait for the answer) needs mode lockstep"
+                return res
+            deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
+            while True:
+                if self._answer == (self.step, self.obs_stamp):
+                    res.success, res.message = True, f"at step {self.step}, answered"
+                    return res
+                left = deadline - time.monotonic()
+                if left <= 0 or self._stop or not self._paused:
+                    res.success = False
+                    res.message = f"at step {self.step}: no answer to the observation within the wait"
+                    return res
+                if self.step == 0:
+                    self._publish_observation()
+                want = (self.step, self.obs_stamp)
+                self._cond.wait_for(
+                    lambda w=want: self._answer == w or self._stop or not self._paused, timeout=min(0.5, left)
+                )
 
         # ------------------------------------------------------------------ loop
         def _loop(self) -> None:

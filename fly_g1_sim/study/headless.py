@@ -7,7 +7,6 @@ resumed study skips every run whose row exists (a run killed half-way is redone 
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import time
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 from fly_g1_sim.runner import ControllerOutput, Observation
 from fly_g1_sim.study.metrics import extra_measures
 from fly_g1_sim.study.protocol import PlannedRun
-from fly_g1_sim.study.records import append_jsonl, read_jsonl, save_episode
+from fly_g1_sim.study.records import append_jsonl, drop_partial_probes, read_jsonl, save_episode
 
 _WORKER: dict[str, Any] = {}
 
@@ -183,7 +182,7 @@ def run_headless(
     todo = [r for r in runs if r.run_id not in done]
     if not todo:
         return []
-    _drop_partial_probes(out, {r.run_id for r in todo})
+    drop_partial_probes(out, {r.run_id for r in todo})
     bar = tqdm(total=len(runs), initial=len(runs) - len(todo), desc="study", unit="run", disable=not progress)
     rows = []
     tasks = [(r, str(out), depth_value) for r in todo]
@@ -205,14 +204,3 @@ def run_headless(
     finally:
         bar.close()
     return rows
-
-
-def _drop_partial_probes(out: Path, redo: set[str]) -> None:
-    """Remove probe lines of runs that will be redone (left by a run killed before its row was written)."""
-    path = out / "probes.jsonl"
-    lines = read_jsonl(path)
-    keep = [p for p in lines if p["run_id"] not in redo]
-    if len(keep) != len(lines):
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text("".join(json.dumps(p, sort_keys=True) + "\n" for p in keep))
-        tmp.replace(path)

@@ -89,6 +89,18 @@ def read_jsonl(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def drop_partial_probes(out: Path, redo: set[str]) -> None:
+    """Remove the ``probes.jsonl`` lines of the runs in ``redo`` (left by a run killed before its row was
+    written; both back ends write a run's probe lines before its row). Atomic: temp file + rename."""
+    path = out / "probes.jsonl"
+    lines = read_jsonl(path)
+    keep = [p for p in lines if p["run_id"] not in redo]
+    if len(keep) != len(lines):
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text("".join(json.dumps(p, sort_keys=True) + "\n" for p in keep))
+        tmp.replace(path)
+
+
 def save_episode(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """Write an episode's arrays (atomic: temp file + rename)."""
     missing = [k for k in ARRAY_FIELDS if k not in arrays]

@@ -2,12 +2,18 @@
 
 Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node``
 (lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's
-controller; the motor-state reset on from the first call for reset runs). Once the recorder has
-subscribed to every topic of the graph the sim is un-paused; when it exits, the policy and the recorder
-are stopped with SIGINT and the bag is converted into the study's row and episode arrays
-(:mod:`fly_g1_sim.study.bag_episode`). Probes are not run here (the headless back end makes them as
-counterfactual calls); rows carry ``probes: 0``. Every process runs in this environment (source env.sh:
-loopback-only DDS profile) with ``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one).
+controller; the motor-state reset on from the first call for reset runs; substitution depth = the study's
+probe depth) and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has
+subscribed to every topic of the graph, the study's own client (:mod:`fly_g1_sim.study.ros_client`, no
+``ros2`` CLI per call) either un-pauses the sim, or, for a probed run, keeps it paused and advances it in
+blocks of ``probe_every`` calls with ``~/step_simulation``, calling ``/fly_g1/intervention/probe`` right
+after each call t = 0, probe_every, ... (the inputs of call t, as the headless probe at step t). When the
+sim exits, the policy, intervention node and recorder are stopped with SIGINT (every started process is
+stopped, also on failure); the bag is converted into the study's row and episode arrays
+(:mod:`fly_g1_sim.study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and then the row
+to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs without a
+row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
+``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits: study.yaml ``ros``.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.study.metrics import extra_measures, robot_mass
 from fly_g1_sim.study.protocol import PlannedRun, checkpoint_identity
-from fly_g1_sim.study.records import RecordError, append_jsonl, read_jsonl, save_episode
+from fly_g1_sim.study.records import RecordError, append_jsonl, drop_partial_probes, read_jsonl, save_episode
 
 REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
 
@@ -85,22 +91,42 @@ def _params(**kw: Any) -> list[str]:
     return out
 
 
-def run_one(run: PlannedRun, out: Path, checkpoint: str, timeout: float = 300.0) -> dict[str, Any]:
-    """Run one planned run through the live graph; writes its bag, episode file and returns its row."""
+def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Run one planned run through the live graph; writes its bag and episode file.
+
+    Args:
+        run: the planned run (``probe_every`` > 0: probed through intervention_node).
+        out: the study directory.
+        cfg: the study config (controllers, probes.depth_value, ros.episode_timeout / service_timeout).
+
+    Returns:
+        The run's row and its probe lines (``{"run_id", "step", "kinds", "delta"}``, step order).
+    """
+    from std_srvs.srv import SetBool
+
     from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_sim.study.ros_client import SRV_SET_PAUSE, GraphClient, drive_probed_episode
 
     env = _ros_env()
+    limits = cfg["ros"]
+    episode_timeout, call_timeout = float(limits["episode_timeout"]), float(limits["service_timeout"])
+    checkpoint = str(cfg["controllers"].get(run.controller, ""))
     bag = out / "bags" / run.run_id
     if bag.exists():
         shutil.rmtree(bag)  # a run that did not finish is redone
     bag.parent.mkdir(parents=True, exist_ok=True)
     reset = run.intervention == "reset"
+    probed = run.probe_every > 0
+    calls = load_protocol().policy_calls
     ckpt = checkpoint_identity(run.controller, checkpoint)["path"] if run.controller == "t_graph" else ""
     logs = Path(tempfile.mkdtemp(prefix=f"fly_g1_{run.run_id}_"))
     custom = [f"controller={run.controller}", f"reset_h={str(reset).lower()}"] + (
         [f"checkpoint={ckpt}"] if ckpt else []
     )
     started: list[GraphProcess] = []
+    client: GraphClient | None = None
+    probes: list[dict[str, Any]] = []
+    probe_s = 0.0
     start = time.perf_counter()
     try:
         rec = GraphProcess(
@@ -114,7 +140,7 @@ def run_one(run: PlannedRun, out: Path, checkpoint: str, timeout: float = 300.0)
             terrain=run.terrain,
             speed=run.speed,
             yaw_offset=run.yaw_offset,
-            max_steps=load_protocol().policy_calls,
+            max_steps=calls,
             exit_when_done=True,
             start_paused=True,
             wait_for_policy=60.0,
@@ -124,26 +150,41 @@ def run_one(run: PlannedRun, out: Path, checkpoint: str, timeout: float = 300.0)
         )
         sim = started[-1]
         pol_args = _params(
-            controller=run.controller, motor_state_reset=reset, **({"checkpoint": ckpt} if ckpt else {})
+            controller=run.controller,
+            motor_state_reset=reset,
+            substitution_depth=float(cfg["probes"]["depth_value"]),
+            **({"checkpoint": ckpt} if ckpt else {}),
         )
         started.append(
             GraphProcess(["ros2", "run", "fly_g1_sim", "policy_node", *pol_args], env, logs, "policy_node")
         )
+        if probed:
+            started.append(
+                GraphProcess(
+                    ["ros2", "run", "fly_g1_sim", "intervention_node"], env, logs, "intervention_node"
+                )
+            )
+        client = GraphClient(int(env["ROS_DOMAIN_ID"]))
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
         time.sleep(1.0)  # let the new subscriptions match their publishers
-        call = subprocess.run(
-            ["ros2", "service", "call", "/sim_node/set_pause", "std_srvs/srv/SetBool", "{data: false}"],
-            env=env, capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
-        if call.returncode != 0:
-            raise RuntimeError(f"could not un-pause sim_node: {call.stderr.strip()}")
+        if probed:
+            probes, probe_s = drive_probed_episode(client, run.probe_every, calls, call_timeout)
+        else:
+            res = client.call(SetBool, SRV_SET_PAUSE, SetBool.Request(data=False), call_timeout)
+            if not res.success:
+                raise RuntimeError(f"could not un-pause sim_node: {res.message}")
         try:
-            sim.proc.wait(timeout)
+            sim.proc.wait(episode_timeout)
         except subprocess.TimeoutExpired as exc:
-            raise RuntimeError(f"{run.run_id}: episode did not end within {timeout} s") from exc
+            raise RuntimeError(f"{run.run_id}: episode did not end within {episode_timeout:g} s") from exc
+    except (RuntimeError, TimeoutError) as exc:
+        exc.add_note(f"logs of the graph's processes: {logs}")
+        raise
     finally:
+        if client is not None:
+            client.close()
         for p in reversed(started):
             p.stop()
     wall = time.perf_counter() - start
@@ -160,27 +201,33 @@ def run_one(run: PlannedRun, out: Path, checkpoint: str, timeout: float = 300.0)
         intervention=run.intervention,
         backend="ros",
         wall_s=wall,
-        probes=0,
+        probe_s=probe_s,  # wall of the probe service calls (inside wall_s)
+        probes=len(probes),
         bag=str(bag.relative_to(out)),
         terrain_seed=row.get("terrain_seed") or None,  # 0 in the reset event = the evaluation instance
     )
-    return row
+    return row, [{"run_id": run.run_id, **p} for p in probes]
 
 
 def run_ros(
     runs: list[PlannedRun], out: Path, cfg: dict[str, Any], progress: bool = True
 ) -> list[dict[str, Any]]:
-    """Run every planned run without a row in ``results.jsonl``, one after another."""
+    """Run every planned run without a row in ``results.jsonl``, one after another; per run its probe
+    lines go to ``probes.jsonl`` before its row goes to ``results.jsonl``."""
     from tqdm import tqdm
 
     done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
     todo = [r for r in runs if r.run_id not in done]
+    if todo:
+        drop_partial_probes(out, {r.run_id for r in todo})
     rows = []
     with tqdm(
         total=len(runs), initial=len(runs) - len(todo), desc="study (ros)", unit="run", disable=not progress
     ) as bar:
         for run in todo:
-            row = run_one(run, out, str(cfg["controllers"].get(run.controller, "")))
+            row, probe_lines = run_one(run, out, cfg)
+            for line in probe_lines:
+                append_jsonl(out / "probes.jsonl", line)
             append_jsonl(out / "results.jsonl", row)
             rows.append(row)
             bar.update(1)
