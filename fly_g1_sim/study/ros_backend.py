@@ -13,7 +13,8 @@ stopped, also on failure); the bag is converted into the study's row and episode
 (:mod:`fly_g1_sim.study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and then the row
 to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs without a
 row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
-``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits: study.yaml ``ros``.
+``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits, the settle time
+before step 0 and the retries of a run whose bag came out incomplete: study.yaml ``ros``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -168,7 +170,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
-        time.sleep(1.0)  # let the new subscriptions match their publishers
+        time.sleep(float(limits["settle"]))  # let the recorder's new subscriptions match their publishers
         if probed:
             probes, probe_s = drive_probed_episode(client, run.probe_every, calls, call_timeout)
         else:
@@ -209,6 +211,24 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     return row, [{"run_id": run.run_id, **p} for p in probes]
 
 
+def _run_with_retries(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, Any], list[dict]]:
+    """:func:`run_one`, redone up to study.yaml ``ros.retries`` times when its bag is incomplete (a recorder
+    subscription that matched its publisher only after the first messages, seen under heavy CPU load; the
+    lockstep episode is deterministic, so a redo records the same episode). The row counts ``attempts``."""
+    retries = int(cfg["ros"]["retries"])
+    for attempt in range(1, retries + 2):
+        try:
+            row, probe_lines = run_one(run, out, cfg)
+        except RecordError as exc:
+            if attempt > retries:
+                raise
+            print(f"{run.run_id}: {exc}; redoing the run ({attempt} of {retries} retries)", file=sys.stderr)
+            continue
+        row["attempts"] = attempt
+        return row, probe_lines
+    raise AssertionError("unreachable")
+
+
 def run_ros(
     runs: list[PlannedRun], out: Path, cfg: dict[str, Any], progress: bool = True
 ) -> list[dict[str, Any]]:
@@ -225,7 +245,7 @@ def run_ros(
         total=len(runs), initial=len(runs) - len(todo), desc="study (ros)", unit="run", disable=not progress
     ) as bar:
         for run in todo:
-            row, probe_lines = run_one(run, out, cfg)
+            row, probe_lines = _run_with_retries(run, out, cfg)
             for line in probe_lines:
                 append_jsonl(out / "probes.jsonl", line)
             append_jsonl(out / "results.jsonl", row)
