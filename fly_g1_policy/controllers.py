@@ -17,7 +17,10 @@ from fly_g1_sim.controllers_basic import HoldController
 from fly_g1_sim.interface import targets_from_action15
 from fly_g1_sim.runner import ControllerOutput, Observation
 
-CONTROLLERS = ("t_graph", "reference", "hold")
+CONTROLLERS = ("t_graph", "reference", "r1", "fastsac", "hold")
+"""``reference`` is the study's reference: the kind named by ``reference`` in config/models.yaml (``r1`` = the
+privileged PPO reference models/r1.onnx, ``fastsac`` = the blind pretrained walker)."""
+REFERENCE_KINDS = ("r1", "fastsac")
 
 
 @dataclass(frozen=True)
@@ -95,16 +98,49 @@ def default_checkpoint() -> Path:
     return resolve_checkpoint(load_config("models")["t_graph"])
 
 
-def make_controller(kind: str, checkpoint: str = "", reset_state_every_call: bool = False):
-    """Build a controller by name (``t_graph`` | ``reference`` | ``hold``); ValueError for others."""
-    if kind == "t_graph":
-        path = resolve_checkpoint(checkpoint) if checkpoint else default_checkpoint()
-        return TGraphController(path, reset_state_every_call=reset_state_every_call)
+def reference_kind() -> str:
+    """What ``reference`` means now (config/models.yaml ``reference``: r1 | fastsac)."""
+    kind = str(load_config("models").get("reference", "fastsac"))
+    if kind not in REFERENCE_KINDS:
+        raise ValueError(f"config/models.yaml reference must be one of {REFERENCE_KINDS}, got '{kind}'")
+    return kind
+
+
+def model_file(kind: str, checkpoint: str = "") -> Path | None:
+    """The model file a controller kind loads (None for hold); ``reference`` resolved first."""
     if kind == "reference":
-        from fly_g1_policy.reference import ReferenceWalker
+        kind = reference_kind()
+    if kind == "t_graph":
+        return resolve_checkpoint(checkpoint) if checkpoint else default_checkpoint()
+    if kind == "r1":
+        return resolve_checkpoint(checkpoint or str(load_config("models")["r1"]))
+    if kind == "fastsac":
+        from fly_g1_policy.reference import reference_model_file
 
         if checkpoint:
-            raise ValueError("the reference walker loads from its package; leave checkpoint empty")
+            raise ValueError("the fastsac walker loads from its package; leave checkpoint empty")
+        return reference_model_file()
+    return None
+
+
+def make_controller(kind: str, checkpoint: str = "", reset_state_every_call: bool = False):
+    """Build a controller by name (:data:`CONTROLLERS`); ValueError for others."""
+    if kind not in CONTROLLERS:
+        raise ValueError(f"unknown controller '{kind}' (valid: {', '.join(CONTROLLERS)})")
+    if reset_state_every_call and kind != "t_graph":
+        raise ValueError("the motor-state reset needs controller t_graph")
+    path = model_file(kind, checkpoint)
+    if kind == "t_graph":
+        return TGraphController(path, reset_state_every_call=reset_state_every_call)
+    if kind == "reference":
+        kind = reference_kind()
+    if kind == "r1":
+        from fly_g1_policy.r1 import R1Walker
+
+        return R1Walker(path)
+    if kind == "fastsac":
+        from fly_g1_policy.reference import ReferenceWalker
+
         return ReferenceWalker()
     if kind == "hold":
         return HoldController()

@@ -47,28 +47,17 @@ def reference_model_file(config_name: str = "reference") -> Path:
     return path
 
 
-class ReferenceWalker:
-    """fastsac G1 walker (ONNX, one intra-op thread) with its gait clock and previous action as state."""
+class WalkerObservation:
+    """The walker's observation terms (``reference.yaml``), its gait clock and its previous action.
 
-    name = "reference_fastsac"
+    Shared by :class:`ReferenceWalker`, the R1 reference (:mod:`fly_g1_policy.r1`) and its RL training, so
+    the three build the 100 walker entries identically.
+    """
 
     def __init__(self, config_name: str = "reference") -> None:
         cfg = load_config(config_name)
-        self._cfg = cfg
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = int(cfg["intra_op_threads"])
-        opts.inter_op_num_threads = 1
-        self.session = ort.InferenceSession(
-            str(reference_model_file(config_name)), opts, providers=["CPUExecutionProvider"]
-        )
-        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
-        dof_names = tuple(json.loads(self.metadata["dof_names"]))
-        if dof_names != joints.SDK_JOINT_NAMES:
-            raise ReferenceModelError(f"walker dof_names {dof_names} differ from the SDK joint order")
-        self._input = cfg["model"]["input"]
-        self._output = cfg["model"]["output"]
         terms = cfg["observation"]
-        self._size = sum(int(t["size"]) for t in terms)
+        self.size = sum(int(t["size"]) for t in terms)
         self._slices: dict[str, slice] = {}
         self._scales: dict[str, float] = {}
         start = 0
@@ -76,17 +65,12 @@ class ReferenceWalker:
             self._slices[t["name"]] = slice(start, start + int(t["size"]))
             self._scales[t["name"]] = float(t["scale"])
             start += int(t["size"])
-        expected = self.session.get_inputs()[0].shape[-1]
-        if self._size != expected:
-            raise ConfigError(
-                f"reference.yaml observation has {self._size} entries, model expects {expected}"
-            )
         prm = robot_params()
         self._q0 = prm.default_pose
         self._phase_init = np.asarray(cfg["phase_init"], dtype=np.float64)
         self._dphase = 2.0 * math.pi / (float(cfg["gait_period_s"]) * prm.policy_hz)
         self._clip = float(cfg["actions_clip"])
-        self._action_scale = float(cfg["action_scale"])
+        self.action_scale = float(cfg["action_scale"])
         self.reset()
 
     def reset(self) -> None:
@@ -94,9 +78,9 @@ class ReferenceWalker:
         self.phase = self._phase_init.copy()
         self.prev_action = np.zeros(joints.NUM_JOINTS)
 
-    def observation(self, obs: Observation) -> np.ndarray:
-        """(100,) float32 walker observation for ``obs`` at the current phase."""
-        x = np.empty(self._size)
+    def vector(self, obs: Observation) -> np.ndarray:
+        """(size,) float32 walker observation for ``obs`` at the current phase."""
+        x = np.empty(self.size)
         s, k = self._slices, self._scales
         x[s["actions"]] = np.clip(self.prev_action, -self._clip, self._clip) * k["actions"]
         x[s["base_ang_vel"]] = obs.gyro_body * k["base_ang_vel"]
@@ -109,9 +93,66 @@ class ReferenceWalker:
         x[s["sin_phase"]] = np.sin(self.phase) * k["sin_phase"]
         return x.astype(np.float32)
 
+    def advance(self, raw_action: np.ndarray) -> None:
+        """After a call: remember its raw action (29,) and advance the clock by one call."""
+        self.prev_action = np.asarray(raw_action, dtype=np.float64)
+        self.phase = (self.phase + self._dphase + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def onnx_session(path: Path | str, threads: int) -> ort.InferenceSession:
+    """A CPU ONNX Runtime session with ``threads`` intra-op threads (one inter-op thread)."""
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = int(threads)
+    opts.inter_op_num_threads = 1
+    return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+
+
+class ReferenceWalker:
+    """fastsac G1 walker (ONNX, one intra-op thread) with its gait clock and previous action as state."""
+
+    name = "reference_fastsac"
+
+    def __init__(self, config_name: str = "reference") -> None:
+        cfg = load_config(config_name)
+        self._cfg = cfg
+        self.session = onnx_session(reference_model_file(config_name), int(cfg["intra_op_threads"]))
+        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
+        dof_names = tuple(json.loads(self.metadata["dof_names"]))
+        if dof_names != joints.SDK_JOINT_NAMES:
+            raise ReferenceModelError(f"walker dof_names {dof_names} differ from the SDK joint order")
+        self._input = cfg["model"]["input"]
+        self._output = cfg["model"]["output"]
+        self.walker = WalkerObservation(config_name)
+        expected = self.session.get_inputs()[0].shape[-1]
+        if self.walker.size != expected:
+            raise ConfigError(
+                f"reference.yaml observation has {self.walker.size} entries, model expects {expected}"
+            )
+        self.reset()
+
+    @property
+    def phase(self) -> np.ndarray:
+        """(2,) current (left, right) gait phase, rad (phase sync re-sets it in place)."""
+        return self.walker.phase
+
+    @phase.setter
+    def phase(self, value: np.ndarray) -> None:
+        self.walker.phase = np.asarray(value, dtype=np.float64)
+
+    @property
+    def prev_action(self) -> np.ndarray:
+        return self.walker.prev_action
+
+    def reset(self) -> None:
+        """Restart the gait clock and zero the previous action."""
+        self.walker.reset()
+
+    def observation(self, obs: Observation) -> np.ndarray:
+        """(100,) float32 walker observation for ``obs`` at the current phase."""
+        return self.walker.vector(obs)
+
     def act(self, obs: Observation) -> ControllerOutput:
         x = self.observation(obs)
         a = self.session.run([self._output], {self._input: x[None, :]})[0][0].astype(np.float64)
-        self.prev_action = a
-        self.phase = (self.phase + self._dphase + math.pi) % (2.0 * math.pi) - math.pi
-        return ControllerOutput(raw_action=a, targets=targets_from_action29(a, self._action_scale))
+        self.walker.advance(a)
+        return ControllerOutput(raw_action=a, targets=targets_from_action29(a, self.walker.action_scale))

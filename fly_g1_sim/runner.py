@@ -93,6 +93,26 @@ class Controller(TypingProtocol):
         ...
 
 
+class ModelCache:
+    """Compiled models keyed by (terrain name, seed), shared by the simulators of one process (RL workers
+    run many on the same terrains); ``max_models`` > 0 drops the oldest beyond that many."""
+
+    def __init__(self, params: RobotParams, max_models: int = 0, per_simulator: int = 3) -> None:
+        self.params = params
+        self.max_models = int(max_models)
+        self.per_simulator = int(per_simulator)
+        """How many (model, data) pairs each simulator using this cache keeps."""
+        self._models: dict[tuple[str, int | None], mujoco.MjModel] = {}
+
+    def model(self, terrain: TerrainInstance) -> mujoco.MjModel:
+        key = (terrain.name, terrain.seed)
+        if key not in self._models:
+            while self.max_models and len(self._models) >= self.max_models:
+                self._models.pop(next(iter(self._models)))
+            self._models[key] = build_model(terrain, self.params)[0]
+        return self._models[key]
+
+
 class Simulator:
     """MuJoCo model + data of the contract robot on one terrain.
 
@@ -100,8 +120,14 @@ class Simulator:
     Compiled models are cached per (terrain name, seed), so ``reset`` on a known terrain is cheap.
     """
 
-    def __init__(self, terrain: TerrainInstance, params: RobotParams | None = None) -> None:
+    def __init__(
+        self, terrain: TerrainInstance, params: RobotParams | None = None, models: ModelCache | None = None
+    ) -> None:
+        """``models``: compiled models shared with other simulators of the same ``params`` (each keeps its
+        own MjData); it also bounds how many terrains this simulator keeps."""
         self.params = params or robot_params()
+        self._shared = models
+        self._max_models = models.per_simulator if models is not None else 0
         self._models: dict[tuple[str, int | None], tuple[mujoco.MjModel, mujoco.MjData]] = {}
         self.command = np.zeros(3)
         self.seed: int | None = None
@@ -110,7 +136,13 @@ class Simulator:
     def _load(self, terrain: TerrainInstance) -> None:
         key = (terrain.name, terrain.seed)
         if key not in self._models:
-            self._models[key] = build_model(terrain, self.params)
+            while self._max_models and len(self._models) >= self._max_models:
+                self._models.pop(next(iter(self._models)))
+            if self._shared is None:
+                self._models[key] = build_model(terrain, self.params)
+            else:
+                model = self._shared.model(terrain)
+                self._models[key] = (model, mujoco.MjData(model))
         self.terrain = terrain
         self.model, self.data = self._models[key]
         self.index = ModelIndex.from_model(self.model, self.params)

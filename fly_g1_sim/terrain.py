@@ -294,15 +294,34 @@ def terrain_names(config_name: str = "terrains") -> tuple[str, ...]:
     return tuple(load_config(config_name)["instances"])
 
 
-def make_terrain(name: str, seed: int | None = None, config_name: str = "terrains") -> TerrainInstance:
-    """Build terrain instance ``name`` from config; ``seed`` defaults to the instance's evaluation seed."""
+DIFFICULTY_KEYS = {
+    "slope": "angle_deg",
+    "stairs": "step_height",
+    "blocks": "height_max",
+    "heightfield": "height_max",
+}
+"""Per terrain kind, the instance parameter that ``difficulty`` scales (RL curriculum); flat has none."""
+
+
+def make_terrain(
+    name: str, seed: int | None = None, config_name: str = "terrains", difficulty: float = 1.0
+) -> TerrainInstance:
+    """Build terrain instance ``name`` from config; ``seed`` defaults to the instance's evaluation seed.
+
+    ``difficulty`` (>= 0) multiplies the kind's severity parameter (:data:`DIFFICULTY_KEYS`: slope angle,
+    stair rise, block or roughness height); 1.0 is the study's instance. Only training uses other values.
+    """
+    if not difficulty >= 0.0:
+        raise ValueError(f"terrain difficulty must be >= 0, got {difficulty}")
     cfg = load_config(config_name)
     if name not in cfg["instances"]:
         raise ConfigError(
             f"{config_name}.yaml has no terrain instance '{name}' (have {list(cfg['instances'])})"
         )
-    inst = cfg["instances"][name]
+    inst = dict(cfg["instances"][name])
     kind = inst["kind"]
+    if difficulty != 1.0 and kind in DIFFICULTY_KEYS:
+        inst[DIFFICULTY_KEYS[kind]] = float(inst[DIFFICULTY_KEYS[kind]]) * difficulty
     if kind not in TERRAIN_BUILDERS:
         raise ConfigError(f"terrain '{name}': unknown kind '{kind}' (known: {sorted(TERRAIN_BUILDERS)})")
     g = cfg["ground"]

@@ -131,5 +131,50 @@ def test_unknown_controller_is_a_clear_error_exit(ros_env) -> None:
     cmd = ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", "controller:=bogus"]
     result = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
-    assert "unknown controller 'bogus' (valid: t_graph, reference, hold)" in result.stderr, result.stderr
+    assert "unknown controller 'bogus' (valid: t_graph, reference, r1, fastsac, hold)" in result.stderr, (
+        result.stderr
+    )
     assert "Traceback" not in result.stderr
+
+
+@pytest.fixture(scope="module")
+def r1_checkpoint(tmp_path_factory):
+    from fly_g1_policy.rl.run import RLTrainer
+
+    out = tmp_path_factory.mktemp("r1")
+    return RLTrainer("rl_smoke", out).export(out / "r1.onnx")  # the warm start, untrained: shapes suffice
+
+
+def test_privileged_r1_waits_for_terrain_then_acts(ros_env, procs, r1_checkpoint) -> None:
+    from fly_g1_msgs.msg import EpisodeEvent
+    from nav_msgs.msg import Odometry
+
+    from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_ODOM
+    from test_support.rosclient import RosClient, latched_qos
+
+    proc = procs.start_node(
+        "policy_node", ros_env, "policy_node ready", controller="r1", checkpoint=str(r1_checkpoint),
+        error_throttle=0.0,
+    )  # fmt: skip
+    with RosClient(ros_env) as ros:
+        pub_odom = ros.publisher(TOPIC_ODOM, Odometry)
+        pub_events = ros.publisher(TOPIC_EVENTS, EpisodeEvent, latched_qos(10))
+        node = Policy(ros, proc)
+        assert ros.wait_for_subscribers(TOPIC_ODOM, timeout=20), proc.output()
+
+        def send_with_odom() -> int:
+            odom = Odometry()
+            js, _ = observation((node.step + 1) * PERIOD)
+            odom.header.stamp = js.header.stamp
+            odom.pose.pose.position.z = 0.78
+            odom.pose.pose.orientation.w = 1.0
+            pub_odom.publish(odom)
+            return node.send()
+
+        blind = send_with_odom()
+        assert proc.wait_for_output("the terrain is unknown", timeout=10), proc.output()
+        pub_events.publish(EpisodeEvent(kind=EpisodeEvent.RESET, terrain="upstairs", seed=0))
+        assert proc.wait_for_output("terrain for privileged inputs: upstairs", timeout=10), proc.output()
+        step = send_with_odom()
+        assert node.answered(step), proc.output()
+        assert not any(m.step == blind for m in node.targets.messages)

@@ -6,7 +6,10 @@ the same stamp have arrived it builds the study observation with the shared buil
 and publishes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, stamped with the observation's
 stamp, step = round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
 An observation stamped earlier than the previous one (or at t = 0) starts a new episode: the controller
-is reset (h = beta = 0, previous action 0). Malformed messages are rejected, counted and logged
+is reset (h = beta = 0, previous action 0). A privileged controller (r1, or reference when it means r1)
+also needs /fly_g1/odom (nav_msgs/Odometry, same stamp: the base pose) and the terrain named by the latest
+RESET event on /fly_g1/events; until both are there its observations are rejected.
+Malformed messages are rejected, counted and logged
 (throttled); the node keeps running.
 
 Interventions (t_graph only; paper, "State and input interventions"; names in
@@ -43,9 +46,11 @@ from fly_g1_sim import joints
 from fly_g1_sim.bridge import (
     TOPIC_CMD_VEL,
     TOPIC_CORE_STATE,
+    TOPIC_EVENTS,
     TOPIC_IMU,
     TOPIC_INTERVENTION,
     TOPIC_JOINT_STATES,
+    TOPIC_ODOM,
     TOPIC_TARGETS,
     MessageError,
     reading_from_msgs,
@@ -59,7 +64,7 @@ from fly_g1_sim.runner import make_observation
 NAME = "policy_node"
 PARAM_HELP = {
     "controller": " | ".join(CONTROLLERS),
-    "checkpoint": "ONNX checkpoint for t_graph (empty: config/models.yaml)",
+    "checkpoint": "ONNX checkpoint for t_graph or r1 (empty: config/models.yaml)",
     "command_vx": "[m/s] forward command until /cmd_vel arrives",
     "command_vy": "[m/s] lateral command until /cmd_vel arrives",
     "command_yaw_rate": "[rad/s] yaw-rate command until /cmd_vel arrives",
@@ -71,9 +76,10 @@ PARAM_HELP = {
 
 
 def make_node():
-    from fly_g1_msgs.msg import CoreState, InterventionState, JointTargets
+    from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
     from fly_g1_msgs.srv import Probe, Substitute
     from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
@@ -102,6 +108,12 @@ def make_node():
             self.pub_core = self.create_publisher(CoreState, TOPIC_CORE_STATE, 10)
             self.create_subscription(JointState, TOPIC_JOINT_STATES, lambda m: self._on_part("js", m), 10)
             self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on_part("imu", m), 10)
+            self.privileged = bool(getattr(self.controller, "privileged", False))
+            self.terrain = None
+            if self.privileged:
+                self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on_part("odom", m), 10)
+                self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched)
+            self._needed = 3 if self.privileged else 2
             self.create_subscription(
                 Twist,
                 TOPIC_CMD_VEL,
@@ -216,7 +228,7 @@ def make_node():
             key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             parts = self._pending.setdefault(key, {})
             parts[kind] = msg
-            if len(parts) < 2:
+            if len(parts) < self._needed:
                 if len(self._pending) > 8:  # drop stale halves (e.g. a lost Imu)
                     for old in sorted(self._pending)[:-8]:
                         del self._pending[old]
@@ -224,11 +236,39 @@ def make_node():
             del self._pending[key]
             for old in [k for k in self._pending if k < key]:
                 del self._pending[old]
-            self._act(parts["js"], parts["imu"])
+            self._act(parts["js"], parts["imu"], parts.get("odom"))
 
-        def _act(self, js, imu) -> None:
+        def _on_event(self, msg) -> None:
+            if msg.kind != EpisodeEvent.RESET:
+                return
+            from fly_g1_sim.terrain import make_terrain
+
+            try:
+                self.terrain = make_terrain(msg.terrain, int(msg.seed) or None)
+            except Exception as exc:  # an unknown terrain name: keep rejecting until a valid RESET
+                self.terrain = None
+                self._reject("/fly_g1/events RESET", exc)
+                return
+            self.get_logger().info(f"terrain for privileged inputs: {msg.terrain} (seed {msg.seed})")
+
+        def _privileged(self, odom) -> dict[str, object]:
+            """Base pose (odometry) and ground query (terrain of the last RESET) for a privileged call."""
+            if self.terrain is None:
+                raise MessageError("no RESET event on /fly_g1/events yet: the terrain is unknown")
+            p, q = odom.pose.pose.position, odom.pose.pose.orientation
+            pos = np.array([p.x, p.y, p.z], dtype=np.float64)
+            quat = np.array([q.w, q.x, q.y, q.z], dtype=np.float64)
+            if (
+                not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))
+                or abs(np.linalg.norm(quat) - 1) > 1e-3
+            ):
+                raise MessageError("odometry pose is not finite or its quaternion is not unit")
+            return {"base_pos": pos, "base_quat": quat, "ground_height": self.terrain.ground_height}
+
+        def _act(self, js, imu, odom=None) -> None:
             try:
                 reading = reading_from_msgs(js, imu)
+                extra = self._privileged(odom) if self.privileged else {}
             except MessageError as exc:
                 self._reject("observation", exc)
                 return
@@ -238,7 +278,7 @@ def make_node():
                 self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
             self._last_stamp = t
             step = round(t * self.hz)
-            obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw)
+            obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw, **extra)
             applied = Applied()
             if self.tgraph is not None:
                 applied = self.schedule.take_call()

@@ -70,18 +70,14 @@ def plan_runs(cfg: dict[str, Any]) -> list[PlannedRun]:
 
 
 def checkpoint_identity(controller: str, path: str) -> dict[str, Any]:
-    """Path and sha256 of a controller's model file."""
-    if controller == "t_graph":
-        from fly_g1_policy.controllers import default_checkpoint, resolve_checkpoint
+    """Kind, path and sha256 of a controller's model file (``reference`` resolved through models.yaml)."""
+    from fly_g1_policy.controllers import model_file, reference_kind
 
-        file = resolve_checkpoint(path) if path else default_checkpoint()
-    elif controller == "reference":
-        from fly_g1_policy.reference import reference_model_file
-
-        file = reference_model_file()
-    else:
-        return {"path": "", "sha256": ""}
-    return {"path": str(file), "sha256": hashlib.sha256(Path(file).read_bytes()).hexdigest()}
+    file = model_file(controller, path)
+    kind = reference_kind() if controller == "reference" else controller
+    if file is None:
+        return {"kind": kind, "path": "", "sha256": ""}
+    return {"kind": kind, "path": str(file), "sha256": hashlib.sha256(Path(file).read_bytes()).hexdigest()}
 
 
 def build_protocol(cfg: dict[str, Any], runs: list[PlannedRun], backend: str) -> dict[str, Any]:

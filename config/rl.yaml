@@ -1,0 +1,54 @@
+# PPO training of the privileged reference R1 (issue 8): python -m fly_g1_policy.rl --out runs/r1
+# Observation/inputs: config/r1.yaml; robot contract: config/robot.yaml; terrains: config/terrains.yaml.
+seed: 0
+iterations: 4000                 # PPO iterations (the run can be stopped and resumed at any time)
+workers: 2                       # rollout processes
+envs_per_worker: 16
+steps_per_iteration: 64          # policy calls per env per iteration (2 x 16 x 64 = 2,048 samples)
+physics:                         # training timestep (evaluation keeps the contract's 1 ms x 20)
+  timestep: 0.005                # s
+  substeps: 4                    # 4 x 5 ms = one 50 Hz call
+  max_cached_models: 24          # compiled terrain models kept per worker (shared by its envs)
+episode:
+  duration_s: 12.0               # the protocol's T; time-outs bootstrap the value
+  speed: [0.2, 0.9]              # forward command (m/s), uniform
+  yaw_offset: [-0.1, 0.1]        # initial base yaw (rad), uniform
+  terrain_seeds: [1000, 1999]    # seeds of random instances (rough, blocks); never the evaluation seeds
+  seeds_per_terrain: 4           # distinct random instances in use per env
+curriculum:
+  terrains: [flat, rough, uphill, downhill, upstairs, downstairs, discrete_steps]
+  levels: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]   # difficulty multipliers (fly_g1_sim.terrain.DIFFICULTY_KEYS)
+  start_level: 0                 # index into levels
+  window: 20                     # episodes per (terrain, level) before a decision
+  promote: 0.8                   # success rate at which a terrain moves one level up
+  demote: 0.3                    # ... and one level down
+  weight_floor: 0.25             # terrain sampling weight = floor + failure rate at its level
+rewards:                         # per call; names = fly_g1_policy.rl.rewards terms
+  tracking_lin_vel: 1.0          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
+  tracking_yaw_rate: 0.5         # exp(-w_z^2 / sigma^2)
+  lin_vel_z: -0.2                # v_z^2
+  ang_vel_xy: -0.05              # |w_xy|^2
+  orientation: -2.0              # |g_xy|^2 (projected gravity)
+  torques: -1.0e-5               # sum tau^2 (N m)^2
+  action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
+  alive: 0.25
+  termination: -20.0             # on the study's termination rule
+tracking_sigma: 0.5              # sigma (m/s, rad/s)
+ppo:
+  gamma: 0.99
+  lam: 0.95
+  clip: 0.2
+  epochs: 5
+  minibatches: 4
+  learning_rate: 3.0e-4          # adapted to keep the KL near desired_kl
+  desired_kl: 0.01
+  lr_bounds: [1.0e-5, 1.0e-3]
+  value_coef: 1.0
+  entropy_coef: 0.001
+  max_grad_norm: 1.0
+  init_noise_std: 0.25           # raw action units (target = q0 + 0.25 a)
+  min_noise_std: 0.05
+  value_warmup: 20               # iterations that train the critic only (the warm-started actor is kept)
+critic_extras: 4                 # privileged critic inputs: heading-frame base velocity (3), pelvis height (1)
+save_every: 10                   # iterations between state.pt / log.csv / curves.png
+threads: 2                       # torch threads of the learner

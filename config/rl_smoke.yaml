@@ -1,0 +1,41 @@
+# A tiny, fast configuration of R1's PPO (test/test_rl.py): 1 worker, 2 envs, 16 calls per iteration.
+seed: 5
+iterations: 3
+workers: 1
+envs_per_worker: 2
+steps_per_iteration: 16
+physics: {timestep: 0.005, substeps: 4, max_cached_models: 4}
+episode:
+  duration_s: 0.4                # 20 calls: episodes end inside the run
+  speed: [0.3, 0.8]
+  yaw_offset: [-0.05, 0.05]
+  terrain_seeds: [1000, 1999]
+  seeds_per_terrain: 1
+curriculum:
+  terrains: [flat, upstairs]
+  levels: [0.5, 1.0]
+  start_level: 0
+  window: 2
+  promote: 0.8
+  demote: 0.3
+  weight_floor: 0.25
+rewards: {tracking_lin_vel: 1.0, tracking_yaw_rate: 0.5, orientation: -2.0, alive: 0.25, termination: -20.0}
+tracking_sigma: 0.5
+ppo:
+  gamma: 0.99
+  lam: 0.95
+  clip: 0.2
+  epochs: 2
+  minibatches: 2
+  learning_rate: 3.0e-4
+  desired_kl: 0.01
+  lr_bounds: [1.0e-5, 1.0e-3]
+  value_coef: 1.0
+  entropy_coef: 0.001
+  max_grad_norm: 1.0
+  init_noise_std: 0.25
+  min_noise_std: 0.05
+  value_warmup: 1
+critic_extras: 4
+save_every: 1
+threads: 1

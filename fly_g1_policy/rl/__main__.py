@@ -1,0 +1,60 @@
+"""``python -m fly_g1_policy.rl``: train the privileged reference R1 by PPO (no ROS needed)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m fly_g1_policy.rl",
+        description=(
+            "Train R1 (the pretrained walker plus 187 terrain-height inputs) by PPO on the terrain "
+            "curriculum: rollouts in worker processes at the training timestep (config/rl.yaml), resumable "
+            "state in --out, "
+            "log.csv and curves.png, ONNX export."
+        ),
+    )
+    p.add_argument("--config", default="rl", help="config name in config/ (default: rl)")
+    p.add_argument("--out", default="runs/r1", help="run directory (state.pt, log.csv, curves.png)")
+    p.add_argument("--fresh", action="store_true", help="start over even if --out holds a state")
+    p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
+    p.add_argument("--export", metavar="ONNX", help="write the actor (+ provenance) here at the end")
+    p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from fly_g1_policy.train.__main__ import _interrupt_on_signals
+
+    _interrupt_on_signals()
+    from fly_g1_policy.rl.run import RLError, RLTrainer
+    from fly_g1_sim.config import ConfigError
+
+    try:
+        trainer = RLTrainer(args.config, Path(args.out), fresh=args.fresh, iterations=args.iterations)
+    except (ConfigError, RLError) as exc:
+        print(f"python -m fly_g1_policy.rl: error: {exc}", file=sys.stderr)
+        return 2
+    if trainer.resumed:
+        print(f"resuming {args.out} at iteration {trainer.iteration}")
+    if not args.export_only:
+        try:
+            trainer.train(progress=not args.no_progress)
+        except KeyboardInterrupt:
+            print(
+                f"stopped at iteration {trainer.iteration}; state saved in {args.out} (run again to resume)"
+            )
+            if not args.export:
+                return 130
+    if args.export:
+        print(f"wrote {trainer.export(Path(args.export))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

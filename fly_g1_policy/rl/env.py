@@ -1,0 +1,164 @@
+"""One R1 training environment: the shared :class:`fly_g1_sim.runner.Simulator` on curriculum terrains.
+
+Same robot contract, terrain generation, spawn, observation builders, action map and termination rule as
+evaluation; only the physics timestep is coarser (``rl.yaml`` physics: 5 ms x 4 per 50 Hz call) and random
+terrain instances use training seeds. Episodes end on the study's termination rule or at the time limit
+(``truncated``: the learner bootstraps the value there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fly_g1_policy.height_scan import HeightScan
+from fly_g1_policy.r1 import r1_inputs
+from fly_g1_policy.reference import WalkerObservation
+from fly_g1_policy.rl.rewards import Reward, StepQuantities
+from fly_g1_sim import joints
+from fly_g1_sim.episode import load_protocol, roll_pitch_yaw
+from fly_g1_sim.interface import projected_gravity, targets_from_action29
+from fly_g1_sim.robot import robot_params
+from fly_g1_sim.runner import ModelCache, Simulator, make_observation
+from fly_g1_sim.terrain import make_terrain
+
+RANDOM_KINDS = ("blocks", "heightfield")
+
+
+@dataclass
+class EpisodeOutcome:
+    """A finished episode, for the curriculum and the log."""
+
+    terrain: str
+    level: int
+    speed: float
+    steps: int
+    progress_m: float
+    terminated: bool
+    success: bool
+    ret: float
+    partial: bool = False
+    """A shortened first episode (spreads the resets of an env batch); not a curriculum outcome."""
+
+
+def training_params(cfg: dict[str, Any]):
+    """The robot contract with the training timestep (``physics.timestep`` x ``physics.substeps``)."""
+    ph = cfg["physics"]
+    base = robot_params()
+    dt, n = float(ph["timestep"]), int(ph["substeps"])
+    if abs(dt * n * base.policy_hz - 1.0) > 1e-9:
+        raise ValueError(f"rl.yaml physics: {n} x {dt} s is not one {base.policy_hz} Hz call")
+    return dataclasses.replace(base, timestep=dt, substeps=n)
+
+
+class TerrainEnv:
+    """Reset on a sampled (terrain, level, seed, speed, yaw); step with a 29-entry raw action."""
+
+    def __init__(
+        self, cfg: dict[str, Any], rng: np.random.Generator, models: ModelCache | None = None
+    ) -> None:
+        """``models``: the worker's shared compiled-model cache (one is made if None)."""
+        self.cfg = cfg
+        self.rng = rng
+        self.protocol = load_protocol()
+        self.calls = round(float(cfg["episode"]["duration_s"]) * robot_params().policy_hz)
+        self.walker = WalkerObservation()
+        self.scan = HeightScan()
+        self.reward = Reward(cfg["rewards"])
+        self.sigma = float(cfg["tracking_sigma"])
+        lo, hi = cfg["episode"]["terrain_seeds"]
+        self.seed_pool = [
+            int(s) for s in rng.integers(lo, hi + 1, size=int(cfg["episode"]["seeds_per_terrain"]))
+        ]
+        self._terrains: dict[tuple[str, int, int | None], Any] = {}
+        self.sim: Simulator | None = None
+        self.params = training_params(cfg)
+        self.models = models or ModelCache(self.params, int(cfg["physics"]["max_cached_models"]))
+
+    def _terrain(self, name: str, level: int, difficulty: float) -> Any:
+        kind_random = make_terrain(name).kind in RANDOM_KINDS
+        seed = int(self.rng.choice(self.seed_pool)) if kind_random else None
+        key = (name, level, seed)
+        if key not in self._terrains:
+            t = make_terrain(name, seed=seed, difficulty=difficulty)
+            self._terrains[key] = dataclasses.replace(t, name=f"{name}@{level}")
+            if len(self._terrains) > 4 * int(self.cfg["physics"]["max_cached_models"]):
+                self._terrains.pop(next(iter(self._terrains)))
+        return self._terrains[key]
+
+    def reset(
+        self,
+        terrains: list[str],
+        weights: np.ndarray,
+        levels: dict[str, int],
+        difficulty: list[float],
+        max_calls: int | None = None,
+    ) -> None:
+        """Start an episode on a terrain drawn with ``weights`` at its curriculum level; ``max_calls``
+        shortens it (the first episode of each env, so that an env batch does not reset in step)."""
+        self.limit = self.calls if max_calls is None else max(1, min(int(max_calls), self.calls))
+        name = str(self.rng.choice(terrains, p=weights))
+        self.level = int(levels[name])
+        terrain = self._terrain(name, self.level, difficulty[self.level])
+        ep = self.cfg["episode"]
+        self.speed = float(self.rng.uniform(*ep["speed"]))
+        yaw = float(self.rng.uniform(*ep["yaw_offset"]))
+        if self.sim is None:
+            self.sim = Simulator(terrain, self.params, self.models)
+        self.sim.reset(terrain, speed=self.speed, yaw=yaw)
+        self.terrain_name = name
+        self.t = 0
+        self.ret = 0.0
+        self.x0 = float(self.sim.base_pos()[0])
+        self.walker.reset()
+        self.prev_raw = np.zeros(joints.NUM_JOINTS)
+
+    def observe(self) -> tuple[np.ndarray, np.ndarray]:
+        """(actor inputs (287,), critic inputs (291,)) of the current (pre-call) state."""
+        sim = self.sim
+        obs = make_observation(
+            self.t, sim.time, sim.sensors(), sim.command.copy(), self.prev_raw, sim.base_pos(),
+            sim.base_quat(), sim.terrain.ground_height,
+        )  # fmt: skip
+        x = r1_inputs(self.walker, self.scan, obs)
+        h = sim.height_above_ground()
+        extras = np.array([*self._v_heading(), h if np.isfinite(h) else 0.0], dtype=np.float32)
+        return x, np.concatenate([x, extras])
+
+    def _v_heading(self) -> np.ndarray:
+        _, _, yaw = roll_pitch_yaw(self.sim.base_quat())
+        v = self.sim.base_lin_vel()
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
+
+    def step(self, raw29: np.ndarray) -> tuple[float, bool, bool, EpisodeOutcome | None]:
+        """Apply one call; (reward, terminated, truncated, outcome if the episode ended)."""
+        sim = self.sim
+        sim.step(targets_from_action29(raw29, self.walker.action_scale))
+        self.walker.advance(raw29)
+        idx = joints.POLICY_SDK_INDEX
+        term = sim.termination(self.protocol)
+        q = StepQuantities(
+            v_heading=self._v_heading(), w_body=sim.base_ang_vel(),
+            gravity_body=projected_gravity(sim.base_quat()),
+            command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
+            prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
+        )  # fmt: skip
+        r, _ = self.reward(q)
+        self.prev_raw = np.asarray(raw29, dtype=np.float64)
+        self.t += 1
+        self.ret += r
+        terminated = term is not None
+        truncated = not terminated and self.t >= self.limit
+        outcome = None
+        if terminated or truncated:
+            progress = float(sim.base_pos()[0]) - self.x0
+            need = self.protocol.success_factor * self.speed * self.calls / robot_params().policy_hz
+            outcome = EpisodeOutcome(
+                self.terrain_name, self.level, self.speed, self.t, progress, terminated,
+                truncated and progress >= need, self.ret, self.limit < self.calls,
+            )  # fmt: skip
+        return r, terminated, truncated, outcome

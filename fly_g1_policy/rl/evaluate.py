@@ -1,0 +1,120 @@
+"""Evaluate an R1 checkpoint on the study's conditions: ``python -m fly_g1_policy.rl.evaluate``.
+
+Every terrain x speed x yaw offset of the protocol (63 conditions) on the evaluation instances, and on
+``--unseen`` other seeds of each random terrain (rough, discrete_steps; the other five are fixed geometry
+that no seed changes), through the shared headless runner (termination, success and E_v of
+:mod:`fly_g1_sim.episode`): the contract's 1 ms x 20 physics by default, or the training timestep
+(``--physics train``) to measure what the coarser training physics changes. Prints successes per terrain
+and writes one JSON row per episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+_WORKER: dict[str, Any] = {}
+Condition = tuple[str, int | None, float, float]
+
+
+def _init(checkpoint: str, physics: str) -> None:
+    from fly_g1_policy.r1 import R1Walker
+    from fly_g1_policy.rl.env import training_params
+    from fly_g1_sim.config import load_config
+    from fly_g1_sim.robot import robot_params
+
+    _WORKER["controller"] = R1Walker(checkpoint)
+    _WORKER["params"] = training_params(load_config("rl")) if physics == "train" else robot_params()
+    _WORKER["sim"] = None
+
+
+def _episode(cond: Condition) -> dict[str, Any]:
+    from fly_g1_sim.runner import Simulator, run_episode
+    from fly_g1_sim.terrain import make_terrain
+
+    name, seed, speed, yaw = cond
+    terrain = make_terrain(name, seed)
+    if _WORKER["sim"] is None:
+        _WORKER["sim"] = Simulator(terrain, _WORKER["params"])
+    rec = run_episode(_WORKER["controller"], terrain, speed, yaw, simulator=_WORKER["sim"])
+    return {"terrain": name, "seed": terrain.seed, "unseen": seed is not None, "speed": speed,
+            "yaw_offset": yaw, **dataclasses.asdict(rec.metrics)}  # fmt: skip
+
+
+def conditions(unseen: int, first_unseen_seed: int) -> list[Condition]:
+    """(terrain, seed or None = evaluation instance, speed, yaw) of every planned episode."""
+    from fly_g1_policy.rl.env import RANDOM_KINDS
+    from fly_g1_sim.episode import load_protocol
+    from fly_g1_sim.terrain import make_terrain, terrain_names
+
+    proto = load_protocol()
+    out: list[Condition] = []
+    for name in terrain_names():
+        seeds: list[int | None] = [None]
+        if make_terrain(name).kind in RANDOM_KINDS:
+            seeds += [first_unseen_seed + k for k in range(unseen)]
+        out += [(name, s, v, y) for s in seeds for v in proto.speeds for y in proto.yaw_offsets]
+    return out
+
+
+def summarize(rows: list[dict[str, Any]]) -> str:
+    """Successes per terrain on the evaluation instances (and on unseen seeds where there are any)."""
+    evals: dict[str, list[bool]] = defaultdict(list)
+    unseen: dict[str, list[bool]] = defaultdict(list)
+    for r in rows:
+        (unseen if r["unseen"] else evals)[r["terrain"]].append(bool(r["success"]))
+    lines = [f"{'terrain':<16}{'evaluation':>12}{'unseen seeds':>14}"]
+    for name, ok in evals.items():
+        u = unseen.get(name)
+        lines.append(f"{name:<16}{f'{sum(ok)}/{len(ok)}':>12}{(f'{sum(u)}/{len(u)}' if u else '-'):>14}")
+    total = [v for ok in evals.values() for v in ok]
+    total_u = [v for ok in unseen.values() for v in ok]
+    lines.append(f"{'all':<16}{f'{sum(total)}/{len(total)}':>12}{f'{sum(total_u)}/{len(total_u)}':>14}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m fly_g1_policy.rl.evaluate", description=__doc__.split("\n\n")[0]
+    )
+    p.add_argument(
+        "--checkpoint", default="models/r1.onnx", help="R1 ONNX checkpoint (default: models/r1.onnx)"
+    )
+    p.add_argument("--unseen", type=int, default=3, help="unseen seeds per random terrain (default: 3)")
+    p.add_argument("--first-unseen-seed", type=int, default=5000,
+                   help="first unseen seed (default 5000; training draws rl.yaml terrain_seeds)")  # fmt: skip
+    p.add_argument("--physics", choices=("contract", "train"), default="contract",
+                   help="contract: 1 ms x 20 (the study, default); train: rl.yaml's timestep")  # fmt: skip
+    p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    p.add_argument("--out", help="JSON rows (default: <checkpoint stem>.eval_<physics>.json beside it)")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    ckpt = Path(args.checkpoint)
+    if not ckpt.is_file():
+        print(f"evaluate: error: checkpoint not found: {ckpt}", file=sys.stderr)
+        return 2
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    conds = conditions(args.unseen, args.first_unseen_seed)
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(args.workers, initializer=_init, initargs=(str(ckpt), args.physics)) as pool:
+        rows = list(tqdm(pool.imap(_episode, conds), total=len(conds), desc=f"R1 eval ({args.physics})",
+                         unit="ep", disable=args.no_progress))  # fmt: skip
+    out = Path(args.out) if args.out else ckpt.with_name(f"{ckpt.stem}.eval_{args.physics}.json")
+    out.write_text(
+        json.dumps({"checkpoint": str(ckpt), "physics": args.physics, "rows": rows}, indent=1) + "\n"
+    )
+    print(summarize(rows))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Generalised advantage estimation and the clipped PPO update (Schulman et al. 2017), with the learning
+rate adapted to a target KL (as rsl_rl does). Own implementation: the warm-started walker actor (LayerNorm,
+tanh head, noise on 15 of its 29 outputs) and the process-based MuJoCo rollouts do not fit the model and
+environment contracts of the maintained PPO libraries without adapters as large as this module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from fly_g1_policy.rl.networks import Critic, WalkerActor
+from fly_g1_sim import joints
+
+ACTING = torch.tensor(joints.POLICY_SDK_INDEX.tolist(), dtype=torch.long)
+"""Indices of the 15 acting outputs (leg + waist) among the actor's 29 (SDK order)."""
+
+
+def gae(
+    rewards: np.ndarray,
+    values: np.ndarray,
+    dones: np.ndarray,
+    last_values: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Advantages and returns, both (T, N); ``dones`` (T, N) ends the recursion (terminated or truncated;
+    time-outs carry their bootstrap inside ``rewards``)."""
+    T = rewards.shape[0]
+    adv = np.zeros_like(rewards)
+    last = np.zeros(rewards.shape[1], dtype=rewards.dtype)
+    for t in reversed(range(T)):
+        nxt = last_values if t == T - 1 else values[t + 1]
+        live = 1.0 - dones[t]
+        delta = rewards[t] + gamma * nxt * live - values[t]
+        last = delta + gamma * lam * live * last
+        adv[t] = last
+    return adv, adv + values
+
+
+@dataclass
+class Batch:
+    """Flattened samples: actor inputs (B, n_a), critic inputs (B, n_c), acting actions (B, 15),
+    old log-probabilities, advantages, returns (B,)."""
+
+    actor_obs: torch.Tensor
+    critic_obs: torch.Tensor
+    actions: torch.Tensor
+    old_logp: torch.Tensor
+    old_mu: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+
+
+class PPO:
+    """Actor, critic, the log standard deviation of the acting outputs and one Adam optimiser."""
+
+    def __init__(self, actor: WalkerActor, critic: Critic, cfg: dict[str, Any]) -> None:
+        self.actor, self.critic, self.cfg = actor, critic, cfg
+        self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg["init_noise_std"]))))
+        self.lr = float(cfg["learning_rate"])
+        params = [*actor.parameters(), *critic.parameters(), self.log_std]
+        self.optimizer = torch.optim.Adam(params, lr=self.lr)
+
+    @property
+    def noise_std(self) -> float:
+        return float(self.log_std.detach().exp().mean())
+
+    def log_prob(self, mu15: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        std = self.log_std.exp()
+        z = (actions - mu15) / std
+        return (-0.5 * z**2 - self.log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+
+    @torch.no_grad()
+    def evaluate(self, actor_obs: torch.Tensor, critic_obs: torch.Tensor, actions: torch.Tensor):
+        """(mean acting action, log-prob, value) under the current weights."""
+        mu = self.actor(actor_obs)[:, ACTING]
+        return mu, self.log_prob(mu, actions), self.critic(critic_obs)
+
+    def update(self, batch: Batch, critic_only: bool, rng: np.random.Generator) -> dict[str, float]:
+        """Epochs x minibatches of the clipped surrogate + value loss; returns mean losses, KL, lr."""
+        c = self.cfg
+        n = batch.actions.shape[0]
+        mb = n // int(c["minibatches"])
+        adv = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+        stats = {"surrogate": 0.0, "value_loss": 0.0, "kl": 0.0, "entropy": 0.0}
+        count = 0
+        for _ in range(int(c["epochs"])):
+            order = torch.as_tensor(rng.permutation(n))
+            for k in range(int(c["minibatches"])):
+                i = order[k * mb : (k + 1) * mb]
+                value = self.critic(batch.critic_obs[i])
+                v_loss = ((value - batch.returns[i]) ** 2).mean()
+                if critic_only:
+                    loss, surr, kl, ent = v_loss, torch.zeros(()), torch.zeros(()), torch.zeros(())
+                else:
+                    mu = self.actor(batch.actor_obs[i])[:, ACTING]
+                    logp = self.log_prob(mu, batch.actions[i])
+                    ratio = torch.exp(logp - batch.old_logp[i])
+                    a = adv[i]
+                    surr = -torch.min(ratio * a, torch.clamp(ratio, 1 - c["clip"], 1 + c["clip"]) * a).mean()
+                    ent = (self.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
+                    loss = surr + float(c["value_coef"]) * v_loss - float(c["entropy_coef"]) * ent
+                    with torch.no_grad():  # KL of diagonal Gaussians with one shared std (old std = current)
+                        var = self.log_std.exp() ** 2
+                        kl = (((mu - batch.old_mu[i]) ** 2) / (2 * var)).sum(-1).mean()
+                self.optimizer.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(
+                    [*self.actor.parameters(), *self.critic.parameters(), self.log_std],
+                    float(c["max_grad_norm"]),
+                )
+                if critic_only:
+                    self.actor.zero_grad(set_to_none=True)
+                    self.log_std.grad = None
+                self.optimizer.step()
+                with torch.no_grad():
+                    self.log_std.clamp_(min=math.log(float(c["min_noise_std"])))
+                if not critic_only:
+                    self._adapt_lr(float(kl))
+                stats["surrogate"] += float(surr.detach())
+                stats["value_loss"] += float(v_loss.detach())
+                stats["kl"] += float(kl)
+                stats["entropy"] += float(ent.detach())
+                count += 1
+        out = {k: v / max(count, 1) for k, v in stats.items()}
+        out["learning_rate"] = self.lr
+        return out
+
+    def _adapt_lr(self, kl: float) -> None:
+        lo, hi = (float(v) for v in self.cfg["lr_bounds"])
+        target = float(self.cfg["desired_kl"])
+        if kl > 2.0 * target:
+            self.lr = max(lo, self.lr / 1.5)
+        elif 0.0 < kl < 0.5 * target:
+            self.lr = min(hi, self.lr * 1.5)
+        for g in self.optimizer.param_groups:
+            g["lr"] = self.lr

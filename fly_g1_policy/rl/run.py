@@ -1,0 +1,230 @@
+"""The resumable PPO loop for R1: rollouts in worker processes, GAE + PPO in the main process.
+
+``<out>/state.pt`` (actor, critic, log std, optimiser, learning rate, curriculum, counters, log) is written
+atomically every ``save_every`` iterations and when the run is stopped (Ctrl-C / SIGTERM); the same command
+resumes it (the episodes in flight at the stop are restarted). ``log.csv`` and ``curves.png`` are rewritten
+with the state. Export: the current actor as ONNX + ``<stem>.provenance.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from fly_g1_policy.height_scan import HeightScan
+from fly_g1_policy.reference import reference_model_file
+from fly_g1_policy.rl.curriculum import Curriculum
+from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
+from fly_g1_policy.rl.ppo import PPO, Batch, gae
+from fly_g1_policy.train.curves import write_csv
+from fly_g1_policy.train.settings import config_digest
+from fly_g1_sim.config import ConfigError, load_config
+
+
+class RLError(RuntimeError):
+    """A run directory that cannot be resumed with this config."""
+
+
+class RLTrainer:
+    """Holds the networks, the PPO state and the curriculum of one run directory."""
+
+    def __init__(self, config: str, out: Path, fresh: bool = False, iterations: int | None = None) -> None:
+        self.cfg = load_config(config)
+        for key in (
+            "seed",
+            "workers",
+            "envs_per_worker",
+            "steps_per_iteration",
+            "ppo",
+            "curriculum",
+            "rewards",
+        ):
+            if key not in self.cfg:
+                raise ConfigError(f"rl config '{config}' lacks '{key}'")
+        self.iterations = int(iterations if iterations is not None else self.cfg["iterations"])
+        self.out = out
+        out.mkdir(parents=True, exist_ok=True)
+        self.scan_size = HeightScan().size
+        self.actor = WalkerActor.from_walker(reference_model_file(), self.scan_size)
+        n_critic = self.actor.n_scan + 100 + int(self.cfg["critic_extras"])
+        self.critic = Critic(n_critic, self.actor.obs_mean, self.actor.obs_std)
+        self.ppo = PPO(self.actor, self.critic, self.cfg["ppo"])
+        self.curriculum = Curriculum(self.cfg["curriculum"])
+        self.digest = config_digest({k: v for k, v in self.cfg.items() if k != "iterations"})
+        self.iteration = 0
+        self.counters = {
+            "samples": 0,
+            "episodes": 0,
+            "wall_rollout_s": 0.0,
+            "wall_learn_s": 0.0,
+            "wall_s": 0.0,
+        }
+        self.log: list[dict[str, Any]] = []
+        self.resumed = False
+        path = out / "state.pt"
+        if path.exists() and not fresh:
+            self._load(path)
+            self.resumed = True
+
+    # -- state ---------------------------------------------------------------------------------------
+    def _load(self, path: Path) -> None:
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+        if blob["digest"] != self.digest:
+            raise RLError(f"{path} was made with another config (use --fresh to start over)")
+        self.actor.load_state_dict(blob["actor"])
+        self.critic.load_state_dict(blob["critic"])
+        with torch.no_grad():
+            self.ppo.log_std.copy_(blob["log_std"])
+        self.ppo.optimizer.load_state_dict(blob["optimizer"])
+        self.ppo.lr = float(blob["lr"])
+        self.curriculum.load(blob["curriculum"])
+        self.iteration = int(blob["iteration"])
+        self.counters = dict(blob["counters"])
+        self.log = list(blob["log"])
+
+    def save(self) -> None:
+        blob = {
+            "digest": self.digest, "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "log_std": self.ppo.log_std.detach().clone(), "optimizer": self.ppo.optimizer.state_dict(),
+            "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
+            "counters": self.counters, "log": self.log, "torch_version": torch.__version__,
+        }  # fmt: skip
+        tmp = self.out / "state.tmp"
+        torch.save(blob, tmp)
+        os.replace(tmp, self.out / "state.pt")
+        write_csv(self.out / "log.csv", self.log)
+        from fly_g1_policy.rl.curves import plot_rl_curves
+
+        plot_rl_curves(self.out / "curves.png", self.log, self.curriculum.terrains)
+
+    # -- one iteration -------------------------------------------------------------------------------
+    def _job(self) -> dict[str, Any]:
+        c = self.curriculum
+        return {
+            "actor": {k: v.detach().clone() for k, v in self.actor.state_dict().items()},
+            "noise_std": self.ppo.log_std.detach().exp().numpy().astype(np.float64),
+            "steps": int(self.cfg["steps_per_iteration"]),
+            "curriculum": {
+                "terrains": c.terrains, "weights": c.weights().tolist(), "levels": dict(c.level),
+                "difficulty": c.levels,
+            },
+        }  # fmt: skip
+
+    def _batch(self, parts: list[dict[str, Any]]) -> tuple[Batch, dict[str, float]]:
+        stacked = ("actor_obs", "critic_obs", "trunc_obs", "actions", "rewards", "terminated", "truncated")
+        cat = {k: np.concatenate([p[k] for p in parts], axis=1) for k in stacked}
+        last = np.concatenate([p["last_critic_obs"] for p in parts], axis=0)
+        T, N = cat["rewards"].shape
+        p = self.cfg["ppo"]
+        a_obs = torch.from_numpy(cat["actor_obs"].reshape(T * N, -1))
+        c_obs = torch.from_numpy(cat["critic_obs"].reshape(T * N, -1))
+        acts = torch.from_numpy(cat["actions"].reshape(T * N, -1))
+        mu, logp, values = self.ppo.evaluate(a_obs, c_obs, acts)
+        with torch.no_grad():
+            last_v = self.critic(torch.from_numpy(last)).numpy()
+            trunc = cat["truncated"]
+            boot = np.zeros_like(trunc)
+            if trunc.any():
+                ti, ni = np.nonzero(trunc)
+                boot[ti, ni] = self.critic(torch.from_numpy(cat["trunc_obs"][ti, ni])).numpy()
+        rewards = cat["rewards"] + float(p["gamma"]) * boot
+        dones = np.maximum(cat["terminated"], trunc)
+        v = values.numpy().reshape(T, N)
+        adv, ret = gae(rewards, v, dones, last_v, float(p["gamma"]), float(p["lam"]))
+        batch = Batch(a_obs, c_obs, acts, logp, mu, torch.from_numpy(adv.reshape(-1)),
+                      torch.from_numpy(ret.reshape(-1).astype(np.float32)))  # fmt: skip
+        return batch, {"reward_per_call": float(cat["rewards"].mean()), "samples": T * N}
+
+    def step(self, pool: Any) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        parts = pool.rollout(self._job())
+        t1 = time.perf_counter()
+        outcomes = [o for p in parts for o in p["outcomes"]]
+        for o in outcomes:
+            if not o["partial"]:
+                self.curriculum.report(o["terrain"], o["level"], o["success"])
+        outcomes = [o for o in outcomes if not o["partial"]]
+        batch, info = self._batch(parts)
+        critic_only = self.iteration < int(self.cfg["ppo"]["value_warmup"])
+        stats = self.ppo.update(
+            batch, critic_only, np.random.default_rng([int(self.cfg["seed"]), self.iteration])
+        )
+        t2 = time.perf_counter()
+        self.counters["samples"] += info["samples"]
+        self.counters["episodes"] += len(outcomes)
+        self.counters["wall_rollout_s"] += t1 - t0
+        self.counters["wall_learn_s"] += t2 - t1
+        self.counters["wall_s"] += t2 - t0
+        row: dict[str, Any] = {
+            "iteration": self.iteration, "samples": self.counters["samples"], "episodes": len(outcomes),
+            "reward_per_call": info["reward_per_call"], "noise_std": self.ppo.noise_std,
+            "critic_only": int(critic_only), "steps_per_s": info["samples"] / max(t1 - t0, 1e-9),
+            "wall_s": self.counters["wall_s"], **stats,
+        }  # fmt: skip
+        if outcomes:
+            row["episode_return"] = float(np.mean([o["ret"] for o in outcomes]))
+            row["episode_success"] = float(np.mean([o["success"] for o in outcomes]))
+        for t in self.curriculum.terrains:
+            row[f"level_{t}"] = self.curriculum.level[t]
+            mine = [o["success"] for o in outcomes if o["terrain"] == t]
+            if mine:
+                row[f"success_{t}"] = float(np.mean(mine))
+        self.log.append(row)
+        self.iteration += 1
+        return row
+
+    def train(self, progress: bool = True) -> None:
+        from tqdm import tqdm
+
+        from fly_g1_policy.rl.workers import WorkerPool
+
+        if self.iteration >= self.iterations:
+            return
+        torch.set_num_threads(int(self.cfg["threads"]))
+        pool = WorkerPool(self.cfg)
+        bar = tqdm(
+            total=self.iterations, initial=self.iteration, desc="R1 PPO", unit="it", disable=not progress
+        )
+        try:
+            while self.iteration < self.iterations:
+                row = self.step(pool)
+                lv = "".join(str(self.curriculum.level[t]) for t in self.curriculum.terrains)
+                ok = row.get("episode_success", float("nan"))
+                bar.set_postfix(r=f"{row['reward_per_call']:.3f}", ok=f"{ok:.2f}", lv=lv,
+                                sps=f"{row['steps_per_s']:.0f}", std=f"{row['noise_std']:.3f}")  # fmt: skip
+                bar.update(1)
+                if self.iteration % int(self.cfg["save_every"]) == 0:
+                    self.save()
+        finally:
+            bar.close()
+            pool.close()
+            self.save()
+
+    # -- export --------------------------------------------------------------------------------------
+    def provenance(self) -> dict[str, Any]:
+        c = self.counters
+        return {
+            "kind": "privileged reference R1 (PPO from the pretrained fastsac walker)",
+            "iteration": self.iteration, "samples": c["samples"], "episodes": c["episodes"],
+            "wall_s": round(c["wall_s"], 1), "wall_rollout_s": round(c["wall_rollout_s"], 1),
+            "wall_learn_s": round(c["wall_learn_s"], 1), "config_digest": self.digest, "config": self.cfg,
+            "curriculum": self.curriculum.state(), "noise_std": self.ppo.noise_std,
+            "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
+        }  # fmt: skip
+
+    def export(self, path: Path) -> Path:
+        r1 = load_config("r1")["model"]
+        prov = self.provenance()
+        meta = {"fly_g1_kind": "r1", "inputs": json.dumps({"walker": 100, "height_scan": self.scan_size}),
+                "provenance": json.dumps(prov, sort_keys=True)}  # fmt: skip
+        export_onnx(self.actor, path, meta, (r1["input"], r1["output"]))
+        path.with_name(path.stem + ".provenance.json").write_text(
+            json.dumps(prov, indent=1, sort_keys=True) + "\n"
+        )
+        return path

@@ -1,0 +1,132 @@
+"""Rollout worker processes: each steps ``envs_per_worker`` :class:`~fly_g1_policy.rl.env.TerrainEnv`
+with the broadcast actor (one torch thread) and returns its samples as arrays.
+
+Protocol over a pipe: ("rollout", job) -> ("ok", samples) | ("error", traceback); ("close",) ends it.
+Episodes run on across iterations (an episode cut by the iteration end continues in the next one).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import traceback
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from fly_g1_sim import joints
+
+
+def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
+    import signal
+
+    import torch
+
+    from fly_g1_policy.height_scan import HeightScan
+    from fly_g1_policy.rl.env import TerrainEnv
+    from fly_g1_policy.rl.networks import WalkerActor
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
+    torch.set_num_threads(1)
+    seed = int(cfg["seed"])
+    n = int(cfg["envs_per_worker"])
+    from fly_g1_policy.rl.env import training_params
+    from fly_g1_sim.runner import ModelCache
+
+    models = ModelCache(training_params(cfg), int(cfg["physics"]["max_cached_models"]))
+    envs = [TerrainEnv(cfg, np.random.default_rng([seed, worker_id, i]), models) for i in range(n)]
+    noise_rng = np.random.default_rng([seed, worker_id, 10_000])
+    actor = WalkerActor(HeightScan().size)
+    idx = joints.POLICY_SDK_INDEX
+    started = False
+    while True:
+        msg = conn.recv()
+        if msg[0] == "close":
+            conn.close()
+            return
+        try:
+            job = msg[1]
+            actor.load_state_dict(job["actor"])
+            cur = job["curriculum"]
+            reset_args = (cur["terrains"], np.asarray(cur["weights"]), cur["levels"], cur["difficulty"])
+            if not started:
+                for e in envs:  # first episodes of random length: the batch does not reset in step
+                    e.reset(*reset_args, max_calls=int(noise_rng.integers(e.calls // 8, e.calls + 1)))
+                started = True
+            steps = int(job["steps"])
+            std = np.asarray(job["noise_std"], dtype=np.float64)
+            first = envs[0].observe()
+            a_obs = np.zeros((steps, n, first[0].size), np.float32)
+            c_obs = np.zeros((steps, n, first[1].size), np.float32)
+            trunc_obs = np.zeros((steps, n, first[1].size), np.float32)
+            acts = np.zeros((steps, n, len(idx)), np.float32)
+            rew = np.zeros((steps, n), np.float32)
+            term = np.zeros((steps, n), np.float32)
+            trunc = np.zeros((steps, n), np.float32)
+            outcomes = []
+            for t in range(steps):
+                for i, e in enumerate(envs):
+                    a_obs[t, i], c_obs[t, i] = e.observe()
+                with torch.no_grad():
+                    mu = actor(torch.from_numpy(a_obs[t])).numpy().astype(np.float64)
+                a15 = mu[:, idx] + std * noise_rng.standard_normal((n, len(idx)))
+                acts[t] = a15
+                raw = mu.copy()
+                raw[:, idx] = a15
+                for i, e in enumerate(envs):
+                    r, te, tr, out = e.step(raw[i])
+                    rew[t, i], term[t, i], trunc[t, i] = r, te, tr
+                    if tr:
+                        trunc_obs[t, i] = e.observe()[1]
+                    if out is not None:
+                        outcomes.append(asdict(out))
+                        e.reset(*reset_args)
+            final = [e.observe() for e in envs]
+            last_a = np.stack([f[0] for f in final]).astype(np.float32)
+            last = np.stack([f[1] for f in final]).astype(np.float32)
+            conn.send(("ok", {
+                "actor_obs": a_obs, "critic_obs": c_obs, "actions": acts, "rewards": rew, "terminated": term,
+                "truncated": trunc, "trunc_obs": trunc_obs, "last_critic_obs": last, "last_actor_obs": last_a,
+                "outcomes": outcomes,
+            }))  # fmt: skip
+        except Exception:
+            conn.send(("error", traceback.format_exc()))
+
+
+class WorkerPool:
+    """``workers`` rollout processes (spawn context); :meth:`close` always reaps them."""
+
+    def __init__(self, cfg: dict[str, Any]) -> None:
+        ctx = mp.get_context("spawn")
+        self.conns = []
+        self.procs = []
+        for w in range(int(cfg["workers"])):
+            parent, child = ctx.Pipe()
+            p = ctx.Process(target=_worker, args=(child, cfg, w), daemon=True, name=f"rl-worker-{w}")
+            p.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(p)
+
+    def rollout(self, job: dict[str, Any]) -> list[dict[str, Any]]:
+        for c in self.conns:
+            c.send(("rollout", job))
+        out = []
+        for w, c in enumerate(self.conns):
+            kind, payload = c.recv()
+            if kind != "ok":
+                raise RuntimeError(f"rollout worker {w} failed:\n{payload}")
+            out.append(payload)
+        return out
+
+    def close(self) -> None:
+        for c in self.conns:
+            try:
+                c.send(("close",))
+            except (BrokenPipeError, OSError):
+                pass
+        for p in self.procs:
+            p.join(5)
+            if p.is_alive():
+                p.kill()
+                p.join()

@@ -1,0 +1,137 @@
+"""R1 by PPO: the warm-started actor equals the walker, the height scan's geometry, the curriculum's
+moves, GAE, the training env, a smoke run that resumes, and the ONNX export as a controller."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from fly_g1_policy.height_scan import HeightScan
+from fly_g1_policy.reference import onnx_session, reference_model_file
+from fly_g1_policy.rl.curriculum import Curriculum
+from fly_g1_policy.rl.networks import WalkerActor
+from fly_g1_policy.rl.ppo import gae
+from fly_g1_policy.rl.rewards import Reward
+from fly_g1_sim.config import load_config
+from fly_g1_sim.terrain import make_terrain
+
+
+def test_warm_started_actor_reproduces_the_walker() -> None:
+    path = reference_model_file()
+    actor = WalkerActor.from_walker(path, 187)
+    session = onnx_session(path, 1)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(3, 100)).astype(np.float32)
+    ref = np.concatenate([session.run(["action"], {"actor_obs": x[i : i + 1]})[0] for i in range(3)])
+    scan = rng.normal(size=(3, 187)).astype(np.float32)  # zero columns: the scan cannot change the output
+    out = actor(torch.from_numpy(np.concatenate([x, scan], axis=1))).detach().numpy()
+    assert np.abs(out - ref).max() < 1e-4
+
+
+def test_height_scan_reads_zero_on_flat_ground_at_the_offset() -> None:
+    scan = HeightScan()
+    assert scan.size == 187
+    flat = make_terrain("flat")
+    s = scan.sample(np.array([0.0, 0.0, scan.offset]), 0.3, flat.ground_height)
+    assert np.allclose(s, 0.0)
+
+
+def test_height_scan_turns_with_the_heading() -> None:
+    scan = HeightScan()
+    w = scan.world_points(np.array([1.0, 2.0, 0.8]), math.pi / 2)
+    forward = int(np.argmax(scan.points[:, 0] - np.abs(scan.points[:, 1])))  # (0.8, 0) in the yaw frame
+    assert np.allclose(w[forward], [1.0, 2.0 + scan.points[forward, 0]])
+
+
+def test_height_scan_sees_the_first_stair_ahead() -> None:
+    scan = HeightScan()
+    stairs = make_terrain("upstairs")
+    cfg = load_config("terrains")
+    x_front = cfg["feature_start"] - 0.1  # pelvis 0.1 m before the first tread: points ahead are higher
+    s = scan.sample(np.array([x_front, 0.0, scan.offset]), 0.0, stairs.ground_height)
+    ahead = scan.points[:, 0] > 0.15
+    assert np.all(s[~ahead & (scan.points[:, 0] < 0.0)] == 0.0)
+    assert np.all(s[ahead] < 0.0)
+
+
+def test_terrain_difficulty_scales_the_stair_rise() -> None:
+    full, half = make_terrain("upstairs"), make_terrain("upstairs", difficulty=0.5)
+    x = np.array([5.0])
+    assert half.ground_height(x, 0.0 * x)[0] == pytest.approx(0.5 * full.ground_height(x, 0.0 * x)[0])
+    with pytest.raises(ValueError):
+        make_terrain("upstairs", difficulty=-1.0)
+
+
+def test_curriculum_promotes_demotes_and_ignores_stale_levels() -> None:
+    cur = Curriculum(load_config("rl_smoke")["curriculum"])
+    cur.report("upstairs", 0, True)
+    cur.report("upstairs", 0, True)
+    assert cur.level["upstairs"] == 1
+    cur.report("upstairs", 0, False)  # from the old level: ignored
+    assert cur.recent["upstairs"] == []
+    cur.report("upstairs", 1, False)
+    cur.report("upstairs", 1, False)
+    assert cur.level["upstairs"] == 0
+    w = cur.weights()
+    assert (
+        w.sum() == pytest.approx(1.0) and w[cur.terrains.index("upstairs")] >= w[cur.terrains.index("flat")]
+    )
+
+
+def test_gae_matches_a_hand_computed_case() -> None:
+    r = np.array([[1.0], [2.0]], np.float32)
+    v = np.array([[0.5], [0.25]], np.float32)
+    d = np.array([[0.0], [1.0]], np.float32)
+    adv, ret = gae(r, v, d, np.array([9.0], np.float32), gamma=0.9, lam=0.5)
+    a1 = 2.0 - 0.25  # terminal: no bootstrap from last_values
+    a0 = (1.0 + 0.9 * 0.25 - 0.5) + 0.9 * 0.5 * a1
+    assert adv[:, 0] == pytest.approx([a0, a1])
+    assert ret[:, 0] == pytest.approx([a0 + 0.5, a1 + 0.25])
+
+
+def test_unknown_reward_term_is_an_error() -> None:
+    with pytest.raises(ValueError, match="unknown terms"):
+        Reward({"tracking_lin_vel": 1.0, "jump_higher": 2.0})
+
+
+def test_env_steps_with_the_training_timestep() -> None:
+    from fly_g1_policy.rl.env import TerrainEnv
+
+    cfg = load_config("rl_smoke")
+    env = TerrainEnv(cfg, np.random.default_rng(0))
+    cur = Curriculum(cfg["curriculum"])
+    env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+    assert env.sim.model.opt.timestep == pytest.approx(0.005) and env.params.substeps == 4
+    x, c = env.observe()
+    assert x.shape == (287,) and c.shape == (291,)
+    t0 = env.sim.time
+    r, _term, _trunc, out = env.step(np.zeros(29))
+    assert env.sim.time - t0 == pytest.approx(0.02) and np.isfinite(r) and out is None
+
+
+@pytest.mark.slow
+def test_smoke_run_resumes_and_exports_a_controller(tmp_path: Path) -> None:
+    from fly_g1_policy.r1 import R1Walker
+    from fly_g1_policy.rl.run import RLTrainer
+    from fly_g1_sim.runner import run_episode
+
+    first = RLTrainer("rl_smoke", tmp_path, iterations=2)
+    first.train(progress=False)
+    resumed = RLTrainer("rl_smoke", tmp_path)
+    assert resumed.resumed and resumed.iteration == 2
+    assert torch.equal(first.actor.head.weight, resumed.actor.head.weight)
+    resumed.train(progress=False)
+    assert resumed.iteration == 3 and resumed.counters["samples"] == 3 * 2 * 16
+    assert (tmp_path / "log.csv").is_file() and (tmp_path / "curves.png").is_file()
+    onnx = resumed.export(tmp_path / "r1.onnx")
+    walker = R1Walker(onnx)
+    x = np.random.default_rng(1).normal(size=(1, 287)).astype(np.float32)
+    got = walker.session.run(["action"], {"obs": x})[0]
+    want = resumed.actor(torch.from_numpy(x)).detach().numpy()
+    assert np.abs(got - want).max() < 1e-4
+    rec = run_episode(walker, "flat", 0.5, max_calls=5)
+    assert rec.steps == 5
