@@ -7,6 +7,7 @@ sim_node:
     yaw_offset: 0.0           # initial yaw offset [rad]
     seed: 0                   # terrain seed; 0 = the evaluation instance
     wait_for_policy: 15.0     # [s] lockstep: re-send observation 0 every 0.5 s until a policy answers, at most this long
+    wait_for_subscriber: ""   # node name (e.g. recorder_node): ~/step_simulation 0 at step 0 first waits for its matched subscriptions
     lockstep_timeout: 1.0     # [s] wall time to wait for targets in lockstep before holding the previous ones
     max_steps: 0              # policy periods per episode before the episode ends (0 = unlimited; the study: 600)
     end_on_termination: true  # stop advancing (hold the state) when a termination rule fires

@@ -221,6 +221,45 @@ def test_step_simulation_zero_waits_for_the_answer_without_stepping(ros_env, pro
     assert responder.steps[-3:] == [1, 2, 3]
 
 
+def test_observation_0_waits_for_the_named_subscriber(ros_env, procs, ros):
+    """wait_for_subscriber: ~/step_simulation 0 sends observation 0 only once that node's subscriptions of
+    the observation topics are matched, so a late recorder still gets step 0."""
+    from fly_g1_msgs.srv import StepSimulation
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+
+    from test_support.rosclient import Responder, RosClient
+
+    listener_name = f"late_listener_{ros_env['ROS_DOMAIN_ID']}"
+    sim = start_sim(
+        procs,
+        ros_env,
+        mode="lockstep",
+        start_paused=True,
+        wait_for_policy=3.0,
+        wait_for_subscriber=listener_name,
+    )
+    responder = Responder(ros)
+    connect(ros, sim, "/joint_states")
+    assert ros.wait_for_subscribers(responder.topic, timeout=15), sim.output()
+    srv = f"{NODE}/step_simulation"
+    res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
+    assert not res.success and listener_name in res.message, res
+    assert responder.answered == 0  # nothing was sent
+    with RosClient(ros_env, name=listener_name) as late:
+        got = late.collect("/joint_states", JointState)
+        for topic, kind in (("/imu", Imu), ("/clock", Clock), ("/fly_g1/odom", Odometry)):
+            late.collect(topic, kind)
+        for _ in range(5):  # discovery of a new participant can take longer than one wait (3 s) under load
+            res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
+            if res.success:
+                break
+        assert res.success and res.message == "at step 0, answered", res
+        assert late.wait_until(lambda: len(got) >= 1, timeout=5), sim.output()
+        assert round(t_of(got.messages[0]) / PERIOD) == 0  # the first message it got is observation 0
+
+
 def test_step_simulation_while_running_is_refused(ros_env, procs, ros):
     from fly_g1_msgs.srv import StepSimulation
 

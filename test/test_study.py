@@ -151,3 +151,36 @@ def test_probe_blocks_of_the_ros_back_end_probe_the_headless_calls() -> None:
     assert probe_blocks(50, 120) == [(0, 50), (50, 50), (100, 20)]
     with pytest.raises(ValueError):
         probe_blocks(0, 600)
+
+
+def test_compare_two_study_directories_rows_probes_and_timing() -> None:
+    from fly_g1_sim.study.compare import compare_probes, compare_rows, successes, timing
+
+    row = {
+        "run_id": "a",
+        "controller": "t_graph",
+        "intervention": "intact",
+        "success": True,
+        "terminated": False,
+        "termination_type": "",
+        "steps": 600,
+        "forward_displacement": 3.0,
+        "lateral_displacement": 0.1,
+        "velocity_rmse": 0.2,
+        "cost_of_transport": 1.0,
+        "action_smoothness": 0.01,
+        "yaw_drift": None,
+        "wall_s": 6.0,
+        "probes": 12,
+    }
+    other = {**row, "run_id": "b", "controller": "reference", "success": False, "attempts": 2}
+    t = timing([row, other])
+    assert (t["runs"], t["calls"], t["sim_s"], t["run_wall_s"], t["run_rtf"]) == (2, 1200, 24.0, 12.0, 2.0)
+    assert (t["probes"], t["retried"]) == (24, 1)
+    assert successes([row, other]) == {"t_graph/intact": (1, 1), "reference/intact": (0, 1)}
+    c = compare_rows([row, other], [row, {**other, "steps": 599, "velocity_rmse": 0.2 + 1e-6}])
+    assert (c["matched"], c["exact_differ"], c["close_differ"]) == (2, ["b"], ["b"])
+    p = {"run_id": "a", "step": 0, "kinds": ["x", "y"], "delta": [0.5, 0.25]}
+    q = compare_probes([p, {**p, "step": 50}], [{**p, "delta": [0.5, 0.25 + 1e-7]}])
+    assert (q["identical"], q["only_a"], q["kinds_differ"]) == (0, [("a", 50)], [])
+    assert q["max_abs_delta_diff"] == pytest.approx(1e-7)

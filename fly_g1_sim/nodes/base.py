@@ -133,3 +133,13 @@ def spin_with_helper(node: Any, helper: Any, thread_name: str) -> None:
         side.shutdown(timeout_sec=1.0)
         main.shutdown(timeout_sec=1.0)
         thread.join(timeout=2.0)
+
+
+def matched_by(node: Any, publisher: Any, subscriber: str) -> bool:
+    """Whether ``publisher`` (of ``node``) has matched a subscription of the node named ``subscriber``: that
+    node is listed among the topic's subscriptions in ``node``'s graph view, and the publisher has matched at
+    least as many subscriptions as the view lists. A subscription can be listed for a while (~2-3 s seen
+    under load) before messages reach it; reliable volatile messages sent meanwhile are lost to it."""
+    infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    listed = any(i.node_name == subscriber for i in infos)
+    return listed and publisher.get_subscription_count() >= len(infos)

@@ -13,7 +13,10 @@ Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
   when they are done, so it is served by a hidden helper node `_sim_node_step` on its own executor thread
   and never blocks the target subscription). N = 0 (lockstep) advances nothing and answers once the policy
   has answered the current observation, re-sending observation 0 every 0.5 s at step 0 (at most
-  wait_for_policy s): a paused driver then knows call t has been made before it steps past it.
+  wait_for_policy s): a paused driver then knows call t has been made before it steps past it. With
+  wait_for_subscriber set (a node name, e.g. the recorder's), observation 0 is first sent only once that
+  node's subscriptions of /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording
+  started just before the sim gets step 0).
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -45,7 +48,14 @@ from fly_g1_sim.bridge import (
 )
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.interface import targets_from_action15
-from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
+from fly_g1_sim.nodes.base import (
+    create_helper_node,
+    declare_parameters,
+    matched_by,
+    run_node,
+    spin_with_helper,
+    usage,
+)
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import make_terrain, terrain_names
 from fly_g1_sim.timing import TimingStats
@@ -58,6 +68,7 @@ PARAM_HELP = {
     "yaw_offset": "initial yaw offset [rad]",
     "seed": "terrain seed (0 = evaluation instance)",
     "wait_for_policy": "[s] lockstep: re-send observation 0 until a policy answers, at most this long",
+    "wait_for_subscriber": "node whose matched subscriptions observation 0 awaits (~/step_simulation 0)",
     "lockstep_timeout": "[s] wait for targets before holding the previous ones",
     "max_steps": "policy periods per episode (0 = unlimited)",
     "end_on_termination": "stop advancing when a termination rule fires",
@@ -320,6 +331,13 @@ def make_node():
                 res.success, res.message = False, "steps = 0 (wait for the answer) needs mode lockstep"
                 return res
             deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
+            if self.step == 0 and not self._await_subscriber_locked(deadline):
+                res.success = False
+                res.message = (
+                    f"at step 0: {self.cfg['wait_for_subscriber']} did not subscribe to every observation "
+                    "topic within the wait"
+                )
+                return res
             while True:
                 if self._answer == (self.step, self.obs_stamp):
                     res.success, res.message = True, f"at step {self.step}, answered"
@@ -335,6 +353,21 @@ def make_node():
                 self._cond.wait_for(
                     lambda w=want: self._answer == w or self._stop or not self._paused, timeout=min(0.5, left)
                 )
+
+        def _await_subscriber_locked(self, deadline: float) -> bool:
+            """Wait (lock held, released while waiting) until node ``wait_for_subscriber`` has matched
+            subscriptions of every volatile observation topic; True at once when the parameter is empty."""
+            name = str(self.cfg["wait_for_subscriber"])
+            if not name:
+                return True
+            pubs = [self.pub_js, self.pub_imu, self.pub_clock] + (
+                [self.pub_odom] if self.cfg["publish_odometry"] else []
+            )
+            while not all(matched_by(self, p, name) for p in pubs):
+                if time.monotonic() >= deadline or self._stop or not self._paused:
+                    return False
+                self._cond.wait(0.05)
+            return True
 
         # ------------------------------------------------------------------ loop
         def _loop(self) -> None:

@@ -5,7 +5,9 @@ Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_d
 controller; the motor-state reset on from the first call for reset runs; substitution depth = the study's
 probe depth) and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has
 subscribed to every topic of the graph, the study's own client (:mod:`fly_g1_sim.study.ros_client`, no
-``ros2`` CLI per call) either un-pauses the sim, or, for a probed run, keeps it paused and advances it in
+``ros2`` CLI per call) has the paused sim send observation 0 once the recorder's subscriptions are matched
+(sim_node ``wait_for_subscriber``) and waits for call 0; then it either un-pauses the sim, or, for a probed
+run, keeps it paused and advances it in
 blocks of ``probe_every`` calls with ``~/step_simulation``, calling ``/fly_g1/intervention/probe`` right
 after each call t = 0, probe_every, ... (the inputs of call t, as the headless probe at step t). When the
 sim exits, the policy, intervention node and recorder are stopped with SIGINT (every started process is
@@ -107,7 +109,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     from std_srvs.srv import SetBool
 
     from fly_g1_sim.study.bag_episode import read_bag_episode
-    from fly_g1_sim.study.ros_client import SRV_SET_PAUSE, GraphClient, drive_probed_episode
+    from fly_g1_sim.study.ros_client import SRV_SET_PAUSE, GraphClient, await_first_call, drive_probed_episode
 
     env = _ros_env()
     limits = cfg["ros"]
@@ -146,6 +148,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
             exit_when_done=True,
             start_paused=True,
             wait_for_policy=60.0,
+            wait_for_subscriber=str(limits["recorder_node"]),
         )
         started.append(
             GraphProcess(["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node")
@@ -170,10 +173,11 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
-        time.sleep(float(limits["settle"]))  # let the recorder's new subscriptions match their publishers
+        time.sleep(float(limits["settle"]))  # margin for the policy's publishers to match the recorder
         if probed:
             probes, probe_s = drive_probed_episode(client, run.probe_every, calls, call_timeout)
         else:
+            await_first_call(client, call_timeout)  # the sim waits for the recorder's subscriptions first
             res = client.call(SetBool, SRV_SET_PAUSE, SetBool.Request(data=False), call_timeout)
             if not res.success:
                 raise RuntimeError(f"could not un-pause sim_node: {res.message}")

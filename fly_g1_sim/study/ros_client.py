@@ -106,6 +106,17 @@ def probe_blocks(every: int, calls: int) -> list[tuple[int, int]]:
     return [(t, min(every, calls - t)) for t in range(0, calls, every)]
 
 
+def await_first_call(client: GraphClient, timeout: float) -> None:
+    """Have a paused lockstep sim_node send observation 0 and wait until the policy has made call 0
+    (``~/step_simulation`` with 0 steps; with the sim's ``wait_for_subscriber`` set, only once that node's
+    subscriptions are matched). Raises RuntimeError when the sim reports no answer."""
+    from fly_g1_msgs.srv import StepSimulation
+
+    res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
+    if not res.success:
+        raise RuntimeError(f"sim_node at step 0: {res.message}")
+
+
 def drive_probed_episode(
     client: GraphClient, every: int, calls: int, timeout: float
 ) -> tuple[list[dict[str, Any]], float]:
