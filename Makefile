@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast lint format bench train study lock clean
+.PHONY: help setup demo test test-fast lint format bench train train-r1 train-student-r1 study lock clean
 
 help:
 	@echo "make demo       set up, then the demo: headless episodes, the recorded ROS graph (intact + live reset), bag summaries"
@@ -14,6 +14,8 @@ help:
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
 	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
+	@echo "make train-r1   train the privileged reference R1 by PPO (resumable, runs/r1) and export models/r1.onnx"
+	@echo "make train-student-r1  re-distil T_graph from R1 (runs/t_graph_r1 -> models/t_graph.onnx)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -46,6 +48,12 @@ train: setup
 	python -m fly_g1_policy.train --config train_takeover --out runs/t_graph_takeover && \
 	python -m fly_g1_policy.train --config train_refine --out runs/t_graph_refine && \
 	python -m fly_g1_policy.train --config train_phase --out runs/t_graph_phase --export models/t_graph.onnx
+
+train-r1: setup
+	@$(ENV) python -m fly_g1_policy.rl --out runs/r1 --export models/r1.onnx
+
+train-student-r1: setup
+	@$(ENV) python -m fly_g1_policy.train --config train_r1 --out runs/t_graph_r1 --export models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh

@@ -324,6 +324,15 @@ def make_observation(
     )
 
 
+def observe(sim: Simulator, step: int, prev_raw_action: np.ndarray) -> Observation:
+    """The controller input of call ``step`` from ``sim``'s current state, privileged fields included
+    (base pose, ground query): for training loops that drive a :class:`Simulator` directly."""
+    return make_observation(
+        step, sim.time, sim.sensors(), sim.command.copy(), prev_raw_action, sim.base_pos(), sim.base_quat(),
+        sim.terrain.ground_height,
+    )  # fmt: skip
+
+
 def run_episode(
     controller: Controller,
     terrain: TerrainInstance | str,

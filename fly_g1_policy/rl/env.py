@@ -22,7 +22,7 @@ from fly_g1_sim import joints
 from fly_g1_sim.episode import load_protocol, roll_pitch_yaw
 from fly_g1_sim.interface import projected_gravity, targets_from_action29
 from fly_g1_sim.robot import robot_params
-from fly_g1_sim.runner import ModelCache, Simulator, make_observation
+from fly_g1_sim.runner import ModelCache, Simulator, observe
 from fly_g1_sim.terrain import make_terrain
 
 RANDOM_KINDS = ("blocks", "heightfield")
@@ -119,10 +119,7 @@ class TerrainEnv:
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
         """(actor inputs (287,), critic inputs (291,)) of the current (pre-call) state."""
         sim = self.sim
-        obs = make_observation(
-            self.t, sim.time, sim.sensors(), sim.command.copy(), self.prev_raw, sim.base_pos(),
-            sim.base_quat(), sim.terrain.ground_height,
-        )  # fmt: skip
+        obs = observe(sim, self.t, self.prev_raw)
         x = r1_inputs(self.walker, self.scan, obs)
         h = sim.height_above_ground()
         extras = np.array([*self._v_heading(), h if np.isfinite(h) else 0.0], dtype=np.float32)

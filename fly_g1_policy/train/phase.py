@@ -63,7 +63,7 @@ def measure_touchdown_phase(
 ) -> np.ndarray:
     """Circular-mean teacher phase (left, right) at the touchdown of that foot, teacher-only, flat."""
     from fly_g1_sim.joints import NUM_POLICY_JOINTS
-    from fly_g1_sim.runner import make_observation
+    from fly_g1_sim.runner import observe
 
     samples: list[list[float]] = [[], []]
     contacts = FootContacts()
@@ -73,7 +73,7 @@ def measure_touchdown_phase(
         contacts.reset()
         prev = np.zeros(NUM_POLICY_JOINTS)
         for t in range(calls):
-            obs = make_observation(t, sim.time, sim.sensors(), sim.command.copy(), prev)
+            obs = observe(sim, t, prev)
             out = teacher.act(obs)
             sim.step(out.targets)
             prev = out.raw_action

@@ -1,7 +1,7 @@
 """Rollout workers: student-driven episodes labelled by the teacher, and student-only evaluation.
 
 Everything goes through the shared body side: :class:`fly_g1_sim.runner.Simulator` (physics contract,
-termination rule), :func:`fly_g1_sim.runner.make_observation` (the 82-dim observation builder) and
+termination rule), :func:`fly_g1_sim.runner.observe` (the shared 82-dim observation builder) and
 :func:`fly_g1_sim.interface.targets_from_action15` (the action map). Worker processes are started with
 ``spawn`` and never import torch.
 
@@ -106,7 +106,7 @@ def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
     """Run one mixed-control episode in this worker and return its labelled observations."""
     from fly_g1_policy.train.phase import FootContacts, resync
     from fly_g1_sim.interface import targets_from_action15
-    from fly_g1_sim.runner import make_observation
+    from fly_g1_sim.runner import observe
 
     sim, teacher, protocol = _WORKER["sim"], _WORKER["teacher"], _WORKER["protocol"]
     clip = sim.params.action_clip
@@ -122,10 +122,9 @@ def collect_episode(params: Params, spec: EpisodeSpec) -> Episode:
     prev = np.zeros(joints.NUM_POLICY_JOINTS)
     x0 = float(sim.base_pos()[0])
     steps, terminated = 0, False
-    command = sim.command.copy()
     takeover, student_calls = 0, 0
     for t in range(n):
-        obs = make_observation(t, sim.time, sim.sensors(), command, prev)
+        obs = observe(sim, t, prev)  # privileged pose and ground for a privileged teacher (R1); p is blind
         y = teacher_label(teacher.act(obs).raw_action, clip)
         a_s = student.raw_action(obs.p)
         if takeover == 0 and spec.takeover_threshold > 0 and np.abs(a_s - y).max() > spec.takeover_threshold:
