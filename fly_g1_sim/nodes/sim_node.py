@@ -12,11 +12,11 @@ Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
   ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused; it answers
   when they are done, so it is served by a hidden helper node `_sim_node_step` on its own executor thread
   and never blocks the target subscription). N = 0 (lockstep) advances nothing and answers once the policy
-  has answered the current observation, re-sending observation 0 every 0.5 s at step 0 (at most
-  wait_for_policy s): a paused driver then knows call t has been made before it steps past it. With
-  wait_for_subscriber set (a node name, e.g. the recorder's), observation 0 is first sent only once that
-  node's subscriptions of /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording
-  started just before the sim gets step 0).
+  has answered the current observation; at step 0 it sends observation 0 again (every 0.5 s until
+  answered, at most wait_for_policy s), as un-pausing at step 0 does: a paused driver then knows call t
+  has been made before it steps past it. With wait_for_subscriber set (a node name, e.g. the recorder's),
+  observation 0 is first sent only once that node's subscriptions of /joint_states, /imu, /clock and
+  /fly_g1/odom have been matched (so a recording started just before the sim gets step 0).
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -323,21 +323,24 @@ def make_node():
         def _await_answer_locked(self, res):
             """~/step_simulation with steps = 0: wait (lock held) until the current observation is answered.
 
-            At step 0 the observation is (re-)sent now and every 0.5 s until answered (the one published at
-            reset may have gone out before the policy matched; the policy resets on every t = 0 observation,
-            so a repeated call 0 is the same call). At t > 0 nothing is re-sent: a second observation t
-            would be a second call t."""
+            At step 0 the observation is always sent again, now and every 0.5 s until that is answered (the
+            one published at reset went out before late subscribers, e.g. a recorder, matched, and a policy
+            may already have answered it; the policy resets on every t = 0 observation, so a repeated call 0
+            is the same call), as un-pausing at step 0 does. At t > 0 nothing is re-sent: a second
+            observation t would be a second call t."""
             if self.cfg["mode"] != "lockstep":
                 res.success, res.message = False, "steps = 0 (wait for the answer) needs mode lockstep"
                 return res
             deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
-            if self.step == 0 and not self._await_subscriber_locked(deadline):
-                res.success = False
-                res.message = (
-                    f"at step 0: {self.cfg['wait_for_subscriber']} did not subscribe to every observation "
-                    "topic within the wait"
-                )
-                return res
+            if self.step == 0:
+                if not self._await_subscriber_locked(deadline):
+                    res.success = False
+                    who = self.cfg["wait_for_subscriber"]
+                    res.message = (
+                        f"at step 0: {who} did not subscribe to every observation topic within the wait"
+                    )
+                    return res
+                self._answer = None  # wait for an answer to the observation sent now
             while True:
                 if self._answer == (self.step, self.obs_stamp):
                     res.success, res.message = True, f"at step {self.step}, answered"
