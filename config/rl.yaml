@@ -33,7 +33,7 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
   alive: 0.25
   termination: -20.0             # on the study's termination rule
-tracking_sigma: 0.5              # sigma (m/s, rad/s)
+tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
 ppo:
   gamma: 0.99
   lam: 0.95
@@ -42,12 +42,12 @@ ppo:
   minibatches: 4
   learning_rate: 3.0e-4          # adapted to keep the KL near desired_kl
   desired_kl: 0.01
-  lr_bounds: [1.0e-5, 1.0e-3]
+  lr_bounds: [1.0e-6, 1.0e-3]
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0
-  init_noise_std: 0.25           # raw action units (target = q0 + 0.25 a)
-  min_noise_std: 0.05
+  init_noise_std: 0.1            # raw action units (target = q0 + 0.25 a); 0.25 made the walker fall
+  min_noise_std: 0.03
   value_warmup: 20               # iterations that train the critic only (the warm-started actor is kept)
 critic_extras: 4                 # privileged critic inputs: heading-frame base velocity (3), pelvis height (1)
 save_every: 10                   # iterations between state.pt / log.csv / curves.png

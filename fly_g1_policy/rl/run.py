@@ -25,6 +25,7 @@ from fly_g1_policy.rl.ppo import PPO, Batch, gae
 from fly_g1_policy.train.curves import write_csv
 from fly_g1_policy.train.settings import config_digest
 from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.robot import robot_params
 
 
 class RLError(RuntimeError):
@@ -170,6 +171,11 @@ class RLTrainer:
         if outcomes:
             row["episode_return"] = float(np.mean([o["ret"] for o in outcomes]))
             row["episode_success"] = float(np.mean([o["success"] for o in outcomes]))
+            row["episode_fall"] = float(np.mean([o["terminated"] for o in outcomes]))
+            hz = robot_params().policy_hz  # progress / commanded distance over the calls the episode ran
+            row["progress_ratio"] = float(
+                np.mean([o["progress_m"] * hz / (o["speed"] * o["steps"]) for o in outcomes])
+            )
         for t in self.curriculum.terrains:
             row[f"level_{t}"] = self.curriculum.level[t]
             mine = [o["success"] for o in outcomes if o["terrain"] == t]
