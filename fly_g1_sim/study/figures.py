@@ -61,6 +61,18 @@ def _nominal_run(data: StudyData, terrain: str, speed: float, intervention: str 
 # ---------------------------------------------------------------------------------------------- outcomes
 
 
+REFERENCE_LABELS = {
+    "r1": "Reference R1 (PPO, privileged heights)",
+    "fastsac": "Reference walker (fastsac, blind; the paper: R1)",
+}
+
+
+def reference_label(data: StudyData) -> str:
+    """The reference's title from the study's protocol.json (kind r1 | fastsac; older studies: fastsac)."""
+    kind = data.protocol.get("checkpoints", {}).get("reference", {}).get("kind", "fastsac")
+    return REFERENCE_LABELS.get(kind, f"Reference ({kind})")
+
+
 def outcomes_heatmap(data: StudyData, out_dir: Path) -> Path:
     """Terrain x speed success counts / yaw conditions for t_graph, reference and reset."""
     terrains = _terrains(data)
@@ -69,7 +81,7 @@ def outcomes_heatmap(data: StudyData, out_dir: Path) -> Path:
         raise FigureSkippedError("no runs")
     panels = [
         ("T_graph (intact)", {"controller": "t_graph", "intervention": "intact"}),
-        ("Reference walker (fastsac; the paper: R1)", {"controller": "reference"}),
+        (reference_label(data), {"controller": "reference"}),
         ("T_graph, h = 0 every call", {"controller": "t_graph", "intervention": "reset"}),
     ]
     fig, axes = plt.subplots(1, 3, figsize=(13, 0.55 * len(terrains) + 1.8), sharey=True)
