@@ -17,7 +17,7 @@ probes:
 workers: 2                       # headless back end: processes (0 = in-process)
 ros:                             # the ROS-graph back end (`fly-g1 study --backend ros`)
   episode_timeout: 300.0         # [s] wall time for one episode after the graph is up, else the run fails
-  service_timeout: 60.0          # [s] per call of the study's client (un-pause, step, probe), + 2 s per step
+  service_timeout: 60.0          # [s] per call of the study's client (step_simulation, probe), + 2 s per step
   recorder_node: recorder_node   # node name of `ros2 bag record`: sim_node sends step 0 once it has matched it
   settle: 0.5                    # [s] after the recorder has subscribed to every topic, before step 0
   retries: 2                     # redo a run whose bag is incomplete (late subscription match under load)

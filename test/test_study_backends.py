@@ -23,7 +23,7 @@ DELTA_TOL = 1e-5
 EXACT = ("success", "terminated", "termination_type", "steps", "forward_displacement", "lateral_displacement")
 
 
-@pytest.mark.parametrize("run_id", ["reference-intact-flat-0.5-+0.00", "t_graph-intact-flat-0.5-+0.00"])
+@pytest.mark.parametrize("run_id", ["reference-intact-flat-0.8-+0.05", "t_graph-intact-flat-0.3-+0.00"])
 def test_headless_and_ros_backends_write_the_same_record(
     ros_env, tmp_path: Path, monkeypatch, run_id: str
 ) -> None:

@@ -1,22 +1,22 @@
 """The ROS-graph back end of the study: each planned run as a live lockstep graph, one bag per episode.
 
 Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node``
-(lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's
-controller; the motor-state reset on from the first call for reset runs; substitution depth = the study's
-probe depth) and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has
-subscribed to every topic of the graph, the study's own client (:mod:`fly_g1_sim.study.ros_client`, no
-``ros2`` CLI per call) has the paused sim send observation 0 once the recorder's subscriptions are matched
-(sim_node ``wait_for_subscriber``) and waits for call 0; then it either un-pauses the sim, or, for a probed
-run, keeps it paused and advances it in
-blocks of ``probe_every`` calls with ``~/step_simulation``, calling ``/fly_g1/intervention/probe`` right
-after each call t = 0, probe_every, ... (the inputs of call t, as the headless probe at step t). When the
-sim exits, the policy, intervention node and recorder are stopped with SIGINT (every started process is
-stopped, also on failure); the bag is converted into the study's row and episode arrays
-(:mod:`fly_g1_sim.study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and then the row
-to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs without a
-row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
-``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits, the settle time
-before step 0 and the retries of a run whose bag came out incomplete: study.yaml ``ros``.
+(lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's controller;
+the motor-state reset on from the first call for reset runs; substitution depth = the study's probe depth)
+and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has subscribed to every
+topic of the graph, the study's own client (:mod:`fly_g1_sim.study.ros_client`, no ``ros2`` CLI per call) has
+the paused sim send observation 0 once the recorder's subscriptions are matched (sim_node
+``wait_for_subscriber``), waits for call 0 and advances the sim, never un-paused, with ``~/step_simulation``:
+all calls in one block, or for a probed run in blocks of ``probe_every`` calls, calling
+``/fly_g1/intervention/probe`` right after each call t = 0, probe_every, ... (the inputs of call t, as the
+headless probe at step t). policy_node starts with the run's command (``command_vx``), so no call depends on
+when the latched /cmd_vel arrives. When the sim exits, the policy, intervention node and recorder are stopped
+with SIGINT (every started process is stopped, also on failure); the bag is converted into the study's row and
+episode arrays (:mod:`fly_g1_sim.study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and
+then the row to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs
+without a row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
+``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits, the settle time before
+step 0 and the retries of a run whose bag came out incomplete: study.yaml ``ros``.
 """
 
 from __future__ import annotations
@@ -106,10 +106,8 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     Returns:
         The run's row and its probe lines (``{"run_id", "step", "kinds", "delta"}``, step order).
     """
-    from std_srvs.srv import SetBool
-
     from fly_g1_sim.study.bag_episode import read_bag_episode
-    from fly_g1_sim.study.ros_client import SRV_SET_PAUSE, GraphClient, await_first_call, drive_probed_episode
+    from fly_g1_sim.study.ros_client import GraphClient, drive_episode
 
     env = _ros_env()
     limits = cfg["ros"]
@@ -156,6 +154,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
         sim = started[-1]
         pol_args = _params(
             controller=run.controller,
+            command_vx=run.speed,  # the command from call 0 on, also before the latched /cmd_vel arrives
             motor_state_reset=reset,
             substitution_depth=float(cfg["probes"]["depth_value"]),
             **({"checkpoint": ckpt} if ckpt else {}),
@@ -174,13 +173,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
         time.sleep(float(limits["settle"]))  # margin for the policy's publishers to match the recorder
-        if probed:
-            probes, probe_s = drive_probed_episode(client, run.probe_every, calls, call_timeout)
-        else:
-            await_first_call(client, call_timeout)  # the sim waits for the recorder's subscriptions first
-            res = client.call(SetBool, SRV_SET_PAUSE, SetBool.Request(data=False), call_timeout)
-            if not res.success:
-                raise RuntimeError(f"could not un-pause sim_node: {res.message}")
+        probes, probe_s = drive_episode(client, calls, call_timeout, run.probe_every)
         try:
             sim.proc.wait(episode_timeout)
         except subprocess.TimeoutExpired as exc:

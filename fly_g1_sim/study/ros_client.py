@@ -5,10 +5,10 @@ state of the caller) on a given ROS_DOMAIN_ID, spun by a SingleThreadedExecutor 
 (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy issue #1452); :meth:`GraphClient.call`
 is a blocking service call with a timeout. The DDS profile comes from the environment (source env.sh).
 
-:func:`drive_probed_episode` runs one episode of a paused lockstep ``sim_node`` in blocks of ``every``
-policy calls and probes right after each call t = 0, every, 2 every, ... (before the sim steps past it), as
-the headless back end does: the probe at step t is eq. 5 at the inputs of call t. :func:`probe_blocks` is
-its pure schedule.
+:func:`drive_episode` runs one episode of a paused lockstep ``sim_node`` with ``~/step_simulation``, for
+a probed run in blocks of ``every`` policy calls, probing right after each call t = 0, every, 2 every, ...
+(before the sim steps past it), as the headless back end does: the probe at step t is eq. 5 at the inputs
+of call t. :func:`probe_blocks` is its pure schedule.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import threading
 import time
 from typing import Any
 
-SRV_SET_PAUSE = "/sim_node/set_pause"
 SRV_STEP = "/sim_node/step_simulation"
 
 
@@ -106,27 +105,19 @@ def probe_blocks(every: int, calls: int) -> list[tuple[int, int]]:
     return [(t, min(every, calls - t)) for t in range(0, calls, every)]
 
 
-def await_first_call(client: GraphClient, timeout: float) -> None:
-    """Have a paused lockstep sim_node send observation 0 and wait until the policy has made call 0
-    (``~/step_simulation`` with 0 steps; with the sim's ``wait_for_subscriber`` set, only once that node's
-    subscriptions are matched). Raises RuntimeError when the sim reports no answer."""
-    from fly_g1_msgs.srv import StepSimulation
-
-    res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
-    if not res.success:
-        raise RuntimeError(f"sim_node at step 0: {res.message}")
-
-
-def drive_probed_episode(
-    client: GraphClient, every: int, calls: int, timeout: float
+def drive_episode(
+    client: GraphClient, calls: int, timeout: float, probe_every: int = 0
 ) -> tuple[list[dict[str, Any]], float]:
-    """Run a paused lockstep sim_node's episode through its ``calls`` policy calls, probing after each
-    probed call through ``/fly_g1/intervention/probe``.
+    """Run a paused lockstep sim_node's episode through its ``calls`` policy calls with
+    ``~/step_simulation``; with ``probe_every`` > 0, probe right after each call t = 0, probe_every, ...
+    through ``/fly_g1/intervention/probe``.
 
-    Per block: ``~/step_simulation`` with 0 steps (answers once the policy has made call t), the probe
-    (must report step t), then ``~/step_simulation`` with the block's calls. A call that ends the episode
-    (termination) ends the driving; the probe of a step the episode did not reach is not made (headless
-    makes no call there either).
+    Per block (one block of ``calls`` without probes): ``~/step_simulation`` with 0 steps (answers once the
+    policy has made call t; at t = 0 the sim first re-sends observation 0, after its ``wait_for_subscriber``
+    has matched), the probe (must report step t), then ``~/step_simulation`` with the block's calls. The
+    sim is never un-paused, so call 0 is made once per observation 0 sent (un-pausing would re-send it). A
+    call that ends the episode (termination) ends the driving; the probe of a step the episode did not
+    reach is not made (headless makes no call there either).
 
     Returns:
         The probe lines ``{"step", "kinds", "delta"}`` in step order (kinds in KINDS order, delta = raw
@@ -138,18 +129,19 @@ def drive_probed_episode(
 
     lines: list[dict[str, Any]] = []
     probe_s = 0.0
-    for t, n in probe_blocks(every, calls):
+    for t, n in probe_blocks(probe_every or calls, calls):
         res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
         if not res.success:
             if "episode is over" in res.message:
                 break  # terminated at the end of the previous block
             raise RuntimeError(f"sim_node at step {t}: {res.message}")
-        t0 = time.perf_counter()
-        pr = client.call(Probe, SRV_PROBE, Probe.Request(), timeout)
-        probe_s += time.perf_counter() - t0
-        if not pr.success or int(pr.step) != t:
-            raise RuntimeError(f"probe at step {t} failed or misaligned: step {pr.step}, {pr.message}")
-        lines.append({"step": t, "kinds": list(pr.kinds), "delta": [float(d) for d in pr.delta]})
+        if probe_every:
+            t0 = time.perf_counter()
+            pr = client.call(Probe, SRV_PROBE, Probe.Request(), timeout)
+            probe_s += time.perf_counter() - t0
+            if not pr.success or int(pr.step) != t:
+                raise RuntimeError(f"probe at step {t} failed or misaligned: step {pr.step}, {pr.message}")
+            lines.append({"step": t, "kinds": list(pr.kinds), "delta": [float(d) for d in pr.delta]})
         res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=n), timeout + 2.0 * n)
         if not res.success:
             break  # the episode ended inside the block (the sim exits on its own)
