@@ -109,3 +109,22 @@ def test_phase_sync_keeps_the_teachers_clock_anti_phase_and_on_the_body() -> Non
     before = teacher.phase.copy()
     resync(teacher, td, (False, False))  # no touchdown: clock untouched
     assert np.array_equal(teacher.phase, before)
+
+
+def test_r1_teacher_labels_on_stairs_with_phase_sync(tmp_path: Path) -> None:
+    """A privileged R1 teacher (an untrained export: shapes suffice) labels a student rollout on stairs."""
+    import yaml
+
+    from fly_g1_policy.rl.run import RLTrainer
+
+    r1 = RLTrainer("rl_smoke", tmp_path / "r1").export(tmp_path / "r1.onnx")
+    cfg = load_train_config(SMOKE)
+    cfg.update(teacher="r1", teacher_checkpoint=str(r1), iterations=1)
+    cfg["rollout"].update(terrains={"upstairs": 1.0}, phase_sync=True)
+    path = tmp_path / "train_r1_smoke.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    trainer = Trainer(str(path), tmp_path / "run")
+    trainer.train(progress=False)
+    assert trainer.state.samples_collected > 0
+    ident = trainer.provenance(0)["teacher"]
+    assert ident["kind"] == "r1" and ident["file"] == "r1.onnx" and len(ident["sha256"]) == 64

@@ -63,13 +63,13 @@ class Episode:
     """Share of the executed action that came from the student, averaged over the calls."""
 
 
-def _init_worker(teacher_kind: str) -> None:
+def _init_worker(teacher_kind: str, teacher_checkpoint: str = "") -> None:
     from fly_g1_policy.controllers import make_controller
     from fly_g1_sim.episode import load_protocol
     from fly_g1_sim.runner import Simulator
     from fly_g1_sim.terrain import make_terrain
 
-    _WORKER["teacher"] = make_controller(teacher_kind)
+    _WORKER["teacher"] = make_controller(teacher_kind, teacher_checkpoint)
     _WORKER["protocol"] = load_protocol()
     _WORKER["sim"] = Simulator(make_terrain("flat"))
     _WORKER["touchdown_phase"] = None
@@ -206,14 +206,16 @@ class RolloutPool:
     Results come back in task order, so a run does not depend on scheduling.
     """
 
-    def __init__(self, workers: int, teacher_kind: str) -> None:
+    def __init__(self, workers: int, teacher_kind: str, teacher_checkpoint: str = "") -> None:
         self.workers = int(workers)
         if self.workers > 0:
             ctx = mp.get_context("spawn")
-            self._pool = ctx.Pool(self.workers, initializer=_init_worker, initargs=(teacher_kind,))
+            self._pool = ctx.Pool(
+                self.workers, initializer=_init_worker, initargs=(teacher_kind, teacher_checkpoint)
+            )
         else:
             self._pool = None
-            _init_worker(teacher_kind)
+            _init_worker(teacher_kind, teacher_checkpoint)
 
     def collect(self, params: Params, specs: list[EpisodeSpec]) -> list[Episode]:
         tasks = [(params, s) for s in specs]

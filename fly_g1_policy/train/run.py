@@ -180,7 +180,7 @@ class Trainer:
             mininterval=1.0 if sys.stderr.isatty() else 30.0,
             dynamic_ncols=True,
         )
-        pool = RolloutPool(int(cfg["workers"]), str(cfg["teacher"]))
+        pool = RolloutPool(int(cfg["workers"]), str(cfg["teacher"]), str(cfg.get("teacher_checkpoint", "")))
         try:
             while st.iteration < total and st.wall_total_s < budget_s:
                 row = self._iteration(pool)
@@ -341,7 +341,9 @@ class Trainer:
             "seed": int(self.cfg["seed"]),
             "core_init_seed": int(self.cfg["core_init_seed"]),
             "commit": git_commit(),
-            "teacher": _teacher_identity(str(self.cfg["teacher"])),
+            "teacher": _teacher_identity(
+                str(self.cfg["teacher"]), str(self.cfg.get("teacher_checkpoint", ""))
+            ),
             "connectome_source": self.connectome.provenance.get("source"),
             "init_from": getattr(self, "init_from", None) or self.cfg.get("init_from"),
             "exported_iteration": iteration,
@@ -383,18 +385,16 @@ def _stage_summary(path: Path) -> dict[str, Any]:
     }
 
 
-def _teacher_identity(kind: str) -> dict[str, Any]:
-    if kind == "reference":
-        from fly_g1_policy.reference import ReferenceWalker, reference_model_file
+def _teacher_identity(kind: str, checkpoint: str = "") -> dict[str, Any]:
+    """Kind, resolved kind (``reference`` -> r1 | fastsac), model file name and sha256 of the teacher."""
+    from fly_g1_policy.controllers import model_file, reference_kind
 
-        path = reference_model_file()
-        return {
-            "kind": kind,
-            "name": ReferenceWalker.name,
-            "file": str(path.name),
-            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-        }
-    return {"kind": kind}
+    path = model_file(kind, checkpoint)
+    resolved = reference_kind() if kind == "reference" else kind
+    out: dict[str, Any] = {"kind": kind, "name": resolved}
+    if path is not None:
+        out.update(file=str(Path(path).name), sha256=hashlib.sha256(Path(path).read_bytes()).hexdigest())
+    return out
 
 
 def _machine() -> dict[str, Any]:
