@@ -3,8 +3,8 @@
 seed: 0
 iterations: 4000                 # PPO iterations (the run can be stopped and resumed at any time)
 workers: 2                       # rollout processes
-envs_per_worker: 16
-steps_per_iteration: 64          # policy calls per env per iteration (2 x 16 x 64 = 2,048 samples)
+envs_per_worker: 32
+steps_per_iteration: 48          # policy calls per env per iteration (2 x 32 x 48 = 3,072 samples)
 physics:                         # training timestep (evaluation keeps the contract's 1 ms x 20)
   timestep: 0.005                # s
   substeps: 4                    # 4 x 5 ms = one 50 Hz call
@@ -38,9 +38,9 @@ ppo:
   gamma: 0.99
   lam: 0.95
   clip: 0.2
-  epochs: 5
-  minibatches: 4
-  learning_rate: 3.0e-4          # adapted to keep the KL near desired_kl
+  epochs: 3
+  minibatches: 2
+  learning_rate: 1.0e-6          # start low (3e-4 gave KL 0.76 at the first actor update); adapted to desired_kl
   desired_kl: 0.01
   lr_bounds: [1.0e-6, 1.0e-3]
   value_coef: 1.0
