@@ -135,3 +135,21 @@ def test_smoke_run_resumes_and_exports_a_controller(tmp_path: Path) -> None:
     assert np.abs(got - want).max() < 1e-4
     rec = run_episode(walker, "flat", 0.5, max_calls=5)
     assert rec.steps == 5
+
+
+@pytest.mark.slow
+def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
+    from fly_g1_policy.rl.run import RLError, RLTrainer
+
+    first = RLTrainer("rl_smoke", tmp_path / "a", iterations=2)
+    first.train(progress=False)
+    onnx = first.export(tmp_path / "r1.onnx")
+    cont = RLTrainer("rl_smoke", tmp_path / "b", init_from=onnx)
+    assert cont.iteration == 2 and cont.counters == first.counters
+    assert cont.curriculum.state() == first.curriculum.state() and len(cont.log) == 2
+    for key, value in first.actor.state_dict().items():
+        assert torch.allclose(value, cont.actor.state_dict()[key]), key
+    assert torch.allclose(cont.ppo.log_std, first.ppo.log_std)
+    assert cont.warmup_until == 2 + load_config("rl_smoke")["ppo"]["value_warmup"]
+    with pytest.raises(RLError, match="another config"):
+        RLTrainer("rl", tmp_path / "c", init_from=onnx)

@@ -21,6 +21,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/r1", help="run directory (state.pt, log.csv, curves.png)")
     p.add_argument("--fresh", action="store_true", help="start over even if --out holds a state")
     p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
+    p.add_argument(
+        "--init-from",
+        metavar="ONNX",
+        help="continue from an exported R1 (e.g. models/r1.onnx) when --out holds no state",
+    )
     p.add_argument("--export", metavar="ONNX", help="write the actor (+ provenance) here at the end")
     p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -36,7 +41,13 @@ def main(argv: list[str] | None = None) -> int:
     from fly_g1_sim.config import ConfigError
 
     try:
-        trainer = RLTrainer(args.config, Path(args.out), fresh=args.fresh, iterations=args.iterations)
+        trainer = RLTrainer(
+            args.config,
+            Path(args.out),
+            fresh=args.fresh,
+            iterations=args.iterations,
+            init_from=Path(args.init_from) if args.init_from else None,
+        )
     except (ConfigError, RLError) as exc:
         print(f"python -m fly_g1_policy.rl: error: {exc}", file=sys.stderr)
         return 2

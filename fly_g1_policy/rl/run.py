@@ -3,7 +3,8 @@
 ``<out>/state.pt`` (actor, critic, log std, optimiser, learning rate, curriculum, counters, log) is written
 atomically every ``save_every`` iterations and when the run is stopped (Ctrl-C / SIGTERM); the same command
 resumes it (the episodes in flight at the stop are restarted). ``log.csv`` and ``curves.png`` are rewritten
-with the state. Export: the current actor as ONNX + ``<stem>.provenance.json``.
+with the state. Export: the current actor as ONNX + ``<stem>.provenance.json`` + ``<stem>.log.csv``;
+``--init-from`` continues a run from such an export (how a run moves between machines).
 """
 
 from __future__ import annotations
@@ -35,7 +36,17 @@ class RLError(RuntimeError):
 class RLTrainer:
     """Holds the networks, the PPO state and the curriculum of one run directory."""
 
-    def __init__(self, config: str, out: Path, fresh: bool = False, iterations: int | None = None) -> None:
+    def __init__(
+        self,
+        config: str,
+        out: Path,
+        fresh: bool = False,
+        iterations: int | None = None,
+        init_from: Path | None = None,
+    ) -> None:
+        """``init_from``: an exported R1 ONNX (its provenance) to continue from when ``out`` has no state:
+        actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
+        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx)."""
         self.cfg = load_config(config)
         for key in (
             "seed",
@@ -59,6 +70,7 @@ class RLTrainer:
         self.curriculum = Curriculum(self.cfg["curriculum"])
         self.digest = config_digest({k: v for k, v in self.cfg.items() if k != "iterations"})
         self.iteration = 0
+        self.warmup_until = int(self.cfg["ppo"]["value_warmup"])
         self.counters = {
             "samples": 0,
             "episodes": 0,
@@ -72,6 +84,8 @@ class RLTrainer:
         if path.exists() and not fresh:
             self._load(path)
             self.resumed = True
+        elif init_from is not None:
+            self._init_from_onnx(Path(init_from))
 
     # -- state ---------------------------------------------------------------------------------------
     def _load(self, path: Path) -> None:
@@ -86,14 +100,44 @@ class RLTrainer:
         self.ppo.lr = float(blob["lr"])
         self.curriculum.load(blob["curriculum"])
         self.iteration = int(blob["iteration"])
+        self.warmup_until = int(blob.get("warmup_until", self.warmup_until))
         self.counters = dict(blob["counters"])
         self.log = list(blob["log"])
+
+    def _init_from_onnx(self, path: Path) -> None:
+        import onnx
+        from onnx import numpy_helper
+
+        if not path.is_file():
+            raise RLError(f"--init-from: no such checkpoint {path}")
+        model = onnx.load(str(path))
+        meta = {p.key: p.value for p in model.metadata_props}
+        if meta.get("fly_g1_kind") != "r1" or "provenance" not in meta:
+            raise RLError(f"--init-from: {path} is not an exported R1 checkpoint")
+        prov = json.loads(meta["provenance"])
+        if prov.get("config_digest") != self.digest:
+            raise RLError(f"--init-from: {path} was trained with another config (digest differs)")
+        arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
+        state = self.actor.state_dict()
+        missing = [k for k in state if k not in arrays]
+        if missing:
+            raise RLError(f"--init-from: {path} lacks actor tensors {missing[:3]}")
+        self.actor.load_state_dict({k: torch.tensor(np.array(arrays[k])) for k in state})
+        with torch.no_grad():
+            self.ppo.log_std.copy_(torch.tensor(prov["log_std"]))
+        self.ppo.lr = float(prov["learning_rate"])
+        self.curriculum.load(prov["curriculum"])
+        self.iteration = int(prov["iteration"])
+        self.counters = dict(prov["counters"])
+        self.warmup_until = self.iteration + int(self.cfg["ppo"]["value_warmup"])
+        self.log = _read_log(path.with_name(path.stem + ".log.csv"))
 
     def save(self) -> None:
         blob = {
             "digest": self.digest, "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
             "log_std": self.ppo.log_std.detach().clone(), "optimizer": self.ppo.optimizer.state_dict(),
             "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
+            "warmup_until": self.warmup_until,
             "counters": self.counters, "log": self.log, "torch_version": torch.__version__,
         }  # fmt: skip
         tmp = self.out / "state.tmp"
@@ -152,7 +196,7 @@ class RLTrainer:
                 self.curriculum.report(o["terrain"], o["level"], o["success"])
         outcomes = [o for o in outcomes if not o["partial"]]
         batch, info = self._batch(parts)
-        critic_only = self.iteration < int(self.cfg["ppo"]["value_warmup"])
+        critic_only = self.iteration < self.warmup_until
         stats = self.ppo.update(
             batch, critic_only, np.random.default_rng([int(self.cfg["seed"]), self.iteration])
         )
@@ -220,7 +264,8 @@ class RLTrainer:
             "iteration": self.iteration, "samples": c["samples"], "episodes": c["episodes"],
             "wall_s": round(c["wall_s"], 1), "wall_rollout_s": round(c["wall_rollout_s"], 1),
             "wall_learn_s": round(c["wall_learn_s"], 1), "config_digest": self.digest, "config": self.cfg,
-            "curriculum": self.curriculum.state(), "noise_std": self.ppo.noise_std,
+            "curriculum": self.curriculum.state(), "noise_std": self.ppo.noise_std, "counters": dict(c),
+            "log_std": self.ppo.log_std.detach().tolist(), "learning_rate": self.ppo.lr,
             "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
         }  # fmt: skip
 
@@ -233,4 +278,20 @@ class RLTrainer:
         path.with_name(path.stem + ".provenance.json").write_text(
             json.dumps(prov, indent=1, sort_keys=True) + "\n"
         )
+        write_csv(path.with_name(path.stem + ".log.csv"), self.log)
         return path
+
+
+def _read_log(path: Path) -> list[dict[str, Any]]:
+    """The per-iteration log exported beside a checkpoint (numbers parsed; empty if absent)."""
+    import csv
+
+    if not path.is_file():
+        return []
+    rows = []
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            rows.append({k: float(v) if v not in ("", None) else float("nan") for k, v in row.items()})
+    for row in rows:
+        row["iteration"] = int(row["iteration"])
+    return rows
