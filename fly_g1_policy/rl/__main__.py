@@ -34,9 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from fly_g1_policy.train.__main__ import _interrupt_on_signals
+    from fly_g1_sim.cli.signals import interrupt_on_signals
 
-    _interrupt_on_signals()
+    interrupt_on_signals()
     from fly_g1_policy.rl.run import RLError, RLTrainer
     from fly_g1_sim.config import ConfigError
 

@@ -26,21 +26,11 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _interrupt_on_signals() -> None:
-    """SIGINT (also when started ignored, as a script's background job) and SIGTERM stop the run the way
-    Ctrl-C does: the state is saved and the command can be repeated to resume."""
-    import signal
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGINT, interrupt)
-    signal.signal(signal.SIGTERM, interrupt)
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    _interrupt_on_signals()
+    from fly_g1_sim.cli.signals import interrupt_on_signals
+
+    interrupt_on_signals()  # the state is saved on SIGINT/SIGTERM; the same command resumes
     from fly_g1_policy.train.run import Trainer, TrainError, copy_export
     from fly_g1_sim.config import ConfigError
 

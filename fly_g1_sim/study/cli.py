@@ -25,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fly_g1_sim.cli.signals import interrupt_on_signals
     from fly_g1_sim.study.headless import run_headless
     from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
     from fly_g1_sim.study.records import read_jsonl
@@ -45,14 +46,25 @@ def run(args: argparse.Namespace) -> int:
     write_protocol(out, build_protocol(cfg, plan_runs(cfg), args.backend))
     workers = int(cfg["workers"] if args.workers is None else args.workers)
     start = time.perf_counter()
-    if args.backend == "headless":
-        run_headless(
-            runs, out, cfg["controllers"], float(cfg["probes"]["depth_value"]), workers, not args.no_progress
-        )
-    else:
-        from fly_g1_sim.study.ros_backend import run_ros
+    interrupt_on_signals()  # SIGTERM too: the ROS back end's finally blocks stop the graph processes
+    try:
+        if args.backend == "headless":
+            run_headless(
+                runs,
+                out,
+                cfg["controllers"],
+                float(cfg["probes"]["depth_value"]),
+                workers,
+                not args.no_progress,
+            )
+        else:
+            from fly_g1_sim.study.ros_backend import run_ros
 
-        run_ros(runs, out, cfg, progress=not args.no_progress)
+            run_ros(runs, out, cfg, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        done = len(read_jsonl(out / "results.jsonl"))
+        print(f"stopped with {done} runs done in {out}; the same command resumes", file=sys.stderr)
+        return 130
     wall = time.perf_counter() - start
     rows = {r["run_id"]: r for r in read_jsonl(out / "results.jsonl")}
     print(
