@@ -66,3 +66,38 @@ def test_headless_and_ros_backends_write_the_same_record(
     ]
     np.testing.assert_allclose([p["delta"] for p in pr], [p["delta"] for p in ph], rtol=0, atol=DELTA_TOL)
     assert r["probe_s"] > 0
+
+
+def test_sigterm_stops_a_ros_study_and_its_graph(ros_env, tmp_path: Path) -> None:
+    """A study stopped with SIGTERM (e.g. a backgrounded one) exits 130 and leaves no graph process."""
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "ros_study"
+    env = dict(ros_env, FLY_G1_STUDY_DOMAIN=ros_env["ROS_DOMAIN_ID"])
+    cmd = [
+        "fly-g1",
+        "study",
+        "--backend",
+        "ros",
+        "--out",
+        str(out),
+        "--only",
+        "reference-intact-flat-0.8-+0.05",
+    ]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list((out / "bags").glob("*/*.mcap")):
+            time.sleep(0.2)  # the recorder has started: the graph is up
+        assert list((out / "bags").glob("*/*.mcap")), "the ROS study did not start a recording"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "the same command resumes" in err
+    left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
+    assert left.stdout.strip() == "", f"graph processes left running: {left.stdout}"
