@@ -118,7 +118,7 @@ def test_play_publishes_clock_and_joint_states_at_the_recorded_rate(ros_env, pro
     with RosClient(ros_env) as client:
         states = client.collect("/joint_states", JointState, 200)
         clocks = client.collect("/clock", Clock, 200)
-        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "2", "--delay", "2"], ros_env)
+        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "2", "--delay", "4"], ros_env)
         assert client.wait_until(lambda: len(states) >= 100, 30), play.output()
         assert play.proc.wait(timeout=20) == 0, play.output()
     times = [t for t, _ in states.items]
