@@ -24,15 +24,17 @@ curriculum:
   demote: 0.3                    # ... and one level down
   weight_floor: 0.25             # terrain sampling weight = floor + failure rate at its level
 rewards:                         # per call; names = fly_g1_policy.rl.rewards terms
-  tracking_lin_vel: 1.0          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
+  # Try 3 (alive 0.25, termination -20, lr up to 1e-3) walked faster first (progress 0.76 -> 0.92 of the
+  # command) but then learnt to stand still (progress ~0, few falls): no alive bonus, a smaller fall
+  # penalty, more weight on tracking and a lower lr ceiling now.
+  tracking_lin_vel: 1.5          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
   tracking_yaw_rate: 0.5         # exp(-w_z^2 / sigma^2)
   lin_vel_z: -0.2                # v_z^2
   ang_vel_xy: -0.05              # |w_xy|^2
   orientation: -2.0              # |g_xy|^2 (projected gravity)
   torques: -1.0e-5               # sum tau^2 (N m)^2
   action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
-  alive: 0.25
-  termination: -20.0             # on the study's termination rule
+  termination: -5.0              # on the study's termination rule
 tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
 ppo:
   gamma: 0.99
@@ -42,7 +44,7 @@ ppo:
   minibatches: 2
   learning_rate: 1.0e-6          # start low (3e-4 gave KL 0.76 at the first actor update); adapted to desired_kl
   desired_kl: 0.01
-  lr_bounds: [1.0e-6, 1.0e-3]
+  lr_bounds: [1.0e-6, 1.0e-5]
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0

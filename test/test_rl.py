@@ -153,3 +153,8 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     assert cont.warmup_until == 2 + load_config("rl_smoke")["ppo"]["value_warmup"]
     with pytest.raises(RLError, match="another config"):
         RLTrainer("rl", tmp_path / "c", init_from=onnx)
+    import json
+
+    best = first.export(tmp_path / "best.onnx", "best")
+    prov = json.loads(best.with_name("best.provenance.json").read_text())
+    assert prov["exported"]["which"] == "best" and prov["exported"]["iteration"] <= first.iteration

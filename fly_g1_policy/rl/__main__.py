@@ -28,6 +28,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--export", metavar="ONNX", help="write the actor (+ provenance) here at the end")
     p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
+    p.add_argument(
+        "--which",
+        choices=("best", "last"),
+        default="best",
+        help="export the best actor (highest curriculum score at a save; default) or the last one",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -63,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             if not args.export:
                 return 130
     if args.export:
-        print(f"wrote {trainer.export(Path(args.export))}")
+        print(f"wrote {trainer.export(Path(args.export), args.which)}")
     return 0
 
 

@@ -79,6 +79,8 @@ class RLTrainer:
             "wall_s": 0.0,
         }
         self.log: list[dict[str, Any]] = []
+        self.best: dict[str, Any] | None = None
+        """{"iteration", "score", "actor", "log_std"} of the best curriculum score so far (see score())."""
         self.resumed = False
         path = out / "state.pt"
         if path.exists() and not fresh:
@@ -103,6 +105,7 @@ class RLTrainer:
         self.warmup_until = int(blob.get("warmup_until", self.warmup_until))
         self.counters = dict(blob["counters"])
         self.log = list(blob["log"])
+        self.best = blob.get("best")
 
     def _init_from_onnx(self, path: Path) -> None:
         import onnx
@@ -132,13 +135,29 @@ class RLTrainer:
         self.warmup_until = self.iteration + int(self.cfg["ppo"]["value_warmup"])
         self.log = _read_log(path.with_name(path.stem + ".log.csv"))
 
+    def score(self) -> float:
+        """Curriculum progress: mean over terrain types of (level index + recent success rate there)."""
+        c = self.curriculum
+        return float(
+            np.mean([c.level[t] + (np.mean(c.recent[t]) if c.recent[t] else 0.0) for t in c.terrains])
+        )
+
+    def _keep_best(self) -> None:
+        s = self.score()
+        if self.best is None or s > self.best["score"]:
+            self.best = {
+                "iteration": self.iteration, "score": s, "log_std": self.ppo.log_std.detach().clone(),
+                "actor": {k: v.detach().clone() for k, v in self.actor.state_dict().items()},
+            }  # fmt: skip
+
     def save(self) -> None:
+        self._keep_best()
         blob = {
             "digest": self.digest, "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
             "log_std": self.ppo.log_std.detach().clone(), "optimizer": self.ppo.optimizer.state_dict(),
             "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
             "warmup_until": self.warmup_until,
-            "counters": self.counters, "log": self.log, "torch_version": torch.__version__,
+            "counters": self.counters, "log": self.log, "best": self.best, "torch_version": torch.__version__,
         }  # fmt: skip
         tmp = self.out / "state.tmp"
         torch.save(blob, tmp)
@@ -269,12 +288,23 @@ class RLTrainer:
             "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
         }  # fmt: skip
 
-    def export(self, path: Path) -> Path:
+    def export(self, path: Path, which: str = "last") -> Path:
+        """Write the ``last`` actor or the ``best`` one (highest :meth:`score` at a save) as ONNX."""
         r1 = load_config("r1")["model"]
         prov = self.provenance()
+        actor = self.actor
+        if which == "best" and self.best is not None:
+            actor = WalkerActor(self.scan_size)
+            actor.load_state_dict(self.best["actor"])
+            prov.update(log_std=self.best["log_std"].tolist(), exported={"which": "best",
+                        "iteration": self.best["iteration"], "score": self.best["score"]})  # fmt: skip
+        elif which not in ("last", "best"):
+            raise ValueError(f"export which must be last or best, got '{which}'")
+        else:
+            prov["exported"] = {"which": "last", "iteration": self.iteration, "score": self.score()}
         meta = {"fly_g1_kind": "r1", "inputs": json.dumps({"walker": 100, "height_scan": self.scan_size}),
                 "provenance": json.dumps(prov, sort_keys=True)}  # fmt: skip
-        export_onnx(self.actor, path, meta, (r1["input"], r1["output"]))
+        export_onnx(actor, path, meta, (r1["input"], r1["output"]))
         path.with_name(path.stem + ".provenance.json").write_text(
             json.dumps(prov, indent=1, sort_keys=True) + "\n"
         )
