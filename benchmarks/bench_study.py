@@ -46,6 +46,16 @@ def physics_floor(out: Path, rows: list[dict]) -> float:
     return total
 
 
+def timed_study(out: Path, checkpoint: str, *extra: str) -> float:
+    """Run ``fly-g1 study --out out [extra]`` (no progress bar) and return its wall time (s)."""
+    cmd = [sys.executable, "-m", "fly_g1_sim.cli.main", "study", "--out", str(out), *extra]
+    if checkpoint:
+        cmd += ["--checkpoint", checkpoint]
+    start = time.perf_counter()
+    subprocess.run([*cmd, "--no-progress"], check=True)
+    return time.perf_counter() - start
+
+
 def ros_study(args: argparse.Namespace) -> int:
     """Run (or, with ``--existing``, read) the ROS-graph study and print its figures."""
     from fly_g1_sim.config import repo_root
@@ -55,12 +65,7 @@ def ros_study(args: argparse.Namespace) -> int:
     before = len(read_jsonl(out / "results.jsonl"))
     wall = args.wall  # --existing: the total wall of the run that wrote --out, if known
     if not args.existing:
-        cmd = [sys.executable, "-m", "fly_g1_sim.cli.main", "study", "--backend", "ros", "--out", str(out)]
-        if args.checkpoint:
-            cmd += ["--checkpoint", args.checkpoint]
-        start = time.perf_counter()
-        subprocess.run([*cmd, "--no-progress"], check=True)
-        wall = time.perf_counter() - start
+        wall = timed_study(out, args.checkpoint, "--backend", "ros")
     rows = read_jsonl(out / "results.jsonl")
     t = timing(rows)
     print(f"ROS-graph study {out}: {t['runs']} runs ({before} done before this command), {t['calls']} calls")
@@ -115,21 +120,7 @@ def main() -> int:
         return ros_study(args)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "study"
-        cmd = [
-            sys.executable,
-            "-m",
-            "fly_g1_sim.cli.main",
-            "study",
-            "--out",
-            str(out),
-            "--workers",
-            str(args.workers),
-        ]
-        if args.checkpoint:
-            cmd += ["--checkpoint", args.checkpoint]
-        start = time.perf_counter()
-        subprocess.run([*cmd, "--no-progress"], check=True)
-        wall = time.perf_counter() - start
+        wall = timed_study(out, args.checkpoint, "--workers", str(args.workers))
         rows = read_jsonl(out / "results.jsonl")
         probes = read_jsonl(out / "probes.jsonl")
         ep_wall = sum(r["wall_s"] for r in rows)

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from fly_g1_policy.run_arguments import add_run_arguments
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -13,28 +15,21 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Train R1 (the pretrained walker plus 187 terrain-height inputs) by PPO on the terrain "
             "curriculum: rollouts in worker processes at the training timestep (config/rl.yaml), resumable "
-            "state in --out, "
-            "log.csv and curves.png, ONNX export."
+            "state in --out, log.csv and curves.png, ONNX export."
         ),
     )
-    p.add_argument("--config", default="rl", help="config name in config/ (default: rl)")
-    p.add_argument("--out", default="runs/r1", help="run directory (state.pt, log.csv, curves.png)")
-    p.add_argument("--fresh", action="store_true", help="start over even if --out holds a state")
-    p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
+    add_run_arguments(p, "rl", "runs/r1", "write the actor (+ provenance, log) here at the end")
     p.add_argument(
         "--init-from",
         metavar="ONNX",
         help="continue from an exported R1 (e.g. models/r1.onnx) when --out holds no state",
     )
-    p.add_argument("--export", metavar="ONNX", help="write the actor (+ provenance) here at the end")
-    p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
     p.add_argument(
         "--which",
         choices=("best", "last"),
         default="best",
         help="export the best actor (highest curriculum score at a save; default) or the last one",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 

@@ -47,7 +47,7 @@ class RLTrainer:
         """``init_from``: an exported R1 ONNX (its provenance) to continue from when ``out`` has no state:
         actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
         for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx)."""
-        self.cfg = load_config(config)
+        self.cfg = _load_rl_config(config)
         for key in (
             "seed",
             "workers",
@@ -325,3 +325,18 @@ def _read_log(path: Path) -> list[dict[str, Any]]:
     for row in rows:
         row["iteration"] = int(row["iteration"])
     return rows
+
+
+def _load_rl_config(name_or_path: str) -> dict[str, Any]:
+    """``config/<name>.yaml`` or a YAML file path."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        import yaml
+
+        if not path.is_file():
+            raise ConfigError(f"rl config not found: {path}")
+        cfg = yaml.safe_load(path.read_text())
+        if not isinstance(cfg, dict):
+            raise ConfigError(f"rl config {path} must hold a mapping")
+        return cfg
+    return load_config(name_or_path)

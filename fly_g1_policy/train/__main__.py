@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from fly_g1_policy.run_arguments import add_run_arguments
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -16,13 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
             "ONNX export of the best evaluation."
         ),
     )
-    p.add_argument("--config", default="train", help="config name in config/ or a YAML path (default: train)")
-    p.add_argument("--out", default="runs/t_graph", help="run directory (state.pt, logs, curves.png)")
-    p.add_argument("--fresh", action="store_true", help="start over even if --out holds a state")
-    p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
-    p.add_argument("--export", metavar="ONNX", help="also write the best checkpoint (+ provenance) here")
-    p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_arguments(p, "train", "runs/t_graph", "also write the best checkpoint (+ provenance) here")
     return p
 
 

@@ -27,7 +27,8 @@ class GraphClient:
     Always :meth:`close` it (or use ``with``), also after a failure.
     """
 
-    def __init__(self, domain_id: int, name: str = "") -> None:
+    def __init__(self, domain_id: int, name: str = "", hidden: bool = True) -> None:
+        """``hidden``: no parameter services and no /rosout (a tool's node, not part of the graph)."""
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -39,11 +40,9 @@ class GraphClient:
         self._thread: threading.Thread | None = None
         self._clients: dict[str, Any] = {}
         try:
+            options = {"start_parameter_services": False, "enable_rosout": False} if hidden else {}
             self.node = rclpy.create_node(
-                name or f"_fly_g1_study_client_{os.getpid()}",
-                context=self.context,
-                start_parameter_services=False,
-                enable_rosout=False,
+                name or f"_fly_g1_study_client_{os.getpid()}", context=self.context, **options
             )
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from fly_g1_sim.study.ros_client import GraphClient
+
 POLICY_HZ = 50.0
 _counter = itertools.count()
 
@@ -78,42 +80,19 @@ class Collected:
             self._items.clear()
 
 
-class RosClient:
-    """One rclpy node in its own Context on ``env['ROS_DOMAIN_ID']``, spun in a background thread."""
+class RosClient(GraphClient):
+    """One rclpy node in its own Context on ``env['ROS_DOMAIN_ID']``, spun in a background thread (the
+    study's :class:`~fly_g1_sim.study.ros_client.GraphClient`, as a visible node, plus test helpers)."""
 
     def __init__(self, env: dict[str, str], name: str | None = None) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         for var in _PROCESS_VARS:
             if var in env:
                 os.environ[var] = env[var]
-        self.context = Context()
-        rclpy.init(args=[], context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))  # not sys.argv
-        self.node = None
-        self.executor = None
-        self._thread = None
-        try:
-            self.node = rclpy.create_node(
-                name or f"fly_g1_test_client_{os.getpid()}_{next(_counter)}", context=self.context
-            )
-            self.executor = SingleThreadedExecutor(context=self.context)
-            self.executor.add_node(self.node)
-            self._thread = threading.Thread(target=self._spin, name="rosclient_spin", daemon=True)
-            self._thread.start()
-        except BaseException:
-            self.close()
-            raise
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, RuntimeError):
-            pass  # the context was shut down under us: close() is running
+        super().__init__(
+            int(env["ROS_DOMAIN_ID"]),
+            name or f"fly_g1_test_client_{os.getpid()}_{next(_counter)}",
+            hidden=False,
+        )
 
     # ------------------------------------------------------------------ topics
     def collect(self, topic: str, msg_type, qos: Any = 10, callback: Callable[[Any], None] | None = None):
@@ -140,20 +119,7 @@ class RosClient:
     # ------------------------------------------------------------------ services
     def call(self, srv_type, name: str, request, timeout: float = 10.0):
         """Call service ``name``; waits for it to appear and for the answer, else raises TimeoutError."""
-        client = self.node.create_client(srv_type, name)
-        try:
-            end = time.monotonic() + timeout
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise TimeoutError(f"service {name} not available within {timeout} s")
-            done = threading.Event()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(max(0.0, end - time.monotonic())):
-                future.cancel()
-                raise TimeoutError(f"no response from {name} within {timeout} s")
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+        return super().call(srv_type, name, request, timeout)
 
     # ------------------------------------------------------------------ waiting
     @staticmethod
@@ -165,24 +131,6 @@ class RosClient:
             if time.monotonic() >= end:
                 return False
             time.sleep(interval)
-
-    # ------------------------------------------------------------------ shutdown
-    def close(self) -> None:
-        if self.context.ok():
-            self.context.try_shutdown()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-        if self.executor is not None:
-            self.executor.shutdown(timeout_sec=1.0)
-        if self.node is not None:
-            self.node.destroy_node()
-        self.context.try_shutdown()
-
-    def __enter__(self) -> RosClient:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
 
 def hold_targets() -> np.ndarray:
