@@ -76,4 +76,21 @@ if ! stamp_ok build "$build_hash" || [ ! -f "$ROOT/install/setup.bash" ]; then
   ) || die "colcon build failed; see $ROOT/log/latest_build"
   stamp_set build "$build_hash"
 fi
+# --- 5. pinned Debian packages (requirements-apt.txt: the report's headless browser) -----------------
+apt_pkgs=$(grep -vE '^\s*(#|$)' "$ROOT/requirements-apt.txt" || true)
+apt_hash=$(hash_files "$ROOT/requirements-apt.txt")
+if [ -n "$apt_pkgs" ] && ! stamp_ok apt "$apt_hash"; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    log "apt-get install $(echo $apt_pkgs)"
+    # shellcheck disable=SC2086
+    if apt-get install -y -q --no-install-recommends $apt_pkgs >/dev/null 2>&1 ||
+       { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q --no-install-recommends $apt_pkgs >/dev/null 2>&1; }; then
+      stamp_set apt "$apt_hash"
+    else
+      log "note: apt-get could not install $(echo $apt_pkgs); the tests that need them will be skipped"
+    fi
+  else
+    log "note: not root or no apt-get: install $(echo $apt_pkgs) yourself, else the browser test is skipped"
+  fi
+fi
 log "ready: source $ROOT/env.sh"

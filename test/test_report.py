@@ -65,13 +65,14 @@ def test_cli_bad_input_is_an_error_not_a_crash(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-BROWSERS = ("chromium", "chromium-browser", "google-chrome", "firefox")
+BROWSERS = ("chromium-headless-shell", "chromium", "chromium-browser", "google-chrome")
+"""Headless Chromium builds (requirements-apt.txt installs chromium-headless-shell)."""
 
 
 def test_report_in_headless_browser(built, tmp_path):
     browser = next((b for b in BROWSERS if shutil.which(b)), None)
     if browser is None:
-        pytest.skip("no headless browser installed (chromium/chrome/firefox); screenshot check not possible")
+        pytest.skip("no headless Chromium installed (requirements-apt.txt); screenshot check not possible")
     import subprocess
 
     page = tmp_path / "report.html"
@@ -81,6 +82,7 @@ def test_report_in_headless_browser(built, tmp_path):
         [
             browser,
             "--headless",
+            "--no-sandbox",  # the sandbox refuses to run as root (CI here)
             "--disable-gpu",
             f"--screenshot={shot}",
             "--window-size=1200,3000",
@@ -92,5 +94,14 @@ def test_report_in_headless_browser(built, tmp_path):
     )
     from PIL import Image
 
+    import numpy as np
+
     with Image.open(shot) as im:
-        assert im.size[1] >= 1000 and len(set(im.convert("L").getdata())) > 10
+        rgb = np.asarray(im.convert("RGB"), dtype=np.int16)
+    assert rgb.shape[:2] == (3000, 1200)
+    ink = (rgb.min(axis=2) < 128).mean()  # table text, rules and plot lines
+    saturated = ((rgb.max(axis=2) - rgb.min(axis=2)) > 80).mean()  # heat-map and plot colours
+    assert ink > 0.01, f"almost nothing drawn ({ink:.4f} of the page dark)"
+    assert saturated > 0.02, f"no figure rendered ({saturated:.4f} of the page coloured)"
+    top = rgb[:600]  # the terrain-speed table comes first: dark text on white, no figure colours yet
+    assert (top.min(axis=2) < 128).mean() > 0.01 and ((top.max(axis=2) - top.min(axis=2)) > 80).mean() < 0.01
