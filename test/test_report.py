@@ -92,9 +92,8 @@ def test_report_in_headless_browser(built, tmp_path):
         timeout=120,
         capture_output=True,
     )
-    from PIL import Image
-
     import numpy as np
+    from PIL import Image
 
     with Image.open(shot) as im:
         rgb = np.asarray(im.convert("RGB"), dtype=np.int16)
