@@ -153,7 +153,7 @@ def test_write_error_names_the_bag(tmp_path):
     w = BagWriter(tmp_path / "bag", WriterOptions(chunk_size=100, fsync=False))
     w.add_topic("/joint_states", "sensor_msgs/msg/JointState")
     w._stream = open("/dev/full", "wb")
-    w._writer._Writer__stream = w._stream
+    w._writer._stream = w._stream
     with pytest.raises(BagError, match=r"bag '.*bag'.*(No space|failed)"):
         for i in range(10):
             w.write("/joint_states", joint_state_bytes(i), i)

@@ -1,8 +1,9 @@
 """rosbag2-compatible bags (MCAP storage, CDR serialization): writing, reading, recovery, replay checks.
 
-Pure cores (no DDS): :mod:`.writer` writes bags, :mod:`.reader` opens and validates them (also bags whose
-recorder was killed), :mod:`.recover` rewrites a killed bag into a complete one, :mod:`.info` formats
-``ros2 bag info``, :mod:`.playback` schedules ``ros2 bag play``, :mod:`.exact` checks an exact replay.
+Pure cores (no DDS): :mod:`.writer` writes bags (:mod:`.mcap_file` each MCAP file, in bounded memory),
+:mod:`.reader` opens and validates them (also bags whose recorder was killed), :mod:`.recover` rewrites a
+killed bag into a complete one, :mod:`.info` formats ``ros2 bag info``, :mod:`.playback` schedules
+``ros2 bag play``, :mod:`.exact` checks an exact replay.
 The ROS nodes are :mod:`fly_g1_sim.nodes.recorder_node` and :mod:`fly_g1_sim.nodes.replay_node`.
 """
 

@@ -50,12 +50,14 @@ class TopicFilter:
 
 @dataclass
 class RecorderStats:
-    """Counters since start: received, written, dropped (queue full) messages and bytes received."""
+    """Counters since start: received, written, dropped (queue full) messages, bytes received, and the
+    hand-over queue's high-water mark [messages] (what the recorder buffered at most: a memory bound)."""
 
     received: int = 0
     written: int = 0
     dropped: int = 0
     bytes: int = 0
+    max_queued: int = 0
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
@@ -96,6 +98,9 @@ class RecorderCore:
         except queue.Full:
             self.stats.dropped += 1
             return False
+        queued = self._queue.qsize()
+        if queued > self.stats.max_queued:
+            self.stats.max_queued = queued
         return True
 
     @property

@@ -1,5 +1,6 @@
 """A rosbag2-compatible bag writer: a directory with ``metadata.yaml`` and MCAP files (profile ``ros2``,
-encoding ``cdr``, ``ros2msg`` schemas), written with the ``mcap`` library.
+encoding ``cdr``, ``ros2msg`` schemas), written by :class:`fly_g1_sim.bag.mcap_file.McapFileWriter` (records
+serialized by the ``mcap`` library).
 
 Durability: messages are collected into a chunk that is written (optionally zstd/lz4-compressed) and
 fsynced when it reaches ``chunk_size`` bytes or is ``flush_period`` seconds old; ``metadata.yaml`` is then
@@ -9,6 +10,8 @@ at most the chunk in progress, and the bag's metadata matches its complete chunk
 :class:`BagError` naming the bag, at open or at the write that failed.
 Splitting: a new file ``<bag>_<i>.mcap`` starts when the current one exceeds ``max_bag_size`` bytes or
 ``max_bag_duration`` seconds of log time (0 = never), as ``ros2 bag record -b/-d`` do.
+Memory: bounded over any recording length. Per message, nothing outlives its chunk; the MCAP chunk indexes
+wait on disk (an anonymous spill file) for the summary; what stays is O(topics + files).
 """
 
 from __future__ import annotations
@@ -19,13 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
-
 from fly_g1_sim.bag import MCAP_PROFILE, SCHEMA_ENCODING, SERIALIZATION, BagError, metadata, schema
+from fly_g1_sim.bag.mcap_file import McapFileWriter
 from fly_g1_sim.bag.metadata import FileInfo, TopicInfo
 from fly_g1_sim.bag.qos import normalize, profiles_yaml
 
-COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+COMPRESSION = ("none", "zstd", "lz4")
 
 
 @dataclass(frozen=True)
@@ -78,7 +80,7 @@ class BagWriter:
         self._pending_file = FileInfo("")
         self._pending_bytes = 0
         self._last_flush = time.monotonic()
-        self._writer: Writer | None = None
+        self._writer: McapFileWriter | None = None
         self._stream = None
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
@@ -99,12 +101,14 @@ class BagWriter:
         name = f"{self.path.name}_{len(self.files)}.mcap"
         try:
             self._stream = open(self.path / name, "xb")
-            self._writer = Writer(
+            # chunks are cut here (flush), so the counts on disk are known
+            self._writer = McapFileWriter(
                 self._stream,
-                chunk_size=1 << 62,  # chunks are cut here (flush), so the counts on disk are known
-                compression=COMPRESSION[self.options.compression],
+                self.options.compression,
+                spill_dir=self.path,
+                profile=MCAP_PROFILE,
+                library="fly_g1 recorder",
             )
-            self._writer.start(profile=MCAP_PROFILE, library="fly_g1 recorder")
         except OSError as exc:
             raise BagError(f"bag '{self.path}': cannot write {name}: {exc.strerror or exc}") from None
         self.files.append(FileInfo(name))

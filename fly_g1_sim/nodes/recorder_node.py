@@ -8,12 +8,19 @@ receive time (system clock, as rosbag2) and handed to a writer thread through a 
 queue counts a drop. Ctrl-C / SIGTERM finish the bag; SIGKILL loses at most the chunk in progress
 (``ros2 bag reindex`` finishes such a bag). An unwritable output is an error at start; a write error later
 (e.g. disk full) stops the node with exit status 1 and the error in the log.
+Memory: the writer keeps nothing per message or per chunk (:mod:`fly_g1_sim.bag.mcap_file`); what is
+buffered is bounded by ``queue_size`` and the subscriptions' ``qos_depth``.
+Debugging memory: with the environment variable ``FLY_G1_RECORDER_TRACEMALLOC`` set to a number of frames
+(e.g. 1), the Python heap is traced and every stats line adds its traced size and the allocation sites that
+grew most since the first stats line (tracemalloc: Python allocations only, not DDS or allocator overhead).
 """
 
 from __future__ import annotations
 
 import datetime
+import os
 import time
+import tracemalloc
 
 from fly_g1_sim.bag import BagError
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
@@ -41,6 +48,37 @@ PARAM_HELP = {
 
 
 _STATUS = {"failed": False}  # set when the last node of this process closes its bag
+TRACEMALLOC_ENV = "FLY_G1_RECORDER_TRACEMALLOC"
+HEAP_TOP = 3
+"""Allocation sites listed per stats line when the heap is traced."""
+
+
+class HeapTrace:
+    """Python heap growth since the first report (tracemalloc), for the stats line; inactive if frames <= 0.
+
+    Args:
+        frames: traceback depth per allocation (0 = do not trace).
+    """
+
+    def __init__(self, frames: int) -> None:
+        self.active = frames > 0
+        self._base: tracemalloc.Snapshot | None = None
+        if self.active and not tracemalloc.is_tracing():
+            tracemalloc.start(frames)
+
+    def report(self) -> str:
+        """``python heap X MiB traced, grown: site +KiB, ...`` ('' when inactive)."""
+        if not self.active:
+            return ""
+        snap = tracemalloc.take_snapshot().filter_traces([tracemalloc.Filter(False, tracemalloc.__file__)])
+        self._base = self._base or snap
+        top = snap.compare_to(self._base, "lineno")[:HEAP_TOP]
+        sites = ", ".join(
+            f"{os.path.basename(frame.filename)}:{frame.lineno} {st.size_diff / 1024:+.0f} KiB"
+            for st in top
+            for frame in [st.traceback[0]]
+        )
+        return f"; python heap {tracemalloc.get_traced_memory()[0] / 2**20:.2f} MiB traced, grown: {sites}"
 
 
 def default_output() -> str:
@@ -98,6 +136,7 @@ def make_node():
             self._schema, self._profile_to_dict, self._sub_qos = schema, profile_to_dict, subscription_qos
             self._resolve, self._interface_error = resolve_type, InterfaceError
             self._last_stats = time.monotonic()
+            self._heap = HeapTrace(int(os.environ.get(TRACEMALLOC_ENV, "0") or 0))
             self._discover()
             self.create_timer(float(cfg["discovery_period"]), self._discover)
             self.get_logger().info(f"recording to '{self.output}' ({options.compression} chunks)")
@@ -130,16 +169,17 @@ def make_node():
                     f"subscribed to {topic} ({type_str}, {qos.reliability.name.lower()}, "
                     f"{qos.durability.name.lower()})"
                 )
+            now = time.monotonic()
             period = float(self.cfg["stats_period"])
-            if period > 0 and time.monotonic() - self._last_stats >= period:
-                self._last_stats = time.monotonic()
-                self.get_logger().info(self.stats_line())
+            if period > 0 and now - self._last_stats >= period:
+                self._last_stats = now
+                self.get_logger().info(self.stats_line() + self._heap.report())
 
         def stats_line(self) -> str:
             s = self.core.stats
             return (
                 f"received {s.received}, written {s.written}, dropped {s.dropped}, queued {self.core.queued} "
-                f"on {len(self._subs)} topics"
+                f"(max {s.max_queued}) on {len(self._subs)} topics"
             )
 
         def _fail(self, exc: BagError) -> None:
