@@ -44,7 +44,7 @@ ppo:
   minibatches: 2
   learning_rate: 1.0e-6          # start low (3e-4 gave KL 0.76 at the first actor update); adapted to desired_kl
   desired_kl: 0.01
-  lr_bounds: [1.0e-6, 1.0e-5]
+  lr_bounds: [1.0e-6, 1.0e-5]     # try 5 (ceiling 1e-4, from try 4's best) degraded: reward/call 1.3 -> 0.85 in 280 it.
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0

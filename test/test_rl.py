@@ -151,8 +151,19 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
         assert torch.allclose(value, cont.actor.state_dict()[key]), key
     assert torch.allclose(cont.ppo.log_std, first.ppo.log_std)
     assert cont.warmup_until == 2 + load_config("rl_smoke")["ppo"]["value_warmup"]
-    with pytest.raises(RLError, match="another config"):
+    with pytest.raises(RLError, match="another config in what its state means"):
         RLTrainer("rl", tmp_path / "c", init_from=onnx)
+    import yaml
+
+    tuned = load_config("rl_smoke")
+    tuned["ppo"]["lr_bounds"] = [1.0e-6, 1.0e-3]  # retuning PPO between runs is allowed and recorded
+    (tmp_path / "tuned.yaml").write_text(yaml.safe_dump(tuned))
+    retuned = RLTrainer(str(tmp_path / "tuned.yaml"), tmp_path / "d", init_from=onnx)
+    assert retuned.iteration == 2
+    assert retuned.lineage == [
+        {"checkpoint": str(onnx), "iteration": 2, "config_digest": first.digest, "changed": ["ppo.lr_bounds"]}
+    ]
+    assert retuned.provenance()["lineage"] == retuned.lineage
     import json
 
     best = first.export(tmp_path / "best.onnx", "best")

@@ -33,6 +33,28 @@ class RLError(RuntimeError):
     """A run directory that cannot be resumed with this config."""
 
 
+CARRIED_KEYS = ("seed", "physics", "episode", "curriculum.terrains", "curriculum.levels")
+"""Config keys an ``--init-from`` continuation must share with its checkpoint: what its actor, curriculum
+levels and counters mean. Everything else (:data:`TUNABLE_KEYS`) may be retuned between runs."""
+TUNABLE_KEYS = (
+    "iterations", "workers", "envs_per_worker", "steps_per_iteration", "rewards", "tracking_sigma", "ppo",
+    "curriculum (but terrains, levels)", "critic_extras", "save_every", "threads",
+)  # fmt: skip
+
+
+def _config_changes(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two configs (nested dicts compared key by key)."""
+    out = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        name = prefix + key
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _config_changes(a, b, name + ".")
+        elif a != b:
+            out.append(name)
+    return out
+
+
 class RLTrainer:
     """Holds the networks, the PPO state and the curriculum of one run directory."""
 
@@ -82,6 +104,8 @@ class RLTrainer:
         self.best: dict[str, Any] | None = None
         """{"iteration", "score", "actor", "log_std"} of the best curriculum score so far (see score())."""
         self.resumed = False
+        self.lineage: list[dict[str, Any]] = []
+        """The runs this one continues (``--init-from``), oldest first, with the config keys each changed."""
         path = out / "state.pt"
         if path.exists() and not fresh:
             self._load(path)
@@ -106,6 +130,7 @@ class RLTrainer:
         self.counters = dict(blob["counters"])
         self.log = list(blob["log"])
         self.best = blob.get("best")
+        self.lineage = list(blob.get("lineage", []))
 
     def _init_from_onnx(self, path: Path) -> None:
         import onnx
@@ -118,8 +143,18 @@ class RLTrainer:
         if meta.get("fly_g1_kind") != "r1" or "provenance" not in meta:
             raise RLError(f"--init-from: {path} is not an exported R1 checkpoint")
         prov = json.loads(meta["provenance"])
-        if prov.get("config_digest") != self.digest:
-            raise RLError(f"--init-from: {path} was trained with another config (digest differs)")
+        changed = _config_changes(prov.get("config", {}), self.cfg)
+        fixed = [k for k in changed if k.split(".")[0] in CARRIED_KEYS or k in CARRIED_KEYS]
+        if fixed:
+            raise RLError(
+                f"--init-from: {path} was trained with another config in what its state means: {fixed} "
+                f"(only {sorted(TUNABLE_KEYS)} may change between runs)"
+            )
+        self.lineage = [
+            *prov.get("lineage", []),
+            {"checkpoint": str(path), "iteration": int(prov["iteration"]),
+             "config_digest": prov.get("config_digest"), "changed": changed},
+        ]  # fmt: skip
         arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
         state = self.actor.state_dict()
         missing = [k for k in state if k not in arrays]
@@ -158,6 +193,7 @@ class RLTrainer:
             "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
             "warmup_until": self.warmup_until,
             "counters": self.counters, "log": self.log, "best": self.best, "torch_version": torch.__version__,
+            "lineage": self.lineage,
         }  # fmt: skip
         tmp = self.out / "state.tmp"
         torch.save(blob, tmp)
@@ -286,6 +322,7 @@ class RLTrainer:
             "curriculum": self.curriculum.state(), "noise_std": self.ppo.noise_std, "counters": dict(c),
             "log_std": self.ppo.log_std.detach().tolist(), "learning_rate": self.ppo.lr,
             "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
+            "lineage": self.lineage,
         }  # fmt: skip
 
     def export(self, path: Path, which: str = "last") -> Path:
