@@ -17,4 +17,5 @@ recorder_node:
     max_bag_duration: 0.0     # [s] split to a new file beyond this much recorded time (0 = never)
     fsync: true               # fsync after every chunk
     custom_data: [""]         # KEY=VALUE strings stored in metadata.yaml custom_data (e.g. controller=t_graph)
+    mmap_threshold: 131072    # [bytes] buffers this big or bigger get their own mapping, freed to the OS (glibc; 0 = default)
     stats_period: 10.0        # [s] how often to log received / written / dropped counts (0 = never)

@@ -1,12 +1,12 @@
 # Re-distillation of T_graph from the privileged reference R1 (issue 8, student part): the blind student
 # (zero depth, no height samples; the study's 82-dim observation) learns R1's actions on all seven terrains.
 # R1 keeps the walker's gait clock, so its clock is re-synchronised to the body at every touchdown (phase
-# sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-r1.
+# sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-student-r1.
 seed: 5
 teacher: r1
 connectome: {}
 core_init_seed: 0
-init_from: runs/t_graph_phase/state.pt#best
+init_from: models/t_graph.onnx       # the shipped student = stage 4 best (runs/ are not committed)
 lineage:
   - runs/t_graph/state.pt
   - runs/t_graph_takeover/state.pt

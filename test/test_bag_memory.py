@@ -134,3 +134,53 @@ def test_heap_trace_reports_only_when_asked():
     finally:
         tracemalloc.stop()
     assert first.startswith("; python heap ") and "MiB traced, grown:" in second
+
+
+FRAGMENTING = """
+import sys
+from fly_g1_sim.bag.allocator import fix_mmap_threshold
+
+def rss_kib():
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS:"))
+
+if sys.argv[1] == "fixed":
+    assert fix_mmap_threshold(128 * 1024)
+first = bytearray(1 << 20)
+del first  # glibc's dynamic threshold now rises above 1 MiB: later chunk-sized buffers come from the heap
+buffers, keep = [], []
+for _ in range(64):  # 64 chunk-sized buffers, each followed by a small long-lived block
+    buffers.append(bytearray(1 << 20))
+    keep.append(bytearray(4096))
+before = rss_kib()
+del buffers
+print(before - rss_kib())
+"""
+
+
+@pytest.mark.skipif(
+    not Path("/proc/self/status").exists() or os.confstr("CS_GNU_LIBC_VERSION") is None,
+    reason="needs Linux with glibc",
+)
+def test_fixed_mmap_threshold_returns_freed_chunk_buffers():
+    """Side by side in fresh processes: 64 freed 1 MiB buffers between live blocks stay resident with glibc's
+    dynamic threshold and go back to the OS with the recorder's fixed one."""
+    import subprocess
+    import sys
+
+    def released_mib(mode: str) -> float:
+        out = subprocess.run(
+            [sys.executable, "-c", FRAGMENTING, mode], capture_output=True, text=True, check=True,
+            env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1])),
+        )  # fmt: skip
+        return int(out.stdout.strip()) / 1024
+
+    default, fixed = released_mib("default"), released_mib("fixed")
+    assert fixed > 56, f"fixed threshold: only {fixed:.1f} of 64 MiB went back to the OS"
+    assert default < 8, f"default threshold released {default:.1f} MiB: the test no longer fragments"
+
+
+def test_fix_mmap_threshold_refuses_nonpositive_sizes():
+    from fly_g1_sim.bag.allocator import fix_mmap_threshold
+
+    assert fix_mmap_threshold(0) is False and fix_mmap_threshold(-5) is False

@@ -9,7 +9,9 @@ queue counts a drop. Ctrl-C / SIGTERM finish the bag; SIGKILL loses at most the 
 (``ros2 bag reindex`` finishes such a bag). An unwritable output is an error at start; a write error later
 (e.g. disk full) stops the node with exit status 1 and the error in the log.
 Memory: the writer keeps nothing per message or per chunk (:mod:`fly_g1_sim.bag.mcap_file`); what is
-buffered is bounded by ``queue_size`` and the subscriptions' ``qos_depth``.
+buffered is bounded by ``queue_size`` and the subscriptions' ``qos_depth``; buffers of ``mmap_threshold``
+bytes or more (the chunks being written) get mappings of their own that go back to the OS when freed
+(:mod:`fly_g1_sim.bag.allocator`).
 Debugging memory: with the environment variable ``FLY_G1_RECORDER_TRACEMALLOC`` set to a number of frames
 (e.g. 1), the Python heap is traced and every stats line adds its traced size and the allocation sites that
 grew most since the first stats line (tracemalloc: Python allocations only, not DDS or allocator overhead).
@@ -23,6 +25,7 @@ import time
 import tracemalloc
 
 from fly_g1_sim.bag import BagError
+from fly_g1_sim.bag.allocator import fix_mmap_threshold
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
 
 NAME = "recorder_node"
@@ -44,6 +47,7 @@ PARAM_HELP = {
     "fsync": "fsync after each chunk",
     "custom_data": "KEY=VALUE strings for metadata.yaml",
     "stats_period": "[s] stats log period (0 = never)",
+    "mmap_threshold": "[bytes] allocations this big or bigger are mmapped (glibc; 0 = allocator default)",
 }
 
 
@@ -127,6 +131,8 @@ def make_node():
                 fsync=bool(cfg["fsync"]),
             )
             self.output = cfg["output"] or default_output()
+            if int(cfg["mmap_threshold"]) > 0 and not fix_mmap_threshold(int(cfg["mmap_threshold"])):
+                self.get_logger().warning("mmap_threshold not applied (not glibc, or out of range)")
             writer = BagWriter(self.output, options, parse_custom_data(list(cfg["custom_data"])))
             self.core = RecorderCore(writer, int(cfg["queue_size"]))
             self.failed = False
