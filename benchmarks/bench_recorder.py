@@ -38,6 +38,11 @@ sys.path.insert(0, str(ROOT / "test"))
 from test_support.processes import ProcessGroup  # noqa: E402
 
 EPISODE_STEPS = 600
+PER_PERIOD = {
+    "sim_node": ("/clock", "/joint_states", "/imu", "/fly_g1/odom"),
+    "policy_node": ("/fly_g1/joint_targets", "/fly_g1/core_state"),
+}
+"""Topics each node publishes once per policy period (lockstep, full h on)."""
 CLOSED = re.compile(r"closed: received (\d+), written (\d+), dropped (\d+), queued \d+ \(max (\d+)\)")
 HEAP = re.compile(r"python heap .*")
 
@@ -177,6 +182,13 @@ def run(
     half = ts >= ts[-1] / 2
     shutil.rmtree(bag, ignore_errors=True)
     total = sum(counts.values())
+    # per node, the topics it publishes once per policy period have equal counts up to the start-up (each
+    # topic is recorded from its discovery on); a larger spread means messages were lost before the
+    # recorder took them (e.g. a subscription history shorter than a backlog)
+    spreads = {
+        node: max(counts.get(t, 0) for t in topics) - min(counts.get(t, 0) for t in topics)
+        for node, topics in PER_PERIOD.items()
+    }
     return {
         "full_state": full_state,
         "steps_per_s": steps / busy,
@@ -189,6 +201,7 @@ def run(
         "dropped": dropped,
         "max_queued": max_queued,
         "counts": counts,
+        "per_period_spread": spreads,
         "rss_start": float(mem[0]),
         "rss_end": float(mem[-1]),
         "rss_max": float(mem.max()),
@@ -255,6 +268,12 @@ def main() -> int:
                     + " MiB"
                 )
             print("per topic:           " + ", ".join(f"{k} {v}" for k, v in sorted(r["counts"].items())))
+            print(
+                "per-period spread:   "
+                + ", ".join(f"{node} {n}" for node, n in r["per_period_spread"].items())
+                + " messages (max - min count over the topics a node publishes every period: a few from"
+                " start-up, where each topic is subscribed when discovered; more = lost before recording)"
+            )
     return 0
 
 

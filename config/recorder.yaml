@@ -8,7 +8,7 @@ recorder_node:
     exclude: ""               # never record topics matching this regular expression
     include_hidden: false     # record hidden topics (a name part starting with '_')
     discovery_period: 0.5     # [s] how often the graph is polled for new topics
-    qos_depth: 1000           # [messages] history depth of each recording subscription
+    qos_depth: 200            # [messages] history depth of each recording subscription (~1 s at lockstep top speed)
     queue_size: 20000         # [messages] hand-over queue to the writer thread (full queue = counted drop)
     chunk_size: 1048576       # [bytes] MCAP chunk size (uncompressed) that triggers a chunk write
     flush_period: 1.0         # [s] a non-empty chunk older than this is written anyway (max loss on SIGKILL)

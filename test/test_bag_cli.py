@@ -137,7 +137,8 @@ def test_play_as_fast_as_possible(ros_env, procs, tmp_path):
     write_bag(tmp_path / "bag", 100)
     with RosClient(ros_env) as client:
         states = client.collect("/joint_states", JointState, 500)
-        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "0", "--delay", "2"], ros_env)
+        # a discovery delay that also holds on a loaded machine: messages sent before matching are lost
+        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "0", "--delay", "5"], ros_env)
         assert client.wait_until(lambda: len(states) >= 100, 30), play.output()
     times = [t for t, _ in states.items]
     assert times[-1] - times[0] < 0.5
