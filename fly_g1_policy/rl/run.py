@@ -34,12 +34,14 @@ class RLError(RuntimeError):
 
 
 CARRIED_KEYS = ("seed", "physics", "episode", "curriculum.terrains", "curriculum.levels")
-"""Config keys an ``--init-from`` continuation must share with its checkpoint: what its actor, curriculum
-levels and counters mean. Everything else (:data:`TUNABLE_KEYS`) may be retuned between runs."""
-TUNABLE_KEYS = (
-    "iterations", "workers", "envs_per_worker", "steps_per_iteration", "rewards", "tracking_sigma", "ppo",
-    "curriculum (but terrains, levels)", "critic_extras", "save_every", "threads",
-)  # fmt: skip
+"""Config keys (and everything below them) an ``--init-from`` continuation must share with its checkpoint:
+what its actor, curriculum levels and counters mean. Everything else (PPO, rewards, curriculum thresholds,
+batch shape, ...) may be retuned between runs."""
+
+
+def _carried(key: str) -> bool:
+    """Whether dotted config key ``key`` is, or lies below, one of :data:`CARRIED_KEYS`."""
+    return any(key == c or key.startswith(c + ".") for c in CARRIED_KEYS)
 
 
 def _config_changes(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
@@ -144,11 +146,11 @@ class RLTrainer:
             raise RLError(f"--init-from: {path} is not an exported R1 checkpoint")
         prov = json.loads(meta["provenance"])
         changed = _config_changes(prov.get("config", {}), self.cfg)
-        fixed = [k for k in changed if k.split(".")[0] in CARRIED_KEYS or k in CARRIED_KEYS]
+        fixed = [k for k in changed if _carried(k)]
         if fixed:
             raise RLError(
                 f"--init-from: {path} was trained with another config in what its state means: {fixed} "
-                f"(only {sorted(TUNABLE_KEYS)} may change between runs)"
+                f"(everything but {list(CARRIED_KEYS)} may change between runs)"
             )
         self.lineage = [
             *prov.get("lineage", []),
