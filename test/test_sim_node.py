@@ -53,6 +53,24 @@ def reset_request(terrain="", speed=0.5, yaw=0.0, seed=0):
     return Reset.Request(terrain=terrain, speed=speed, yaw_offset=yaw, seed=seed)
 
 
+def start_episode_watched(procs, env, ros, **params):
+    """A realtime sim_node started paused, un-paused once the test's latched /fly_g1/events subscription
+    is matched: a short episode with exit_when_done can otherwise end, and the node exit, before a slow
+    discovery (cold start, loaded CI machine) lets the events through. Returns (sim, events)."""
+    from fly_g1_msgs.msg import EpisodeEvent
+    from std_srvs.srv import SetBool
+
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    sim = start_sim(procs, env, mode="realtime", start_paused=True, **params)
+    connect(ros, sim, "/fly_g1/events")
+    assert ros.wait_until(lambda: len(events) >= 1, timeout=15), f"no latched RESET event\n{sim.output()}"
+    res = ros.call(SetBool, f"{NODE}/set_pause", SetBool.Request(data=False), timeout=10)
+    assert res.success, res
+    return sim, events
+
+
 def lockstep_start(ros, sim, responder) -> None:
     """Connect ``responder`` to a lockstep sim: the sim waits for a policy (wait_for_policy) before step 0
     and re-sends observation 0 once one has connected (the first one went out before discovery)."""
@@ -410,10 +428,7 @@ def test_hold_targets_terminate_by_orientation_and_exit(ros_env, procs, ros):
 def test_max_steps_ends_with_insufficient_progress_and_exit(ros_env, procs, ros):
     from fly_g1_msgs.msg import EpisodeEvent
 
-    from test_support.rosclient import latched_qos
-
-    sim = start_sim(procs, ros_env, mode="realtime", max_steps=40, exit_when_done=True)
-    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    sim, events = start_episode_watched(procs, ros_env, ros, max_steps=40, exit_when_done=True)
     assert ros.wait_until(lambda: len(events) >= 2, timeout=15), sim.output()
     kinds = [e.kind for e in events.messages]
     assert kinds == [EpisodeEvent.RESET, EpisodeEvent.INSUFFICIENT_PROGRESS], kinds
@@ -427,19 +442,17 @@ def test_max_steps_ends_episode_when_termination_does_not(ros_env, procs, ros):
     """end_on_termination:=false keeps a fallen robot running, but max_steps still ends the episode."""
     from fly_g1_msgs.msg import EpisodeEvent
 
-    from test_support.rosclient import latched_qos
-
-    sim = start_sim(
-        procs, ros_env, mode="realtime", max_steps=90, end_on_termination=False, exit_when_done=True
+    sim, events = start_episode_watched(
+        procs, ros_env, ros, max_steps=90, end_on_termination=False, exit_when_done=True
     )
-    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
-    connect(ros, sim, "/fly_g1/events")
     ended = sim.wait_for_output("episode over", timeout=8)  # 90 periods = 1.8 s (tips over at ~1.4 s)
+    # The log line can come before DDS delivers the last events (CI once read them too early): wait for
+    # the final event itself; the sim stays up 1 s after the end for exactly this.
+    final = EpisodeEvent.INSUFFICIENT_PROGRESS
+    delivered = ros.wait_until(lambda: any(e.kind == final for e in events.messages), timeout=10)
     kinds = [e.kind for e in events.messages]
+    assert ended and delivered, f"no episode end at max_steps=90; events {kinds}\n{sim.output()}"
     assert EpisodeEvent.TERMINATION in kinds, kinds
-    assert ended and EpisodeEvent.INSUFFICIENT_PROGRESS in kinds, (
-        f"no episode end at max_steps=90; events {kinds}\n{sim.output()}"
-    )
     assert sim.proc.wait(timeout=10) == 0, sim.output()
 
 
