@@ -35,6 +35,15 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   torques: -1.0e-5               # sum tau^2 (N m)^2
   action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
   termination: -5.0              # on the study's termination rule
+  # Try 7 (session 5): runs 1-6 fell on the first risers because the swing foot clears ~7 cm and catches
+  # the 10 cm riser (diagnosed with fly_g1_policy.rl.feet on models/r1.onnx); these two shape only that.
+  feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
+  riser_clearance: -5.0          # m, swing-foot shortfall below `margin` over a riser just ahead
+feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
+  lookahead: 0.10                # m along the heading: where the next riser is looked for
+  max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)
+  rise_min: 0.02                 # m: ground ahead higher than under the foot by this = a riser to clear
+  margin: 0.03                   # m: wanted swing-foot height above the riser top
 tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
 ppo:
   gamma: 0.99

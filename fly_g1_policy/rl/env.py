@@ -17,6 +17,7 @@ import numpy as np
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.r1 import r1_inputs
 from fly_g1_policy.reference import WalkerObservation
+from fly_g1_policy.rl.feet import Feet
 from fly_g1_policy.rl.rewards import Reward, StepQuantities
 from fly_g1_sim import joints
 from fly_g1_sim.episode import load_protocol, roll_pitch_yaw
@@ -68,6 +69,11 @@ class TerrainEnv:
         self.walker = WalkerObservation()
         self.scan = HeightScan()
         self.reward = Reward(cfg["rewards"])
+        self.feet_cfg = {k: float(v) for k, v in cfg.get("feet", {}).items()}
+        need = {"lookahead", "max_normal_z", "rise_min", "margin"}
+        if self.reward.needs_feet and not need <= set(self.feet_cfg):
+            raise ValueError(f"rl.yaml: the foot reward terms need feet: {sorted(need)}")
+        self._feet: dict[int, Feet] = {}
         self.sigma = float(cfg["tracking_sigma"])
         lo, hi = cfg["episode"]["terrain_seeds"]
         self.seed_pool = [
@@ -131,6 +137,21 @@ class TerrainEnv:
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
 
+    def _foot_quantities(self) -> dict[str, Any]:
+        """StepQuantities foot fields of the post-step state (empty when no foot term is weighted)."""
+        if not self.reward.needs_feet:
+            return {}
+        sim, f = self.sim, self.feet_cfg
+        feet = self._feet.get(id(sim.model))
+        if feet is None or feet.model is not sim.model:
+            if len(self._feet) > 4 * int(self.cfg["physics"]["max_cached_models"]):
+                self._feet.clear()  # models evicted from the cache leave stale entries
+            feet = self._feet[id(sim.model)] = Feet(sim.model, sim.index)
+        _, _, yaw = roll_pitch_yaw(sim.base_quat())
+        fs = feet.read(sim.data, sim.terrain, yaw, f["lookahead"], f["max_normal_z"])
+        return {"foot_contact": fs.contact, "foot_stumble": fs.stumble, "foot_clearance": fs.clearance,
+                "foot_rise": fs.rise, "rise_min": f["rise_min"], "clearance_margin": f["margin"]}  # fmt: skip
+
     def step(self, raw29: np.ndarray) -> tuple[float, bool, bool, EpisodeOutcome | None]:
         """Apply one call; (reward, terminated, truncated, outcome if the episode ended)."""
         sim = self.sim
@@ -143,6 +164,7 @@ class TerrainEnv:
             gravity_body=projected_gravity(sim.base_quat()),
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
+            **self._foot_quantities(),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)

@@ -1,11 +1,13 @@
 """R1's reward terms, one function each, weighted by ``config/rl.yaml`` ``rewards`` (per policy call).
 
 Every term reads a :class:`StepQuantities` of the post-step state; the total is sum(weight * term).
+The two foot terms (``feet_stumble``, ``riser_clearance``) read :mod:`fly_g1_policy.rl.feet` quantities
+with the thresholds of ``rl.yaml`` ``feet``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,6 +30,18 @@ class StepQuantities:
     prev_action15: np.ndarray
     terminated: bool
     sigma: float
+    foot_contact: np.ndarray = field(default_factory=lambda: np.ones(2, dtype=bool))
+    """(2,) bool per side (left, right): touching anything."""
+    foot_stumble: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
+    """(2,) bool: a contact with a near-vertical face (riser, block side)."""
+    foot_clearance: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """(2,) m: lowest foot point above the highest ground under it or just ahead of it."""
+    foot_rise: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """(2,) m: ground just ahead of the foot minus the ground under it (a riser ahead when positive)."""
+    rise_min: float = 0.02
+    """m: a ``foot_rise`` above this is a riser to clear."""
+    clearance_margin: float = 0.03
+    """m: how far above the riser top a swing foot should be."""
 
 
 def tracking_lin_vel(q: StepQuantities) -> float:
@@ -60,6 +74,22 @@ def action_rate(q: StepQuantities) -> float:
     return float(np.dot(d, d))
 
 
+def feet_stumble(q: StepQuantities) -> float:
+    """Sides whose foot meets a vertical face (0, 1 or 2): the toe catching a riser is how R1 fell on
+    the stairs (session-5 diagnosis: 7 cm swing clearance against 10 cm risers)."""
+    return float(np.count_nonzero(q.foot_stumble))
+
+
+def riser_clearance(q: StepQuantities) -> float:
+    """Summed shortfall (m) of swing feet below ``clearance_margin`` over a riser just ahead; zero on
+    level ground, so it shapes only the steps that need a higher swing."""
+    swing = ~np.asarray(q.foot_contact, dtype=bool)
+    riser = np.asarray(q.foot_rise) > q.rise_min
+    clear = np.nan_to_num(np.asarray(q.foot_clearance, dtype=float), nan=q.clearance_margin)
+    short = np.maximum(0.0, q.clearance_margin - clear)
+    return float(np.sum(short[swing & riser]))
+
+
 def alive(q: StepQuantities) -> float:
     return 0.0 if q.terminated else 1.0
 
@@ -72,9 +102,12 @@ TERMS = {
     f.__name__: f
     for f in (
         tracking_lin_vel, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation, torques, action_rate, alive,
-        termination,
+        termination, feet_stumble, riser_clearance,
     )
 }  # fmt: skip
+
+
+FOOT_TERMS = ("feet_stumble", "riser_clearance")
 
 
 class Reward:
@@ -85,6 +118,11 @@ class Reward:
         if unknown:
             raise ValueError(f"rl.yaml rewards: unknown terms {unknown} (known: {sorted(TERMS)})")
         self.weights = {k: float(v) for k, v in weights.items()}
+
+    @property
+    def needs_feet(self) -> bool:
+        """Whether a foot term is weighted (the env reads the contacts only then)."""
+        return any(self.weights.get(k, 0.0) != 0.0 for k in FOOT_TERMS)
 
     def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
         """(total, per-term weighted values)."""
