@@ -79,3 +79,26 @@ def test_riser_clearance_charges_only_swing_feet_before_a_riser() -> None:
         _q(foot_contact=swing, foot_clearance=np.array([0.05, 0.05]), foot_rise=np.array([0.1, 0.1]))
     )
     assert level == 0.0 and stance == 0.0 and high == 0.0
+
+
+def test_the_training_env_lets_evicted_terrain_models_go() -> None:
+    """With the foot terms on, an env keeps no reference to a model its caches dropped (a per-model reader
+    cache once did, and each rollout worker grew to 12 GB)."""
+    import sys
+
+    from fly_g1_policy.rl.env import TerrainEnv
+    from fly_g1_sim.config import load_config
+
+    cfg = load_config("rl_smoke")
+    assert cfg["rewards"]["feet_stumble"] and cfg["physics"]["max_cached_models"] == 4
+    env = TerrainEnv(cfg, np.random.default_rng(0))
+    levels = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
+    env.reset(["upstairs"], np.ones(1), {"upstairs": 0}, levels)
+    env.step(np.zeros(29))
+    first = env.sim.model
+    held = sys.getrefcount(first)
+    for level in range(1, 6):  # five other stair models: the first leaves both caches
+        env.reset(["upstairs"], np.ones(1), {"upstairs": level}, levels)
+        env.step(np.zeros(29))
+    assert sys.getrefcount(first) < held, "the dropped model is still referenced"
+    assert sys.getrefcount(first) == 2  # this test's name and getrefcount's argument

@@ -73,7 +73,7 @@ class TerrainEnv:
         need = {"lookahead", "max_normal_z", "rise_min", "margin"}
         if self.reward.needs_feet and not need <= set(self.feet_cfg):
             raise ValueError(f"rl.yaml: the foot reward terms need feet: {sorted(need)}")
-        self._feet: dict[int, Feet] = {}
+        self._feet: Feet | None = None
         self.sigma = float(cfg["tracking_sigma"])
         lo, hi = cfg["episode"]["terrain_seeds"]
         self.seed_pool = [
@@ -142,11 +142,11 @@ class TerrainEnv:
         if not self.reward.needs_feet:
             return {}
         sim, f = self.sim, self.feet_cfg
-        feet = self._feet.get(id(sim.model))
+        feet = self._feet
         if feet is None or feet.model is not sim.model:
-            if len(self._feet) > 4 * int(self.cfg["physics"]["max_cached_models"]):
-                self._feet.clear()  # models evicted from the cache leave stale entries
-            feet = self._feet[id(sim.model)] = Feet(sim.model, sim.index)
+            # one reader, for the current model only: a cache of readers would keep every model the
+            # ModelCache evicts alive (session 5's first try 7 grew each worker to 12 GB that way)
+            feet = self._feet = Feet(sim.model, sim.index)
         _, _, yaw = roll_pitch_yaw(sim.base_quat())
         fs = feet.read(sim.data, sim.terrain, yaw, f["lookahead"], f["max_normal_z"])
         return {"foot_contact": fs.contact, "foot_stumble": fs.stumble, "foot_clearance": fs.clearance,
