@@ -37,12 +37,13 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   termination: -5.0              # on the study's termination rule
   # Try 7 (session 5): runs 1-6 fell on the first risers because the swing foot clears ~7 cm and catches
   # the 10 cm riser (diagnosed with fly_g1_policy.rl.feet on models/r1.onnx); these two shape only that.
+  # Try 7 used riser_clearance -5 and rise_min 0.02: rough degraded (level 5 -> 2); try 8 is milder.
   feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
-  riser_clearance: -5.0          # m, swing-foot shortfall below `margin` over a riser just ahead
+  riser_clearance: -2.0          # m, swing-foot shortfall below `margin` over a riser just ahead
 feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
   lookahead: 0.10                # m along the heading: where the next riser is looked for
   max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)
-  rise_min: 0.02                 # m: ground ahead higher than under the foot by this = a riser to clear
+  rise_min: 0.05                 # m: ground ahead higher than under the foot by this = a riser to clear
   margin: 0.03                   # m: wanted swing-foot height above the riser top
 tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
 ppo:
@@ -53,13 +54,16 @@ ppo:
   minibatches: 2
   learning_rate: 1.0e-6          # start low (3e-4 gave KL 0.76 at the first actor update); adapted to desired_kl
   desired_kl: 0.01
-  lr_bounds: [1.0e-6, 1.0e-5]     # try 5 (ceiling 1e-4, from try 4's best) degraded: reward/call 1.3 -> 0.85 in 280 it.
+  # Try 5 (ceiling 1e-4, from try 4's best) degraded: reward/call 1.3 -> 0.85 in 280 it. Tries 1-7 shared
+  # this rate with the critic, which then never fitted (value loss ~240); try 8 gives it its own rate.
+  lr_bounds: [1.0e-6, 5.0e-5]
+  critic_learning_rate: 1.0e-3   # fixed; the critic's own Adam and gradient clip (fly_g1_policy.rl.ppo)
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0
   init_noise_std: 0.1            # raw action units (target = q0 + 0.25 a); 0.25 made the walker fall
   min_noise_std: 0.03
-  value_warmup: 20               # iterations that train the critic only (the warm-started actor is kept)
+  value_warmup: 30               # iterations that train the critic only (the warm-started actor is kept)
 critic_extras: 4                 # privileged critic inputs: heading-frame base velocity (3), pelvis height (1)
 save_every: 10                   # iterations between state.pt / log.csv / curves.png
 threads: 2                       # torch threads of the learner

@@ -169,3 +169,56 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     best = first.export(tmp_path / "best.onnx", "best")
     prov = json.loads(best.with_name("best.provenance.json").read_text())
     assert prov["exported"]["which"] == "best" and prov["exported"]["iteration"] <= first.iteration
+
+
+def _ppo(separate: bool, lr: float = 1e-3):
+    """A small PPO (4 scan inputs) and a fixed random batch whose returns are all 100."""
+    from fly_g1_policy.rl.networks import Critic
+    from fly_g1_policy.rl.ppo import ACTING, PPO, Batch
+
+    torch.manual_seed(0)
+    actor = WalkerActor(4)
+    critic = Critic(104 + 4, torch.zeros(100), torch.ones(100))
+    cfg = {**load_config("rl")["ppo"], "lr_bounds": [lr, lr], "learning_rate": lr, "epochs": 1}
+    cfg["critic_learning_rate"] = 1e-3 if separate else None
+    ppo = PPO(actor, critic, cfg)
+    g = torch.Generator().manual_seed(1)
+    n = 64
+    a_obs = torch.randn(n, 104, generator=g)
+    c_obs = torch.cat([a_obs, torch.randn(n, 4, generator=g)], dim=1)
+    acts = torch.randn(n, len(ACTING), generator=g) * 0.1
+    mu, logp, _ = ppo.evaluate(a_obs, c_obs, acts)
+    return ppo, Batch(a_obs, c_obs, acts, logp, mu, torch.randn(n, generator=g), 100.0 * torch.ones(n))
+
+
+def _actor_step(value_scale: float) -> torch.Tensor:
+    """The change of the actor's weights in one update (separate critic) with returns x ``value_scale``."""
+    ppo, batch = _ppo(separate=True)
+    batch.returns *= value_scale
+    before = torch.cat([p.detach().flatten().clone() for p in ppo.actor.parameters()])
+    ppo.update(batch, critic_only=False, rng=np.random.default_rng(0))
+    return torch.cat([p.detach().flatten() for p in ppo.actor.parameters()]) - before
+
+
+def test_a_separate_critic_optimiser_keeps_the_actor_step_independent_of_the_value_loss() -> None:
+    """critic_learning_rate: the critic's gradient is clipped on its own, so returns 100 times larger
+    leave the actor's step exactly as it was."""
+    assert torch.allclose(_actor_step(0.01), _actor_step(1.0), atol=1e-7)
+
+
+def test_the_critic_fits_at_its_own_rate_while_the_actor_rate_is_low() -> None:
+    """With the actor's rate at 1e-5 (rl.yaml's ceiling) the one-optimiser critic barely moves towards
+    returns of 100 in 40 critic-only updates; its own 1e-3 optimiser gets most of the way."""
+
+    def value_loss(separate: bool) -> tuple[float, float]:
+        ppo, batch = _ppo(separate, lr=1e-5)
+        rng = np.random.default_rng(0)
+        first = ppo.update(batch, critic_only=True, rng=rng)["value_loss"]
+        for _ in range(40):
+            last = ppo.update(batch, critic_only=True, rng=rng)["value_loss"]
+        return first, last
+
+    first, last = value_loss(separate=True)
+    joint_first, joint_last = value_loss(separate=False)
+    assert last < 0.1 * first, (first, last)
+    assert joint_last > 0.5 * joint_first, (joint_first, joint_last)

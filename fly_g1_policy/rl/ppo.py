@@ -57,14 +57,45 @@ class Batch:
 
 
 class PPO:
-    """Actor, critic, the log standard deviation of the acting outputs and one Adam optimiser."""
+    """Actor, critic, the log standard deviation of the acting outputs and their Adam optimisers.
+
+    With ``critic_learning_rate`` set, the critic has an optimiser of its own at that fixed rate and its
+    gradient is clipped on its own, so only the actor's step follows the KL-adapted rate. Without it (the
+    configs of runs 1-7), one optimiser holds all parameters at the adapted rate and one norm clips them
+    together: there a critic that starts untrained (value loss ~240 on returns ~100) takes almost all of
+    ``max_grad_norm``, and the actor's step shrinks with it.
+    """
 
     def __init__(self, actor: WalkerActor, critic: Critic, cfg: dict[str, Any]) -> None:
         self.actor, self.critic, self.cfg = actor, critic, cfg
         self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg["init_noise_std"]))))
         self.lr = float(cfg["learning_rate"])
-        params = [*actor.parameters(), *critic.parameters(), self.log_std]
-        self.optimizer = torch.optim.Adam(params, lr=self.lr)
+        critic_lr = cfg.get("critic_learning_rate")
+        self.separate_critic = critic_lr is not None
+        self.actor_params = [*actor.parameters(), self.log_std]
+        self.critic_params = [*critic.parameters()]
+        if self.separate_critic:
+            self.optimizer = torch.optim.Adam(self.actor_params, lr=self.lr)
+            self.critic_optimizer: torch.optim.Adam | None = torch.optim.Adam(
+                self.critic_params, lr=float(critic_lr)
+            )
+        else:
+            self.optimizer = torch.optim.Adam([*self.actor_params, *self.critic_params], lr=self.lr)
+            self.critic_optimizer = None
+
+    def state_dict(self) -> dict[str, Any]:
+        """Optimiser states (for the run's state.pt)."""
+        out = {"optimizer": self.optimizer.state_dict()}
+        if self.critic_optimizer is not None:
+            out["critic_optimizer"] = self.critic_optimizer.state_dict()
+        return out
+
+    def load_state_dict(self, blob: dict[str, Any]) -> None:
+        self.optimizer.load_state_dict(blob["optimizer"])
+        if self.critic_optimizer is not None:
+            if "critic_optimizer" not in blob:
+                raise ValueError("state.pt has one optimiser; this config (critic_learning_rate) needs two")
+            self.critic_optimizer.load_state_dict(blob["critic_optimizer"])
 
     @property
     def noise_std(self) -> float:
@@ -109,15 +140,21 @@ class PPO:
                         var = self.log_std.exp() ** 2
                         kl = (((mu - batch.old_mu[i]) ** 2) / (2 * var)).sum(-1).mean()
                 self.optimizer.zero_grad()
+                if self.critic_optimizer is not None:
+                    self.critic_optimizer.zero_grad()
                 loss.backward()
-                torch.nn.utils.clip_grad_norm_(
-                    [*self.actor.parameters(), *self.critic.parameters(), self.log_std],
-                    float(c["max_grad_norm"]),
-                )
+                clip = float(c["max_grad_norm"])
+                if self.critic_optimizer is not None:
+                    torch.nn.utils.clip_grad_norm_(self.actor_params, clip)
+                    torch.nn.utils.clip_grad_norm_(self.critic_params, clip)
+                else:
+                    torch.nn.utils.clip_grad_norm_([*self.actor_params, *self.critic_params], clip)
                 if critic_only:
                     self.actor.zero_grad(set_to_none=True)
                     self.log_std.grad = None
                 self.optimizer.step()
+                if self.critic_optimizer is not None:
+                    self.critic_optimizer.step()
                 with torch.no_grad():
                     self.log_std.clamp_(min=math.log(float(c["min_noise_std"])))
                 if not critic_only:

@@ -124,7 +124,7 @@ class RLTrainer:
         self.critic.load_state_dict(blob["critic"])
         with torch.no_grad():
             self.ppo.log_std.copy_(blob["log_std"])
-        self.ppo.optimizer.load_state_dict(blob["optimizer"])
+        self.ppo.load_state_dict(blob)
         self.ppo.lr = float(blob["lr"])
         self.curriculum.load(blob["curriculum"])
         self.iteration = int(blob["iteration"])
@@ -191,7 +191,7 @@ class RLTrainer:
         self._keep_best()
         blob = {
             "digest": self.digest, "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-            "log_std": self.ppo.log_std.detach().clone(), "optimizer": self.ppo.optimizer.state_dict(),
+            "log_std": self.ppo.log_std.detach().clone(), **self.ppo.state_dict(),
             "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
             "warmup_until": self.warmup_until,
             "counters": self.counters, "log": self.log, "best": self.best, "torch_version": torch.__version__,
