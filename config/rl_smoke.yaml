@@ -32,6 +32,7 @@ ppo:
   learning_rate: 3.0e-4
   desired_kl: 0.01
   lr_bounds: [1.0e-5, 1.0e-3]
+  critic_learning_rate: 1.0e-3
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0
