@@ -36,7 +36,7 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
   termination: -5.0              # on the study's termination rule
   # Try 7 (session 5): runs 1-6 fell on the first risers because the swing foot clears ~7 cm and catches
-  # the 10 cm riser (diagnosed with fly_g1_policy.rl.feet on models/r1.onnx); these two shape only that.
+  # the 10 cm riser (diagnosed with fly_g1_policy.rl.feet on run 4's actor); these two shape only that.
   # Try 7 used riser_clearance -5 and rise_min 0.02: rough degraded (level 5 -> 2); try 8 is milder.
   feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
   riser_clearance: -2.0          # m, swing-foot shortfall below `margin` over a riser just ahead
