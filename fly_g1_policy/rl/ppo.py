@@ -62,8 +62,9 @@ class PPO:
     With ``critic_learning_rate`` set, the critic has an optimiser of its own at that fixed rate and its
     gradient is clipped on its own, so only the actor's step follows the KL-adapted rate. Without it (the
     configs of runs 1-7), one optimiser holds all parameters at the adapted rate and one norm clips them
-    together: there a critic that starts untrained (value loss ~240 on returns ~100) takes almost all of
-    ``max_grad_norm``, and the actor's step shrinks with it.
+    together: there the critic learns at the actor's rate (<= 1e-5) and, untrained at each ``--init-from``,
+    never fits (value loss ~240 on returns ~100), and the shared clip ties the actor's step to the
+    critic's gradient.
     """
 
     def __init__(self, actor: WalkerActor, critic: Critic, cfg: dict[str, Any]) -> None:
