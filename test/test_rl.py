@@ -222,3 +222,21 @@ def test_the_critic_fits_at_its_own_rate_while_the_actor_rate_is_low() -> None:
     joint_first, joint_last = value_loss(separate=False)
     assert last < 0.1 * first, (first, last)
     assert joint_last > 0.5 * joint_first, (joint_first, joint_last)
+
+
+def test_contract_physics_replaces_only_the_timestep(tmp_path: Path) -> None:
+    """--physics contract: rollouts at the evaluation's 1 ms x 20; the rest of the config stays."""
+    from fly_g1_policy.rl.run import RLError, RLTrainer
+    from fly_g1_sim.robot import robot_params
+
+    base = robot_params()
+    train = RLTrainer("rl_smoke", tmp_path / "a")
+    contract = RLTrainer("rl_smoke", tmp_path / "b", physics="contract")
+    assert (contract.cfg["physics"]["timestep"], contract.cfg["physics"]["substeps"]) == (
+        base.timestep, base.substeps,
+    )  # fmt: skip
+    rest = {k: v for k, v in contract.cfg["physics"].items() if k not in ("timestep", "substeps")}
+    assert rest == {k: v for k, v in train.cfg["physics"].items() if k not in ("timestep", "substeps")}
+    assert contract.digest != train.digest  # a state of one cannot be resumed as the other
+    with pytest.raises(RLError, match="train or contract"):
+        RLTrainer("rl_smoke", tmp_path / "c", physics="coarse")

@@ -25,6 +25,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue from an exported R1 (e.g. models/r1.onnx) when --out holds no state",
     )
     p.add_argument(
+        "--physics",
+        choices=("train", "contract"),
+        default="train",
+        help="rollout physics: train = config/rl.yaml's timestep (default); contract = the evaluation's "
+        "1 ms x 20, to fine-tune an --init-from checkpoint where it is judged (about 4x slower)",
+    )
+    p.add_argument(
         "--which",
         choices=("best", "last"),
         default="best",
@@ -48,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
             fresh=args.fresh,
             iterations=args.iterations,
             init_from=Path(args.init_from) if args.init_from else None,
+            physics=args.physics,
         )
     except (ConfigError, RLError) as exc:
         print(f"python -m fly_g1_policy.rl: error: {exc}", file=sys.stderr)

@@ -33,10 +33,11 @@ class RLError(RuntimeError):
     """A run directory that cannot be resumed with this config."""
 
 
-CARRIED_KEYS = ("seed", "physics", "episode", "curriculum.terrains", "curriculum.levels")
+CARRIED_KEYS = ("seed", "episode", "curriculum.terrains", "curriculum.levels")
 """Config keys (and everything below them) an ``--init-from`` continuation must share with its checkpoint:
 what its actor, curriculum levels and counters mean. Everything else (PPO, rewards, curriculum thresholds,
-batch shape, ...) may be retuned between runs."""
+batch shape, the physics timestep: ``--physics contract`` fine-tunes at the evaluation's) may be retuned
+between runs."""
 
 
 def _carried(key: str) -> bool:
@@ -67,11 +68,20 @@ class RLTrainer:
         fresh: bool = False,
         iterations: int | None = None,
         init_from: Path | None = None,
+        physics: str = "train",
     ) -> None:
         """``init_from``: an exported R1 ONNX (its provenance) to continue from when ``out`` has no state:
         actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
-        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx)."""
+        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx).
+        ``physics``: ``train`` (the config's timestep) or ``contract`` (the robot contract's 1 ms x 20,
+        what evaluation uses; about 4x slower per sample)."""
         self.cfg = _load_rl_config(config)
+        if physics == "contract":
+            base = robot_params()
+            contract = {"timestep": base.timestep, "substeps": base.substeps}
+            self.cfg["physics"] = {**self.cfg["physics"], **contract}
+        elif physics != "train":
+            raise RLError(f"physics must be train or contract, got '{physics}'")
         for key in (
             "seed",
             "workers",
