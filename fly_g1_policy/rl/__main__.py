@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("train", "contract"),
         default="train",
         help="rollout physics: train = config/rl.yaml's timestep (default); contract = the evaluation's "
-        "1 ms x 20, to fine-tune an --init-from checkpoint where it is judged (about 4x slower)",
+        "1 ms x 20, to fine-tune an --init-from checkpoint where it is judged (slower per sample)",
     )
     p.add_argument(
         "--which",

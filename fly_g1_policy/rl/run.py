@@ -74,7 +74,7 @@ class RLTrainer:
         actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
         for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx).
         ``physics``: ``train`` (the config's timestep) or ``contract`` (the robot contract's 1 ms x 20,
-        what evaluation uses; about 4x slower per sample)."""
+        what evaluation uses; slower per sample)."""
         self.cfg = _load_rl_config(config)
         if physics == "contract":
             base = robot_params()
