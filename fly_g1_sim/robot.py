@@ -242,6 +242,9 @@ class ModelIndex:
     quat_adr: int
     gyro_adr: int
     foot_geoms: np.ndarray
+    foot_side: np.ndarray
+    """(n_foot_geoms,) side of each foot geom: the index of its ``robot.yaml`` foot_geom_prefixes entry
+    (0 = left_foot, 1 = right_foot)."""
     pelvis_body: int
 
     @classmethod
@@ -250,13 +253,15 @@ class ModelIndex:
         base = model.joint(params.base_joint)
         jq = np.array([model.joint(n).qposadr[0] for n in joints.SDK_JOINT_NAMES], dtype=np.intp)
         jv = np.array([model.joint(n).dofadr[0] for n in joints.SDK_JOINT_NAMES], dtype=np.intp)
-        feet = [
-            g
-            for g in range(model.ngeom)
-            if (name := mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g))
-            and name.startswith(params.foot_geom_prefixes)
-            and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
-        ]
+        feet, sides = [], []
+        for g in range(model.ngeom):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or ""
+            if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+                continue
+            side = next((i for i, p in enumerate(params.foot_geom_prefixes) if name.startswith(p)), None)
+            if side is not None:
+                feet.append(g)
+                sides.append(side)
         return cls(
             base_qpos=int(base.qposadr[0]),
             base_qvel=int(base.dofadr[0]),
@@ -265,6 +270,7 @@ class ModelIndex:
             quat_adr=int(model.sensor(params.quat_sensor).adr[0]),
             gyro_adr=int(model.sensor(params.gyro_sensor).adr[0]),
             foot_geoms=np.array(feet, dtype=np.intp),
+            foot_side=np.array(sides, dtype=np.intp),
             pelvis_body=int(model.body(params.pelvis_body).id),
         )
 
@@ -274,16 +280,29 @@ def yaw_quat(yaw: float) -> np.ndarray:
     return np.array([np.cos(0.5 * yaw), 0.0, 0.0, np.sin(0.5 * yaw)])
 
 
-def _lowest_foot_points(model: mujoco.MjModel, data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
+def foot_capsule_ends(model: mujoco.MjModel, data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
+    """(n, 2, 3) world centres of the two end spheres of each foot capsule (after forward kinematics)."""
+    g = index.foot_geoms
+    axis = data.geom_xmat[g].reshape(-1, 3, 3)[:, :, 2] * model.geom_size[g, 1][:, None]
+    centre = data.geom_xpos[g]
+    return np.stack([centre + axis, centre - axis], axis=1)
+
+
+def lowest_foot_points(model: mujoco.MjModel, data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
     """(n, 3) lowest point of each foot capsule (after forward kinematics)."""
-    pts = []
-    for g in index.foot_geoms:
-        axis = data.geom_xmat[g].reshape(3, 3)[:, 2] * model.geom_size[g, 1]
-        ends = np.stack([data.geom_xpos[g] + axis, data.geom_xpos[g] - axis])
-        low = ends[np.argmin(ends[:, 2])].copy()
-        low[2] -= model.geom_size[g, 0]
-        pts.append(low)
-    return np.asarray(pts)
+    ends = foot_capsule_ends(model, data, index)
+    low = ends[np.arange(len(ends)), np.argmin(ends[:, :, 2], axis=1)].copy()
+    low[:, 2] -= model.geom_size[index.foot_geoms, 0]
+    return low
+
+
+def foot_contact_sides(data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
+    """(ncon, 2) side (:attr:`ModelIndex.foot_side`) of each geom of each active contact, -1 where it is
+    not a foot capsule."""
+    side_of = np.full(len(data.geom_xpos), -1, dtype=np.intp)
+    side_of[index.foot_geoms] = index.foot_side
+    n = data.ncon
+    return np.stack([side_of[data.contact.geom1[:n]], side_of[data.contact.geom2[:n]]], axis=1)
 
 
 def spawn(
@@ -310,7 +329,7 @@ def spawn(
     data.qpos[b + 3 : b + 7] = yaw_quat(yaw)
     data.qpos[index.joint_qpos] = params.default_pose
     mujoco.mj_kinematics(model, data)
-    feet = _lowest_foot_points(model, data, index)
+    feet = lowest_foot_points(model, data, index)
     ground = np.nanmax(terrain.ground_height(feet[:, 0], feet[:, 1]))
     if not np.isfinite(ground):
         raise ValueError(f"spawn point ({x}, {y}) lies outside terrain {terrain.name}'s height domain")

@@ -32,7 +32,7 @@ def _scene() -> tuple[Feet, mujoco.MjData]:
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     geoms = [model.geom("left_foot_1").id, model.geom("right_foot_1").id]
-    return Feet(model, SimpleNamespace(foot_geoms=np.array(geoms))), data
+    return Feet(model, SimpleNamespace(foot_geoms=np.array(geoms), foot_side=np.array([0, 1]))), data
 
 
 def test_a_toe_against_the_riser_is_a_stumble_and_a_tread_contact_is_not() -> None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from fly_g1_sim.robot import ModelIndex
+from fly_g1_sim.robot import ModelIndex, foot_capsule_ends, foot_contact_sides, lowest_foot_points
 from fly_g1_sim.terrain import TerrainInstance
 
 
@@ -36,46 +36,37 @@ class FootState:
 
 
 class Feet:
-    """Reads :class:`FootState` from one simulator's model/data (rebuilt when the model changes)."""
+    """Reads :class:`FootState` from one simulator's model/data (rebuilt when the model changes); the foot
+    capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`."""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex) -> None:
         self.model = model
-        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or "" for g in index.foot_geoms]
-        self.geoms = np.asarray(index.foot_geoms, dtype=np.intp)
-        self.side = np.array([0 if n.startswith("left") else 1 for n in names], dtype=np.intp)
-        if set(self.side.tolist()) != {0, 1}:
-            raise ValueError(f"foot capsules must name a left and a right side, got {names}")
-        self._side_of = dict(zip(self.geoms.tolist(), self.side.tolist(), strict=True))
+        self.index = index
+        if set(np.asarray(index.foot_side).tolist()) != {0, 1}:
+            raise ValueError(f"foot capsules must have a left and a right side, got {index.foot_side}")
 
     def read(
         self, data: mujoco.MjData, terrain: TerrainInstance, yaw: float, lookahead: float, max_normal_z: float
     ) -> FootState:
         """``yaw``: base heading (rad); ``lookahead`` (m) along it; ``max_normal_z``: stumble threshold."""
-        contact = np.zeros(2, dtype=bool)
-        stumble = np.zeros(2, dtype=bool)
-        for i in range(data.ncon):
-            c = data.contact[i]
-            side = self._side_of.get(int(c.geom1), self._side_of.get(int(c.geom2)))
-            if side is None:
-                continue
-            contact[side] = True
-            if abs(float(c.frame[2])) < max_normal_z:  # frame[0:3] is the contact normal
-                stumble[side] = True
+        ix = self.index
+        sides = foot_contact_sides(data, ix)  # (ncon, 2)
+        steep = np.abs(data.contact.frame[: data.ncon, 2]) < max_normal_z  # frame[0:3] is the normal
+        touching = [np.any(sides == s, axis=1) for s in (0, 1)]
+        contact = np.array([t.any() for t in touching])
+        stumble = np.array([(t & steep).any() for t in touching])
         heading = np.array([np.cos(yaw), np.sin(yaw)])
-        low = np.full(2, np.inf)  # lowest point z per side
+        ends = foot_capsule_ends(self.model, data, ix)  # (n, 2, 3)
+        lows = lowest_foot_points(self.model, data, ix)  # (n, 3)
+        low = np.zeros(2)  # lowest point z per side
         under = np.zeros((2, 2))  # xy of that point
         front = np.zeros((2, 2))  # xy of the capsule end farthest along the heading
-        reach = np.full(2, -np.inf)
-        m = self.model
-        for g, side in zip(self.geoms, self.side, strict=True):
-            axis = data.geom_xmat[g].reshape(3, 3)[:, 2] * m.geom_size[g, 1]
-            for end in (data.geom_xpos[g] + axis, data.geom_xpos[g] - axis):
-                if end[2] - m.geom_size[g, 0] < low[side]:
-                    low[side] = end[2] - m.geom_size[g, 0]
-                    under[side] = end[:2]
-                if float(heading @ end[:2]) > reach[side]:
-                    reach[side] = float(heading @ end[:2])
-                    front[side] = end[:2]
+        for s in (0, 1):
+            mine = ix.foot_side == s
+            k = np.argmin(lows[mine, 2])
+            low[s], under[s] = lows[mine][k, 2], lows[mine][k, :2]
+            xy = ends[mine].reshape(-1, 3)[:, :2]
+            front[s] = xy[np.argmax(xy @ heading)]
         ahead = front + heading * lookahead
         pts = np.concatenate([under, ahead])
         ground = np.asarray(terrain.ground_height(pts[:, 0], pts[:, 1]), dtype=float).reshape(2, 2)

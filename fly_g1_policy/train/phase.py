@@ -16,8 +16,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import mujoco
 import numpy as np
+
+from fly_g1_sim.robot import foot_contact_sides
 
 
 def wrap(x: np.ndarray | float) -> np.ndarray | float:
@@ -29,30 +30,15 @@ class FootContacts:
     """Which foot touches anything after the latest step, and touchdown (rising edge) detection."""
 
     def __init__(self) -> None:
-        self._key: Any = None
         self.previous = (True, True)  # spawn: both feet down, so no touchdown at the first call
-
-    def _sets(self, sim: Any) -> tuple[np.ndarray, np.ndarray]:
-        key = id(sim.model)
-        if key != self._key:
-            m = sim.model
-            names = {
-                g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, int(g)) or "" for g in sim.index.foot_geoms
-            }
-            self._left = np.array([g for g, n in names.items() if n.startswith("left")], dtype=np.intp)
-            self._right = np.array([g for g, n in names.items() if n.startswith("right")], dtype=np.intp)
-            self._key = key
-        return self._left, self._right
 
     def reset(self) -> None:
         self.previous = (True, True)
 
     def touchdowns(self, sim: Any) -> tuple[bool, bool]:
         """(left, right) touchdown since the previous call; updates the contact state."""
-        left, right = self._sets(sim)
-        d = sim.data
-        geoms = np.concatenate([d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]])
-        now = (bool(np.isin(left, geoms).any()), bool(np.isin(right, geoms).any()))
+        sides = foot_contact_sides(sim.data, sim.index)
+        now = (bool(np.any(sides == 0)), bool(np.any(sides == 1)))
         down = (now[0] and not self.previous[0], now[1] and not self.previous[1])
         self.previous = now
         return down
