@@ -240,3 +240,12 @@ def test_contract_physics_replaces_only_the_timestep(tmp_path: Path) -> None:
     assert contract.digest != train.digest  # a state of one cannot be resumed as the other
     with pytest.raises(RLError, match="train or contract"):
         RLTrainer("rl_smoke", tmp_path / "c", physics="coarse")
+
+
+def test_the_one_optimiser_layout_keeps_the_parameter_order_of_older_states() -> None:
+    """Without critic_learning_rate the Adam state of runs 1-7 (state.pt) must map onto the same
+    parameters: actor, critic, log std, in that order."""
+    ppo, _ = _ppo(separate=False)
+    expected = [*ppo.actor.parameters(), *ppo.critic.parameters(), ppo.log_std]
+    got = ppo.optimizer.param_groups[0]["params"]
+    assert len(got) == len(expected) and all(a is b for a, b in zip(got, expected, strict=True))

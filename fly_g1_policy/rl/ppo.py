@@ -72,17 +72,18 @@ class PPO:
         self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg["init_noise_std"]))))
         self.lr = float(cfg["learning_rate"])
         critic_lr = cfg.get("critic_learning_rate")
-        self.separate_critic = critic_lr is not None
-        self.actor_params = [*actor.parameters(), self.log_std]
-        self.critic_params = [*critic.parameters()]
-        if self.separate_critic:
-            self.optimizer = torch.optim.Adam(self.actor_params, lr=self.lr)
-            self.critic_optimizer: torch.optim.Adam | None = torch.optim.Adam(
-                self.critic_params, lr=float(critic_lr)
-            )
+        actor_params = [*actor.parameters(), self.log_std]
+        critic_params = [*critic.parameters()]
+        self.critic_optimizer: torch.optim.Adam | None = None
+        if critic_lr is None:  # the parameter order of runs 1-7's state.pt optimiser states
+            self.clip_groups = [[*actor.parameters(), *critic_params, self.log_std]]
+            self.optimizer = torch.optim.Adam(self.clip_groups[0], lr=self.lr)
         else:
-            self.optimizer = torch.optim.Adam([*self.actor_params, *self.critic_params], lr=self.lr)
-            self.critic_optimizer = None
+            self.clip_groups = [actor_params, critic_params]
+            self.optimizer = torch.optim.Adam(actor_params, lr=self.lr)
+            self.critic_optimizer = torch.optim.Adam(critic_params, lr=float(critic_lr))
+        self.optimizers = [o for o in (self.optimizer, self.critic_optimizer) if o is not None]
+        """The KL-adapted optimiser first; ``clip_groups``: the parameter lists clipped to max_grad_norm."""
 
     def state_dict(self) -> dict[str, Any]:
         """Optimiser states (for the run's state.pt)."""
@@ -140,22 +141,16 @@ class PPO:
                     with torch.no_grad():  # KL of diagonal Gaussians with one shared std (old std = current)
                         var = self.log_std.exp() ** 2
                         kl = (((mu - batch.old_mu[i]) ** 2) / (2 * var)).sum(-1).mean()
-                self.optimizer.zero_grad()
-                if self.critic_optimizer is not None:
-                    self.critic_optimizer.zero_grad()
+                for opt in self.optimizers:
+                    opt.zero_grad()
                 loss.backward()
-                clip = float(c["max_grad_norm"])
-                if self.critic_optimizer is not None:
-                    torch.nn.utils.clip_grad_norm_(self.actor_params, clip)
-                    torch.nn.utils.clip_grad_norm_(self.critic_params, clip)
-                else:
-                    torch.nn.utils.clip_grad_norm_([*self.actor_params, *self.critic_params], clip)
+                for group in self.clip_groups:
+                    torch.nn.utils.clip_grad_norm_(group, float(c["max_grad_norm"]))
                 if critic_only:
                     self.actor.zero_grad(set_to_none=True)
                     self.log_std.grad = None
-                self.optimizer.step()
-                if self.critic_optimizer is not None:
-                    self.critic_optimizer.step()
+                for opt in self.optimizers:
+                    opt.step()
                 with torch.no_grad():
                     self.log_std.clamp_(min=math.log(float(c["min_noise_std"])))
                 if not critic_only:
