@@ -9,6 +9,9 @@ physics:                         # training timestep (evaluation keeps the contr
   timestep: 0.005                # s
   substeps: 4                    # 4 x 5 ms = one 50 Hz call
   max_cached_models: 24          # compiled terrain models kept per worker (shared by its envs)
+  # Try 10 (session 6): run 8 passed 40/63 at this timestep but 33/63 at the contract's 1 ms x 20 and
+  # fine-tuning at 1 ms x 20 alone (try 9) degraded; now a quarter of the envs roll out at 1 ms x 20.
+  contract_envs: 8               # of envs_per_worker: rolled out at the robot contract's timestep
 episode:
   duration_s: 12.0               # the protocol's T; time-outs bootstrap the value
   speed: [0.2, 0.9]              # forward command (m/s), uniform
@@ -40,6 +43,9 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   # Try 7 used riser_clearance -5 and rise_min 0.02: rough degraded (level 5 -> 2); try 8 is milder.
   feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
   riser_clearance: -2.0          # m, swing-foot shortfall below `margin` over a riser just ahead
+  # Try 10 (session 6): run 8's R1 turns steadily (flat 0.8 m/s ends 4.5-5.1 m to the side at 1 ms x 20)
+  # and loses the progress along x; the heading-frame tracking terms do not see turning.
+  heading_drift: -2.0            # rad^2, yaw now minus yaw at the episode start
 feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
   lookahead: 0.10                # m along the heading: where the next riser is looked for
   max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)
@@ -64,6 +70,7 @@ ppo:
   init_noise_std: 0.1            # raw action units (target = q0 + 0.25 a); 0.25 made the walker fall
   min_noise_std: 0.03
   value_warmup: 30               # iterations that train the critic only (the warm-started actor is kept)
-critic_extras: 4                 # privileged critic inputs: heading-frame base velocity (3), pelvis height (1)
+# The critic's privileged inputs: fly_g1_policy.rl.env.CRITIC_EXTRAS (heading-frame velocity, pelvis height,
+# yaw drift).
 save_every: 10                   # iterations between state.pt / log.csv / curves.png
 threads: 2                       # torch threads of the learner

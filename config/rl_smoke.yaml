@@ -4,7 +4,7 @@ iterations: 3
 workers: 1
 envs_per_worker: 2
 steps_per_iteration: 16
-physics: {timestep: 0.005, substeps: 4, max_cached_models: 4}
+physics: {timestep: 0.005, substeps: 4, max_cached_models: 4, contract_envs: 1}
 episode:
   duration_s: 0.4                # 20 calls: episodes end inside the run
   speed: [0.3, 0.8]
@@ -20,7 +20,7 @@ curriculum:
   demote: 0.3
   weight_floor: 0.25
 rewards: {tracking_lin_vel: 1.0, tracking_yaw_rate: 0.5, orientation: -2.0, alive: 0.25, termination: -20.0,
-          feet_stumble: -1.0, riser_clearance: -5.0}
+          feet_stumble: -1.0, riser_clearance: -5.0, heading_drift: -1.0}
 feet: {lookahead: 0.1, max_normal_z: 0.5, rise_min: 0.02, margin: 0.03}
 tracking_sigma: 0.5
 ppo:
@@ -39,6 +39,6 @@ ppo:
   init_noise_std: 0.25
   min_noise_std: 0.05
   value_warmup: 1
-critic_extras: 4
+
 save_every: 1
 threads: 1

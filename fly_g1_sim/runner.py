@@ -95,7 +95,11 @@ class Controller(TypingProtocol):
 
 class ModelCache:
     """Compiled models keyed by (terrain name, seed), shared by the simulators of one process (RL workers
-    run many on the same terrains); ``max_models`` > 0 drops the oldest beyond that many."""
+    run many on the same terrains); ``max_models`` > 0 drops the oldest beyond that many.
+
+    The models are compiled with ``params``, but simulators whose params differ only in the timestep may
+    share them: :meth:`Simulator.step` sets its own timestep on the shared model before stepping (a
+    compile costs ~0.2-0.5 s and ~70 MB, so R1's mixed-physics workers keep one cache, not two)."""
 
     def __init__(self, params: RobotParams, max_models: int = 0, per_simulator: int = 3) -> None:
         self.params = params
@@ -175,6 +179,8 @@ class Simulator:
     def step(self, targets29: np.ndarray) -> None:
         """Hold joint targets (29,) rad, SDK order, for ``substeps`` physics steps."""
         self.data.ctrl[:] = targets29
+        if self.model.opt.timestep != self.params.timestep:  # a model shared across timesteps (ModelCache)
+            self.model.opt.timestep = self.params.timestep
         mujoco.mj_step(self.model, self.data, nstep=self.params.substeps)
 
     def sensors(self) -> SensorReading:

@@ -99,7 +99,7 @@ def test_unknown_reward_term_is_an_error() -> None:
 
 
 def test_env_steps_with_the_training_timestep() -> None:
-    from fly_g1_policy.rl.env import TerrainEnv
+    from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
 
     cfg = load_config("rl_smoke")
     env = TerrainEnv(cfg, np.random.default_rng(0))
@@ -107,10 +107,72 @@ def test_env_steps_with_the_training_timestep() -> None:
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     assert env.sim.model.opt.timestep == pytest.approx(0.005) and env.params.substeps == 4
     x, c = env.observe()
-    assert x.shape == (287,) and c.shape == (291,)
+    assert x.shape == (287,) and c.shape == (287 + len(CRITIC_EXTRAS),)
     t0 = env.sim.time
     r, _term, _trunc, out = env.step(np.zeros(29))
     assert env.sim.time - t0 == pytest.approx(0.02) and np.isfinite(r) and out is None
+
+
+def test_heading_drift_is_the_squared_yaw_change() -> None:
+    from fly_g1_policy.rl.rewards import StepQuantities, heading_drift
+
+    z = np.zeros(3)
+    q = StepQuantities(z, z, np.array([0.0, 0.0, -1.0]), z, np.zeros(29), np.zeros(15), np.zeros(15),
+                       False, 0.35, yaw_drift=-0.3)  # fmt: skip
+    assert heading_drift(q) == pytest.approx(0.09)
+    assert Reward({"heading_drift": -2.0})(q)[0] == pytest.approx(-0.18)
+
+
+def test_env_yaw_drift_is_wrapped_and_seen_by_the_critic() -> None:
+    from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
+    from fly_g1_sim.episode import roll_pitch_yaw
+
+    cfg = load_config("rl_smoke")
+    env = TerrainEnv(cfg, np.random.default_rng(0))
+    cur = Curriculum(cfg["curriculum"])
+    env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+    assert env._yaw_drift() == pytest.approx(0.0, abs=1e-9)
+    yaw = roll_pitch_yaw(env.sim.base_quat())[2]
+    env.yaw0 = yaw - 0.1 + 2 * math.pi  # the same heading one turn away: drift 0.1, not 0.1 - 2 pi
+    assert env._yaw_drift() == pytest.approx(0.1)
+    assert env.observe()[1][287 + CRITIC_EXTRAS.index("yaw_drift")] == pytest.approx(0.1, abs=1e-6)
+
+
+def test_env_physics_puts_the_first_contract_envs_at_the_contract_timestep() -> None:
+    from fly_g1_policy.rl.env import env_physics
+    from fly_g1_sim.robot import robot_params
+
+    cfg = load_config("rl_smoke")
+    cfg["envs_per_worker"] = 3
+    cfg["physics"] = {**cfg["physics"], "contract_envs": 1}
+    physics, cache = env_physics(cfg)
+    base = robot_params()
+    want = [(base.timestep, base.substeps), (0.005, 4), (0.005, 4)]
+    assert [(p.timestep, p.substeps) for p in physics] == want
+    assert cache.max_models == cfg["physics"]["max_cached_models"]
+    cfg["physics"]["contract_envs"] = 0
+    assert {p.timestep for p in env_physics(cfg)[0]} == {0.005}
+    cfg["physics"]["contract_envs"] = 4
+    with pytest.raises(ValueError, match="contract_envs"):
+        env_physics(cfg)
+
+
+def test_a_contract_physics_episode_says_so_in_its_outcome() -> None:
+    from fly_g1_policy.rl.env import TerrainEnv, env_physics
+
+    cfg = load_config("rl_smoke")
+    physics, cache = env_physics(cfg)
+    outcomes = []
+    for p in physics:
+        env = TerrainEnv(cfg, np.random.default_rng(0), cache, p)
+        cur = Curriculum(cfg["curriculum"])
+        env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+        out = None
+        while out is None:
+            out = env.step(np.zeros(29))[3]
+        outcomes.append(out)
+    assert [o.contract_physics for o in outcomes] == [True, False]
+    assert all(np.isfinite(o.yaw_drift) for o in outcomes)
 
 
 @pytest.mark.slow

@@ -58,3 +58,28 @@ def test_restore_reproduces_continuation(sim: Simulator) -> None:
 def test_hold_controller_gives_default_targets(sim: Simulator) -> None:
     r = run_episode(HoldController(), sim.terrain, 0.3, simulator=sim, max_calls=2)
     np.testing.assert_array_equal(r.targets[0], sim.params.default_pose)
+
+
+def test_simulators_of_two_timesteps_can_share_one_compiled_model() -> None:
+    """A ModelCache compiled at 5 ms serves a 1 ms x 20 simulator bit-identically to its own model, even
+    when a 5 ms simulator steps the same model in between (each sets its timestep before stepping)."""
+    from fly_g1_sim.robot import robot_params
+    from fly_g1_sim.runner import ModelCache
+
+    contract = robot_params()
+    coarse = dataclasses.replace(contract, timestep=0.005, substeps=4)
+    terrain = make_terrain("flat")
+    cache = ModelCache(coarse, 2)
+    shared = Simulator(terrain, contract, cache)
+    other = Simulator(terrain, coarse, cache)
+    own = Simulator(terrain, contract)
+    assert shared.model is other.model and shared.model is not own.model
+    targets = contract.default_pose + np.random.default_rng(3).normal(0, 0.05, (15, 29))
+    for s in (shared, other, own):
+        s.reset(speed=0.5)
+    for t in targets:
+        shared.step(t)
+        other.step(t)
+        own.step(t)
+    assert shared.save_state().tobytes() == own.save_state().tobytes()
+    assert shared.time == pytest.approx(15 * 0.02) and other.time == pytest.approx(15 * 0.02)

@@ -28,6 +28,9 @@ from fly_g1_sim.terrain import make_terrain
 
 RANDOM_KINDS = ("blocks", "heightfield")
 
+CRITIC_EXTRAS = ("v_heading_x", "v_heading_y", "v_heading_z", "pelvis_height", "yaw_drift")
+"""The critic's privileged inputs after the actor's, in order (m/s, m/s, m/s, m, rad)."""
+
 
 @dataclass
 class EpisodeOutcome:
@@ -43,6 +46,10 @@ class EpisodeOutcome:
     ret: float
     partial: bool = False
     """A shortened first episode (spreads the resets of an env batch); not a curriculum outcome."""
+    contract_physics: bool = False
+    """Rolled out at the robot contract's timestep (evaluation's), not the training one."""
+    yaw_drift: float = 0.0
+    """rad: base yaw at the end minus at the start (wrapped)."""
 
 
 def training_params(cfg: dict[str, Any]):
@@ -55,13 +62,37 @@ def training_params(cfg: dict[str, Any]):
     return dataclasses.replace(base, timestep=dt, substeps=n)
 
 
+def env_physics(cfg: dict[str, Any]) -> tuple[list[Any], ModelCache]:
+    """(RobotParams of each of a worker's ``envs_per_worker`` envs, the worker's compiled-model cache).
+
+    The first ``physics.contract_envs`` (default 0) envs roll out at the robot contract's timestep (what
+    evaluation uses), the rest at the training timestep. All share one cache: the physics differ only in
+    the timestep, which each simulator sets before it steps (see :class:`fly_g1_sim.runner.ModelCache`)."""
+    n = int(cfg["envs_per_worker"])
+    k = int(cfg["physics"].get("contract_envs", 0))
+    if not 0 <= k <= n:
+        raise ValueError(f"rl.yaml physics.contract_envs: {k} is not in [0, envs_per_worker = {n}]")
+    train, contract = training_params(cfg), robot_params()
+    cache = ModelCache(train, int(cfg["physics"]["max_cached_models"]))
+    return [contract if i < k else train for i in range(n)], cache
+
+
+def _physics(params: Any) -> tuple[float, int]:
+    return float(params.timestep), int(params.substeps)
+
+
 class TerrainEnv:
     """Reset on a sampled (terrain, level, seed, speed, yaw); step with a 29-entry raw action."""
 
     def __init__(
-        self, cfg: dict[str, Any], rng: np.random.Generator, models: ModelCache | None = None
+        self,
+        cfg: dict[str, Any],
+        rng: np.random.Generator,
+        models: ModelCache | None = None,
+        params: Any = None,
     ) -> None:
-        """``models``: the worker's shared compiled-model cache (one is made if None)."""
+        """``models``: the worker's shared compiled-model cache (one is made if None); ``params``: the
+        RobotParams to roll out with (default: :func:`training_params` of ``cfg``)."""
         self.cfg = cfg
         self.rng = rng
         self.protocol = load_protocol()
@@ -81,7 +112,8 @@ class TerrainEnv:
         ]
         self._terrains: dict[tuple[str, int, int | None], Any] = {}
         self.sim: Simulator | None = None
-        self.params = training_params(cfg)
+        self.params = params if params is not None else training_params(cfg)
+        self.contract_physics = _physics(self.params) == _physics(robot_params())
         self.models = models or ModelCache(self.params, int(cfg["physics"]["max_cached_models"]))
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
@@ -119,6 +151,7 @@ class TerrainEnv:
         self.t = 0
         self.ret = 0.0
         self.x0 = float(self.sim.base_pos()[0])
+        self.yaw0 = float(roll_pitch_yaw(self.sim.base_quat())[2])
         self.walker.reset()
         self.prev_raw = np.zeros(joints.NUM_JOINTS)
 
@@ -128,8 +161,15 @@ class TerrainEnv:
         obs = observe(sim, self.t, self.prev_raw)
         x = r1_inputs(self.walker, self.scan, obs)
         h = sim.height_above_ground()
-        extras = np.array([*self._v_heading(), h if np.isfinite(h) else 0.0], dtype=np.float32)
+        extras = np.array(
+            [*self._v_heading(), h if np.isfinite(h) else 0.0, self._yaw_drift()], dtype=np.float32
+        )
         return x, np.concatenate([x, extras])
+
+    def _yaw_drift(self) -> float:
+        """rad in (-pi, pi]: base yaw minus the yaw at the episode start."""
+        d = float(roll_pitch_yaw(self.sim.base_quat())[2]) - self.yaw0
+        return float(np.pi - (np.pi - d) % (2.0 * np.pi))
 
     def _v_heading(self) -> np.ndarray:
         _, _, yaw = roll_pitch_yaw(self.sim.base_quat())
@@ -164,7 +204,7 @@ class TerrainEnv:
             gravity_body=projected_gravity(sim.base_quat()),
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
-            **self._foot_quantities(),
+            yaw_drift=self._yaw_drift(), **self._foot_quantities(),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)
@@ -179,5 +219,6 @@ class TerrainEnv:
             outcome = EpisodeOutcome(
                 self.terrain_name, self.level, self.speed, self.t, progress, terminated,
                 truncated and progress >= need, self.ret, self.limit < self.calls,
+                self.contract_physics, self._yaw_drift(),
             )  # fmt: skip
         return r, terminated, truncated, outcome

@@ -42,6 +42,8 @@ class StepQuantities:
     """m: a ``foot_rise`` above this is a riser to clear."""
     clearance_margin: float = 0.03
     """m: how far above the riser top a swing foot should be."""
+    yaw_drift: float = 0.0
+    """rad, wrapped to (-pi, pi]: base yaw now minus base yaw at the episode start."""
 
 
 def tracking_lin_vel(q: StepQuantities) -> float:
@@ -90,6 +92,14 @@ def riser_clearance(q: StepQuantities) -> float:
     return float(np.sum(short[swing & riser]))
 
 
+def heading_drift(q: StepQuantities) -> float:
+    """Squared yaw drift (rad^2) since the episode start. The command is body-frame (v, 0, 0) and the
+    study scores progress along world x, so a policy that turns steadily loses forward progress and walks
+    out of the corridor; the heading-frame tracking terms cannot see that (session 6: run 8's R1 ended
+    flat 0.8 m/s runs 4.5-5.1 m to the side)."""
+    return float(q.yaw_drift**2)
+
+
 def alive(q: StepQuantities) -> float:
     return 0.0 if q.terminated else 1.0
 
@@ -102,7 +112,7 @@ TERMS = {
     f.__name__: f
     for f in (
         tracking_lin_vel, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation, torques, action_rate, alive,
-        termination, feet_stumble, riser_clearance,
+        termination, feet_stumble, riser_clearance, heading_drift,
     )
 }  # fmt: skip
 

@@ -21,6 +21,7 @@ import torch
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import reference_model_file
 from fly_g1_policy.rl.curriculum import Curriculum
+from fly_g1_policy.rl.env import CRITIC_EXTRAS
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
 from fly_g1_policy.rl.ppo import PPO, Batch, gae
 from fly_g1_policy.train.curves import write_csv
@@ -98,7 +99,7 @@ class RLTrainer:
         out.mkdir(parents=True, exist_ok=True)
         self.scan_size = HeightScan().size
         self.actor = WalkerActor.from_walker(reference_model_file(), self.scan_size)
-        n_critic = self.actor.n_scan + 100 + int(self.cfg["critic_extras"])
+        n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
         self.critic = Critic(n_critic, self.actor.obs_mean, self.actor.obs_std)
         self.ppo = PPO(self.actor, self.critic, self.cfg["ppo"])
         self.curriculum = Curriculum(self.cfg["curriculum"])
@@ -287,6 +288,11 @@ class RLTrainer:
             row["progress_ratio"] = float(
                 np.mean([o["progress_m"] * hz / (o["speed"] * o["steps"]) for o in outcomes])
             )
+            row["abs_yaw_drift"] = float(np.mean([abs(o["yaw_drift"]) for o in outcomes]))
+            for name, flag in (("contract", True), ("train_physics", False)):
+                mine = [o["success"] for o in outcomes if o["contract_physics"] == flag]
+                if mine:
+                    row[f"success_{name}"] = float(np.mean(mine))
         for t in self.curriculum.terrains:
             row[f"level_{t}"] = self.curriculum.level[t]
             mine = [o["success"] for o in outcomes if o["terrain"] == t]

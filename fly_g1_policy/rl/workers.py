@@ -30,11 +30,13 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
     torch.set_num_threads(1)
     seed = int(cfg["seed"])
     n = int(cfg["envs_per_worker"])
-    from fly_g1_policy.rl.env import training_params
-    from fly_g1_sim.runner import ModelCache
+    from fly_g1_policy.rl.env import env_physics
 
-    models = ModelCache(training_params(cfg), int(cfg["physics"]["max_cached_models"]))
-    envs = [TerrainEnv(cfg, np.random.default_rng([seed, worker_id, i]), models) for i in range(n)]
+    physics, models = env_physics(cfg)
+    envs = [
+        TerrainEnv(cfg, np.random.default_rng([seed, worker_id, i]), models, params)
+        for i, params in enumerate(physics)
+    ]
     noise_rng = np.random.default_rng([seed, worker_id, 10_000])
     actor = WalkerActor(HeightScan().size)
     idx = joints.POLICY_SDK_INDEX
