@@ -44,13 +44,16 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
   riser_clearance: -2.0          # m, swing-foot shortfall below `margin` over a riser just ahead
   # Try 10 (session 6): run 8's R1 turns steadily (flat 0.8 m/s ends 4.5-5.1 m to the side at 1 ms x 20)
-  # and loses the progress along x; the heading-frame tracking terms do not see turning.
-  heading_drift: -2.0            # rad^2, yaw now minus yaw at the episode start
+  # and loses the progress along x; the heading-frame tracking terms do not see turning. Its first form,
+  # heading_drift -2 (rad^2), made a fall cheaper than walking on once turned (falls 12 -> 27 % in 200
+  # iterations); the bounded kernel keeps every call's reward positive.
+  heading: 1.0                   # exp(-drift^2 / heading_sigma^2), drift = yaw now minus yaw at the start
 feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
   lookahead: 0.10                # m along the heading: where the next riser is looked for
   max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)
   rise_min: 0.05                 # m: ground ahead higher than under the foot by this = a riser to clear
   margin: 0.03                   # m: wanted swing-foot height above the riser top
+heading_sigma: 0.35              # rad: at 0.35 rad of drift the heading term earns exp(-1) of its weight
 tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
 ppo:
   gamma: 0.99

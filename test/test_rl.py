@@ -123,6 +123,28 @@ def test_heading_drift_is_the_squared_yaw_change() -> None:
     assert Reward({"heading_drift": -2.0})(q)[0] == pytest.approx(-0.18)
 
 
+def test_heading_is_a_bounded_kernel_of_the_yaw_drift() -> None:
+    from fly_g1_policy.rl.rewards import StepQuantities, heading
+
+    z = np.zeros(3)
+
+    def q(drift: float) -> StepQuantities:
+        return StepQuantities(z, z, np.array([0.0, 0.0, -1.0]), z, np.zeros(29), np.zeros(15),
+                              np.zeros(15), False, 0.35, yaw_drift=drift, heading_sigma=0.35)  # fmt: skip
+
+    assert heading(q(0.0)) == 1.0 and heading(q(0.35)) == pytest.approx(math.exp(-1.0))
+    assert heading(q(-0.35)) == heading(q(0.35)) and 0.0 <= heading(q(math.pi)) < 1e-30
+
+
+def test_the_heading_term_needs_its_sigma() -> None:
+    from fly_g1_policy.rl.env import TerrainEnv
+
+    cfg = load_config("rl_smoke")
+    del cfg["heading_sigma"]
+    with pytest.raises(ValueError, match="heading_sigma"):
+        TerrainEnv(cfg, np.random.default_rng(0))
+
+
 def test_env_yaw_drift_is_wrapped_and_seen_by_the_critic() -> None:
     from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
     from fly_g1_sim.episode import roll_pitch_yaw

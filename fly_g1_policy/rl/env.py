@@ -106,6 +106,9 @@ class TerrainEnv:
             raise ValueError(f"rl.yaml: the foot reward terms need feet: {sorted(need)}")
         self._feet: Feet | None = None
         self.sigma = float(cfg["tracking_sigma"])
+        if self.reward.weights.get("heading", 0.0) != 0.0 and "heading_sigma" not in cfg:
+            raise ValueError("rl.yaml: the heading reward term needs heading_sigma (rad)")
+        self.heading_sigma = float(cfg.get("heading_sigma", 1.0))
         lo, hi = cfg["episode"]["terrain_seeds"]
         self.seed_pool = [
             int(s) for s in rng.integers(lo, hi + 1, size=int(cfg["episode"]["seeds_per_terrain"]))
@@ -204,7 +207,7 @@ class TerrainEnv:
             gravity_body=projected_gravity(sim.base_quat()),
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
-            yaw_drift=self._yaw_drift(), **self._foot_quantities(),
+            yaw_drift=self._yaw_drift(), heading_sigma=self.heading_sigma, **self._foot_quantities(),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)

@@ -44,6 +44,8 @@ class StepQuantities:
     """m: how far above the riser top a swing foot should be."""
     yaw_drift: float = 0.0
     """rad, wrapped to (-pi, pi]: base yaw now minus base yaw at the episode start."""
+    heading_sigma: float = 0.35
+    """rad: the width of the ``heading`` kernel."""
 
 
 def tracking_lin_vel(q: StepQuantities) -> float:
@@ -100,6 +102,13 @@ def heading_drift(q: StepQuantities) -> float:
     return float(q.yaw_drift**2)
 
 
+def heading(q: StepQuantities) -> float:
+    """exp(-yaw_drift^2 / heading_sigma^2): the bounded, positive form of :func:`heading_drift`. Try 10's
+    penalty reached -2 per call at 1 rad of drift, more than the tracking terms earn, so ending the
+    episode early paid (falls rose from 12 to 27 % in 200 iterations); a positive kernel never does."""
+    return float(np.exp(-(q.yaw_drift**2) / q.heading_sigma**2))
+
+
 def alive(q: StepQuantities) -> float:
     return 0.0 if q.terminated else 1.0
 
@@ -112,7 +121,7 @@ TERMS = {
     f.__name__: f
     for f in (
         tracking_lin_vel, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation, torques, action_rate, alive,
-        termination, feet_stumble, riser_clearance, heading_drift,
+        termination, feet_stumble, riser_clearance, heading_drift, heading,
     )
 }  # fmt: skip
 
