@@ -17,11 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from fly_g1_sim.bag import BagError
+from fly_g1_sim.bag.episode_events import TERMINATION, episode_bounds, stamp_step
 from fly_g1_sim.bag.reader import open_bag
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM
-
-RESET, TERMINATION = 0, 1
-ENDINGS = {1: "termination", 2: "success", 3: "insufficient progress"}
 
 
 @dataclass
@@ -59,10 +57,6 @@ class ReplayCheck:
         return not self.mismatches
 
 
-def _stamp_step(stamp, hz: float) -> int:
-    return round((stamp.sec + 1e-9 * stamp.nanosec) * hz)
-
-
 def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
     """The recorded episode of the bag at ``path``; BagError naming the bag if something is missing."""
     from fly_g1_msgs.msg import EpisodeEvent
@@ -83,23 +77,14 @@ def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
             events.append(deserialize_message(msg.data, EpisodeEvent))
         elif msg.topic == TOPIC_JOINT_STATES:
             js = deserialize_message(msg.data, JointState)
-            q[_stamp_step(js.header.stamp, hz)] = np.asarray(js.position, dtype=np.float64)
+            q[stamp_step(js.header.stamp, hz)] = np.asarray(js.position, dtype=np.float64)
         else:
             od = deserialize_message(msg.data, Odometry)
             p = od.pose.pose.position
-            base[_stamp_step(od.header.stamp, hz)] = np.array([p.x, p.y, p.z])
-    resets = [e for e in events if e.kind == RESET]
-    if len(resets) != 1:
-        raise BagError(
-            f"bag '{bag.path}': {len(resets)} RESET events on {TOPIC_EVENTS} (an exact replay needs one "
-            "bag per episode)"
-        )
-    ends = [e for e in events if e.kind in ENDINGS]
-    if not ends:
-        raise BagError(f"bag '{bag.path}': no final event (termination/success) on {TOPIC_EVENTS}")
+            base[stamp_step(od.header.stamp, hz)] = np.array([p.x, p.y, p.z])
+    r, end = episode_bounds(events, bag.path)
     if not q:
         raise BagError(f"bag '{bag.path}': no {TOPIC_JOINT_STATES} messages")
-    r, end = resets[0], ends[0]
     return RecordedEpisode(
         controller=custom["controller"],
         checkpoint=custom.get("checkpoint", ""),

@@ -87,7 +87,8 @@ def _train(args) -> int:
 
 def _replay_check(args) -> int:
     from fly_g1_sim.bag import BagError
-    from fly_g1_sim.bag.exact import ENDINGS, check_replay
+    from fly_g1_sim.bag.episode_events import ENDINGS
+    from fly_g1_sim.bag.exact import check_replay
 
     try:
         result = check_replay(args.bag)

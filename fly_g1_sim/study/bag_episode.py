@@ -20,13 +20,12 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim import joints
+from fly_g1_sim.bag.episode_events import TERMINATION, episode_bounds, stamp_step
 from fly_g1_sim.bridge import TOPIC_CORE_STATE, TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS
 from fly_g1_sim.episode import episode_metrics, heading_frame_velocity, load_protocol
 from fly_g1_sim.study import records
 from fly_g1_sim.study.analysis import quat_yaw
 from fly_g1_sim.terrain import make_terrain
-
-RESET, TERMINATION, SUCCESS, INSUFFICIENT = 0, 1, 2, 3
 
 
 def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -34,10 +33,6 @@ def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     w, u = q_wxyz[:, :1], q_wxyz[:, 1:]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
-
-
-def _step(stamp: Any, hz: float) -> int:
-    return round((stamp.sec + 1e-9 * stamp.nanosec) * hz)
 
 
 def _dense(by_step: dict[int, np.ndarray], n: int, width: int, what: str, where: Path) -> np.ndarray:
@@ -70,26 +65,19 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
                 events.append(deserialize_message(msg.data, EpisodeEvent))
             elif msg.topic == TOPIC_JOINT_STATES:
                 m = deserialize_message(msg.data, JointState)
-                js[_step(m.header.stamp, hz)] = m
+                js[stamp_step(m.header.stamp, hz)] = m
             elif msg.topic == TOPIC_ODOM:
                 m = deserialize_message(msg.data, Odometry)
-                od[_step(m.header.stamp, hz)] = m
+                od[stamp_step(m.header.stamp, hz)] = m
             elif msg.topic == TOPIC_TARGETS:
                 m = deserialize_message(msg.data, JointTargets)
                 tg[int(m.step)] = np.asarray(m.position)
             else:
                 m = deserialize_message(msg.data, CoreState)
                 cs[int(m.step)] = m
+        reset, end = episode_bounds(events, path)
     except BagError as exc:
         raise records.RecordError(str(exc)) from exc
-    resets = [e for e in events if e.kind == RESET]
-    ends = [e for e in events if e.kind in (TERMINATION, SUCCESS, INSUFFICIENT)]
-    if len(resets) != 1 or not ends:
-        raise records.RecordError(
-            f"bag {path}: needs one RESET and one final event on {TOPIC_EVENTS} "
-            f"(found {len(resets)} resets, {len(ends)} final events)"
-        )
-    reset, end = resets[0], ends[0]
     steps = int(end.step)
     n = steps + 1
     q = _dense({k: m.position for k, m in js.items()}, n, joints.NUM_JOINTS, TOPIC_JOINT_STATES, path)

@@ -1,0 +1,40 @@
+"""The one episode of a bag: its RESET and final events, and stamp -> step."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from fly_g1_sim.bag import BagError
+from fly_g1_sim.bag.episode_events import ENDINGS, RESET, TERMINATION, episode_bounds, stamp_step
+
+
+def _ev(kind: int, step: int = 0) -> SimpleNamespace:
+    return SimpleNamespace(kind=kind, step=step)
+
+
+def test_the_bounds_are_the_reset_and_the_first_final_event() -> None:
+    reset, end = episode_bounds([_ev(4), _ev(RESET), _ev(5), _ev(2, 600), _ev(1, 601)], "b")
+    assert reset.kind == RESET and (end.kind, end.step) == (2, 600)
+
+
+@pytest.mark.parametrize(
+    "kinds", [[], [RESET], [TERMINATION], [RESET, RESET, TERMINATION], [RESET, 4, 5]], ids=str
+)
+def test_a_bag_without_one_reset_and_a_final_event_is_named_in_the_error(kinds: list[int]) -> None:
+    with pytest.raises(BagError, match=r"bag 'runs/x\.mcap'.*one RESET"):
+        episode_bounds([_ev(k) for k in kinds], "runs/x.mcap")
+
+
+def test_stamps_round_to_the_nearest_policy_step() -> None:
+    assert stamp_step(SimpleNamespace(sec=1, nanosec=20_000_000), 50.0) == 51
+    assert stamp_step(SimpleNamespace(sec=0, nanosec=19_999_999), 50.0) == 1
+    assert stamp_step(SimpleNamespace(sec=12, nanosec=0), 50.0) == 600
+
+
+def test_the_kinds_are_the_message_constants() -> None:
+    msg = pytest.importorskip("fly_g1_msgs.msg", reason="the messages need the ROS environment (env.sh)")
+    ev = msg.EpisodeEvent
+    assert (RESET, TERMINATION) == (ev.RESET, ev.TERMINATION)
+    assert set(ENDINGS) == {ev.TERMINATION, ev.SUCCESS, ev.INSUFFICIENT_PROGRESS}
