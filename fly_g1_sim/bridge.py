@@ -38,6 +38,20 @@ def sec_to_stamp(t: float, stamp) -> None:
     stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
 
 
+def episode_event(
+    msg_type, kind: int, reason: str, terrain: str, speed: float, yaw_offset: float, seed: int, step: int,
+    time: float,
+):  # fmt: skip
+    """A ``fly_g1_msgs/EpisodeEvent`` (``msg_type``) of the episode's condition, at policy call ``step``
+    and sim time ``time`` [s], stamped with that time (what sim_node and intervention_node publish)."""
+    ev = msg_type(
+        kind=kind, reason=reason, terrain=terrain, speed=float(speed), yaw_offset=float(yaw_offset),
+        seed=int(seed), step=int(step), time=float(time),
+    )  # fmt: skip
+    sec_to_stamp(time, ev.header.stamp)
+    return ev
+
+
 def fill_joint_state(msg, reading: SensorReading, effort: np.ndarray) -> None:
     """JointState in SDK order: position [rad], velocity [rad/s], effort [N m]."""
     msg.name = list(joints.SDK_JOINT_NAMES)

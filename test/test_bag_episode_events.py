@@ -38,3 +38,17 @@ def test_the_kinds_are_the_message_constants() -> None:
     ev = msg.EpisodeEvent
     assert (RESET, TERMINATION) == (ev.RESET, ev.TERMINATION)
     assert set(ENDINGS) == {ev.TERMINATION, ev.SUCCESS, ev.INSUFFICIENT_PROGRESS}
+
+
+def test_an_event_built_by_the_nodes_helper_reads_back_at_its_step() -> None:
+    msg = pytest.importorskip("fly_g1_msgs.msg", reason="the messages need the ROS environment (env.sh)")
+    from fly_g1_sim.bridge import episode_event
+
+    ev = msg.EpisodeEvent
+    args = ("upstairs", 0.5, -0.05, 7)
+    reset = episode_event(ev, ev.RESET, "", *args, 0, 0.0)
+    end = episode_event(ev, ev.TERMINATION, "height", *args, 348, 6.96)
+    got_reset, got_end = episode_bounds([reset, end], "b")
+    assert (got_reset.terrain, got_reset.speed, got_reset.yaw_offset, got_reset.seed) == args
+    assert (got_end.reason, got_end.step) == ("height", 348)
+    assert stamp_step(got_end.header.stamp, 50.0) == 348 and got_end.time == 6.96

@@ -28,7 +28,7 @@ import threading
 from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
 from fly_g1_policy.intervention_events import transitions
-from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, sec_to_stamp, stamp_to_sec
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, episode_event, stamp_to_sec
 from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
 
 NAME = "intervention_node"
@@ -135,17 +135,9 @@ def make_node():
                 return
             (EpisodeEvent,) = self._msg_types
             ep = self._episode
-            ev = EpisodeEvent(
-                kind=kind,
-                reason=reason,
-                terrain=ep.terrain,
-                speed=ep.speed,
-                yaw_offset=ep.yaw_offset,
-                seed=ep.seed,
-                step=step,
-                time=time,
+            ev = episode_event(
+                EpisodeEvent, kind, reason, ep.terrain, ep.speed, ep.yaw_offset, ep.seed, step, time
             )
-            sec_to_stamp(time, ev.header.stamp)
             self.pub_events.publish(ev)
 
         def destroy_node(self) -> None:

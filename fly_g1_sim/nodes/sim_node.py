@@ -41,6 +41,7 @@ from fly_g1_sim.bridge import (
     TOPIC_TARGETS,
     MessageError,
     TargetLimits,
+    episode_event,
     fill_imu,
     fill_joint_state,
     sec_to_stamp,
@@ -175,18 +176,10 @@ def make_node():
             return make_terrain(name, seed or None)
 
         def _event(self, kind: int, reason: str) -> None:
-            EpisodeEvent = self._msgs[4]
-            ev = EpisodeEvent(
-                kind=kind,
-                reason=reason,
-                terrain=self.sim.terrain.name,
-                speed=self.speed,
-                yaw_offset=self.yaw_offset,
-                seed=self.seed,
-                step=self.step,
-                time=self.sim.time,
-            )
-            sec_to_stamp(self.sim.time, ev.header.stamp)
+            ev = episode_event(
+                self._msgs[4], kind, reason, self.sim.terrain.name, self.speed, self.yaw_offset, self.seed,
+                self.step, self.sim.time,
+            )  # fmt: skip
             self.pub_events.publish(ev)
 
         def _reset_locked(self, terrain: str, speed: float, yaw: float, seed: int) -> None:
