@@ -1,4 +1,5 @@
-"""R1 training curves (``curves.png``): reward, success and curriculum level per terrain, throughput."""
+"""R1 training curves (``curves.png``): reward, success and curriculum level per terrain, throughput, and
+(from try 10 on) success by rollout physics and the episodes' final yaw drift."""
 
 from __future__ import annotations
 
@@ -21,8 +22,10 @@ def _smooth(values: list[float], k: int = 10) -> np.ndarray:
 
 
 def plot_rl_curves(path: Path, log: list[dict[str, Any]], terrains: list[str]) -> None:
-    """Four panels over iterations: reward per call and noise std; episode success per terrain (smoothed
-    over 10 iterations); curriculum level per terrain; rollout throughput (policy calls/s)."""
+    """Six panels over iterations: reward per call and noise std; episode success per terrain (smoothed
+    over 50 iterations: a terrain ends a few episodes per iteration at most); curriculum level per
+    terrain; rollout throughput (policy calls/s); success at the contract's vs the training physics; mean
+    |yaw drift| at the episode end (both smoothed over 50; empty for logs from before these columns)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -31,7 +34,7 @@ def plot_rl_curves(path: Path, log: list[dict[str, Any]], terrains: list[str]) -
     if not log:
         return
     it = [r["iteration"] for r in log]
-    fig, ax = plt.subplots(2, 2, figsize=(12, 7))
+    fig, ax = plt.subplots(2, 3, figsize=(17, 7))
     ax[0, 0].plot(it, [r["reward_per_call"] for r in log], label="reward per call")
     tw = ax[0, 0].twinx()
     tw.plot(it, [r["noise_std"] for r in log], color="tab:gray", ls="--", label="noise std")
@@ -39,7 +42,7 @@ def plot_rl_curves(path: Path, log: list[dict[str, Any]], terrains: list[str]) -
     ax[0, 0].set_title("Reward")
     ax[0, 0].set_xlabel("iteration")
     for t in terrains:
-        ax[0, 1].plot(it, _smooth([r.get(f"success_{t}", np.nan) for r in log]), label=t)
+        ax[0, 1].plot(it, _smooth([r.get(f"success_{t}", np.nan) for r in log], 50), label=t)
         ax[1, 0].plot(it, [r[f"level_{t}"] for r in log], label=t)
     ax[0, 1].set_title("Training-episode success (at the current level)")
     ax[0, 1].set_ylim(-0.05, 1.05)
@@ -48,6 +51,13 @@ def plot_rl_curves(path: Path, log: list[dict[str, Any]], terrains: list[str]) -
     ax[1, 0].legend(fontsize=7)
     ax[1, 1].plot(it, [r["steps_per_s"] for r in log])
     ax[1, 1].set_title("Rollout throughput (policy calls / s)")
+    for key, label in (("success_contract", "1 ms x 20 (contract)"), ("success_train_physics", "training")):
+        ax[0, 2].plot(it, _smooth([r.get(key, np.nan) for r in log], 50), label=label)
+    ax[0, 2].set_title("Training-episode success by rollout physics")
+    ax[0, 2].set_ylim(-0.05, 1.05)
+    ax[0, 2].legend(fontsize=7)
+    ax[1, 2].plot(it, _smooth([r.get("abs_yaw_drift", np.nan) for r in log], 50))
+    ax[1, 2].set_title("|yaw drift| at the episode end (rad)")
     for a in ax.ravel():
         a.set_xlabel("iteration")
     fig.tight_layout()
