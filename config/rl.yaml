@@ -30,7 +30,10 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   # Try 3 (alive 0.25, termination -20, lr up to 1e-3) walked faster first (progress 0.76 -> 0.92 of the
   # command) but then learnt to stand still (progress ~0, few falls): no alive bonus, a smaller fall
   # penalty, more weight on tracking and a lower lr ceiling now.
-  tracking_lin_vel: 1.5          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
+  # Try 12 (session 6): tracking in the start-heading frame (world rotated by the initial yaw) replaces
+  # the heading-frame term: tries 1-9 could walk at speed in a turned direction at full reward.
+  tracking_lin_vel: 0.0          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
+  tracking_lin_vel_start: 1.5    # the same in the start-heading frame (what progress along x measures)
   tracking_yaw_rate: 0.5         # exp(-w_z^2 / sigma^2)
   lin_vel_z: -0.2                # v_z^2
   ang_vel_xy: -0.05              # |w_xy|^2
@@ -46,8 +49,10 @@ rewards:                         # per call; names = fly_g1_policy.rl.rewards te
   # Try 10 (session 6): run 8's R1 turns steadily (flat 0.8 m/s ends 4.5-5.1 m to the side at 1 ms x 20)
   # and loses the progress along x; the heading-frame tracking terms do not see turning. Its first form,
   # heading_drift -2 (rad^2), made a fall cheaper than walking on once turned (falls 12 -> 27 % in 200
-  # iterations); the bounded kernel keeps every call's reward positive.
-  heading: 1.0                   # exp(-drift^2 / heading_sigma^2), drift = yaw now minus yaw at the start
+  # iterations). Try 11's bounded kernel (weight 1) cut the final drift from 1.0 to ~0.6 rad in 500
+  # iterations but made standing still pay at 0.3 m/s (rough, downhill, downstairs 0/3 there); try 12
+  # drops it.
+  heading: 0.0                   # exp(-drift^2 / heading_sigma^2), drift = yaw now minus yaw at the start
 feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
   lookahead: 0.10                # m along the heading: where the next riser is looked for
   max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)

@@ -136,6 +136,39 @@ def test_heading_is_a_bounded_kernel_of_the_yaw_drift() -> None:
     assert heading(q(-0.35)) == heading(q(0.35)) and 0.0 <= heading(q(math.pi)) < 1e-30
 
 
+def test_start_frame_tracking_charges_turning_in_proportion_to_the_speed() -> None:
+    from fly_g1_policy.rl.rewards import StepQuantities, tracking_lin_vel, tracking_lin_vel_start
+
+    z = np.zeros(3)
+
+    def q(speed: float, turned: float) -> StepQuantities:
+        v_start = speed * np.array([math.cos(turned), math.sin(turned), 0.0])
+        return StepQuantities(np.array([speed, 0.0, 0.0]), z, np.array([0.0, 0.0, -1.0]),
+                              np.array([speed, 0.0, 0.0]), np.zeros(29), np.zeros(15), np.zeros(15), False,
+                              0.35, v_start=v_start)  # fmt: skip
+
+    assert tracking_lin_vel(q(0.8, 0.5)) == 1.0  # the heading frame turns with the robot: no cost
+    assert tracking_lin_vel_start(q(0.8, 0.0)) == 1.0
+    slow, fast = 1 - tracking_lin_vel_start(q(0.3, 0.5)), 1 - tracking_lin_vel_start(q(0.8, 0.5))
+    assert 0.0 < slow < fast
+    err = 0.8**2 * (math.sin(0.5) ** 2 + (1 - math.cos(0.5)) ** 2)
+    assert tracking_lin_vel_start(q(0.8, 0.5)) == pytest.approx(math.exp(-err / 0.35**2))
+
+
+def test_the_env_gives_the_start_frame_velocity() -> None:
+    from fly_g1_policy.rl.env import TerrainEnv
+
+    cfg = load_config("rl_smoke")
+    env = TerrainEnv(cfg, np.random.default_rng(0))
+    cur = Curriculum(cfg["curriculum"])
+    env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+    env.step(np.zeros(29))
+    np.testing.assert_allclose(env._v_heading(env.yaw0 + 0.3), env._v_heading(env.yaw0) @ np.array(
+        [[math.cos(0.3), -math.sin(0.3), 0], [math.sin(0.3), math.cos(0.3), 0], [0, 0, 1]]
+    ), atol=1e-12)  # fmt: skip
+    assert env._v_heading() == pytest.approx(env._v_heading(env.yaw0 + env._yaw_drift()))
+
+
 def test_the_heading_term_needs_its_sigma() -> None:
     from fly_g1_policy.rl.env import TerrainEnv
 

@@ -174,8 +174,10 @@ class TerrainEnv:
         d = float(roll_pitch_yaw(self.sim.base_quat())[2]) - self.yaw0
         return float(np.pi - (np.pi - d) % (2.0 * np.pi))
 
-    def _v_heading(self) -> np.ndarray:
-        _, _, yaw = roll_pitch_yaw(self.sim.base_quat())
+    def _v_heading(self, yaw: float | None = None) -> np.ndarray:
+        """(3,) base linear velocity (m/s) in the frame of base yaw ``yaw`` (default: the current yaw)."""
+        if yaw is None:
+            _, _, yaw = roll_pitch_yaw(self.sim.base_quat())
         v = self.sim.base_lin_vel()
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
@@ -207,7 +209,8 @@ class TerrainEnv:
             gravity_body=projected_gravity(sim.base_quat()),
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
-            yaw_drift=self._yaw_drift(), heading_sigma=self.heading_sigma, **self._foot_quantities(),
+            v_start=self._v_heading(self.yaw0), yaw_drift=self._yaw_drift(), heading_sigma=self.heading_sigma,
+            **self._foot_quantities(),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)

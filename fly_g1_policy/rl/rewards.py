@@ -42,6 +42,9 @@ class StepQuantities:
     """m: a ``foot_rise`` above this is a riser to clear."""
     clearance_margin: float = 0.03
     """m: how far above the riser top a swing foot should be."""
+    v_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """(3,) base linear velocity in the start-heading frame: world rotated by minus the episode's initial
+    base yaw (m/s)."""
     yaw_drift: float = 0.0
     """rad, wrapped to (-pi, pi]: base yaw now minus base yaw at the episode start."""
     heading_sigma: float = 0.35
@@ -50,6 +53,16 @@ class StepQuantities:
 
 def tracking_lin_vel(q: StepQuantities) -> float:
     err = (q.v_heading[0] - q.command[0]) ** 2 + (q.v_heading[1] - q.command[1]) ** 2
+    return float(np.exp(-err / q.sigma**2))
+
+
+def tracking_lin_vel_start(q: StepQuantities) -> float:
+    """exp(-|v_xy - v*|^2 / sigma^2) in the start-heading frame: the command held along the direction the
+    episode started in, which is what the study's progress along x measures. Turning by an angle d costs
+    |v*| sin d sideways and |v*| (1 - cos d) forward, so it matters in proportion to the speed; standing
+    still earns what it earns in :func:`tracking_lin_vel` (try 11's heading kernel made standing pay at
+    0.3 m/s)."""
+    err = (q.v_start[0] - q.command[0]) ** 2 + (q.v_start[1] - q.command[1]) ** 2
     return float(np.exp(-err / q.sigma**2))
 
 
@@ -120,8 +133,8 @@ def termination(q: StepQuantities) -> float:
 TERMS = {
     f.__name__: f
     for f in (
-        tracking_lin_vel, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation, torques, action_rate, alive,
-        termination, feet_stumble, riser_clearance, heading_drift, heading,
+        tracking_lin_vel, tracking_lin_vel_start, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation,
+        torques, action_rate, alive, termination, feet_stumble, riser_clearance, heading_drift, heading,
     )
 }  # fmt: skip
 
