@@ -1,8 +1,9 @@
 """One R1 training environment: the shared :class:`fly_g1_sim.runner.Simulator` on curriculum terrains.
 
 Same robot contract, terrain generation, spawn, observation builders, action map and termination rule as
-evaluation; only the physics timestep is coarser (``rl.yaml`` physics: 5 ms x 4 per 50 Hz call) and random
-terrain instances use training seeds. Episodes end on the study's termination rule or at the time limit
+evaluation; only the physics timestep may be coarser (``rl.yaml`` physics: 5 ms x 4 per 50 Hz call, except
+the first ``contract_envs`` envs of each worker, which keep the contract's 1 ms x 20) and random terrain
+instances use training seeds. Episodes end on the study's termination rule or at the time limit
 (``truncated``: the learner bootstraps the value there).
 """
 
@@ -108,7 +109,7 @@ class TerrainEnv:
         self.sigma = float(cfg["tracking_sigma"])
         if self.reward.weights.get("heading", 0.0) != 0.0 and "heading_sigma" not in cfg:
             raise ValueError("rl.yaml: the heading reward term needs heading_sigma (rad)")
-        self.heading_sigma = float(cfg.get("heading_sigma", 1.0))
+        self.heading_sigma = float(cfg.get("heading_sigma", 1.0))  # read only if the term is weighted
         lo, hi = cfg["episode"]["terrain_seeds"]
         self.seed_pool = [
             int(s) for s in rng.integers(lo, hi + 1, size=int(cfg["episode"]["seeds_per_terrain"]))
