@@ -5,4 +5,4 @@ t_graph: models/t_graph.onnx
 # r1.onnx: the privileged reference trained by PPO (python -m fly_g1_policy.rl; provenance beside it).
 r1: models/r1.onnx
 # What the study's "reference" is: r1 (models/r1.onnx) or fastsac (the blind pretrained walker).
-reference: fastsac
+reference: r1
