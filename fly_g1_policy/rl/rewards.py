@@ -51,9 +51,13 @@ class StepQuantities:
     """rad: the width of the ``heading`` kernel."""
 
 
-def tracking_lin_vel(q: StepQuantities) -> float:
-    err = (q.v_heading[0] - q.command[0]) ** 2 + (q.v_heading[1] - q.command[1]) ** 2
+def _planar_tracking(v: np.ndarray, q: StepQuantities) -> float:
+    err = (v[0] - q.command[0]) ** 2 + (v[1] - q.command[1]) ** 2
     return float(np.exp(-err / q.sigma**2))
+
+
+def tracking_lin_vel(q: StepQuantities) -> float:
+    return _planar_tracking(q.v_heading, q)
 
 
 def tracking_lin_vel_start(q: StepQuantities) -> float:
@@ -62,8 +66,7 @@ def tracking_lin_vel_start(q: StepQuantities) -> float:
     |v*| sin d sideways and |v*| (1 - cos d) forward, so it matters in proportion to the speed; standing
     still earns what it earns in :func:`tracking_lin_vel` (try 11's heading kernel made standing pay at
     0.3 m/s)."""
-    err = (q.v_start[0] - q.command[0]) ** 2 + (q.v_start[1] - q.command[1]) ** 2
-    return float(np.exp(-err / q.sigma**2))
+    return _planar_tracking(q.v_start, q)
 
 
 def tracking_yaw_rate(q: StepQuantities) -> float:
