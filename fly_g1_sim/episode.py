@@ -72,6 +72,11 @@ def roll_pitch_yaw(quat_wxyz: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Angle(s) in rad wrapped to [-pi, pi) (arrays elementwise)."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def check_termination(height_rel: float, roll: float, pitch: float, protocol: Protocol) -> str | None:
     """Termination type for one post-step state, or None.
 

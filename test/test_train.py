@@ -95,8 +95,9 @@ def test_takeover_hands_control_to_the_teacher(uninterrupted: Trainer) -> None:
 def test_phase_sync_keeps_the_teachers_clock_anti_phase_and_on_the_body() -> None:
     import math
 
-    from fly_g1_policy.train.phase import resync, wrap
+    from fly_g1_policy.train.phase import resync
     from fly_g1_policy.train.rollout import _WORKER, _init_worker, _touchdown_phase
+    from fly_g1_sim.episode import wrap_angle as wrap
 
     _init_worker("reference")
     td = _touchdown_phase()  # measured from teacher-only flat episodes

@@ -18,12 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from fly_g1_sim.episode import wrap_angle
 from fly_g1_sim.robot import foot_contact_sides
-
-
-def wrap(x: np.ndarray | float) -> np.ndarray | float:
-    """Angle(s) to [-pi, pi)."""
-    return (np.asarray(x) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class FootContacts:
@@ -78,5 +74,5 @@ def resync(teacher: Any, touchdown_phase: np.ndarray, down: tuple[bool, bool]) -
         if down[foot]:
             other = 1 - foot
             teacher.phase[foot] = float(touchdown_phase[foot])
-            teacher.phase[other] = float(wrap(touchdown_phase[foot] + math.pi))
+            teacher.phase[other] = float(wrap_angle(touchdown_phase[foot] + math.pi))
             return

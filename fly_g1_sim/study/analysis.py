@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import functools
 import json
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,11 +88,6 @@ def analysis_config() -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------ per episode
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (-pi, pi]."""
-    return float(math.atan2(math.sin(a), math.cos(a)))
 
 
 def quat_yaw(quat_wxyz: np.ndarray) -> np.ndarray:

@@ -12,12 +12,11 @@ All are computed from the episode arrays of :mod:`fly_g1_sim.study.records` at t
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
 from fly_g1_sim import joints
-from fly_g1_sim.episode import roll_pitch_yaw
+from fly_g1_sim.episode import roll_pitch_yaw, wrap_angle
 
 GRAVITY = 9.81
 
@@ -45,8 +44,7 @@ def yaw_drift(base_quat: np.ndarray) -> float:
     """Final minus initial yaw (rad), wrapped; ``base_quat`` (S + 1, 4) w x y z."""
     y0 = roll_pitch_yaw(base_quat[0])[2]
     y1 = roll_pitch_yaw(base_quat[-1])[2]
-    d = (y1 - y0 + math.pi) % (2 * math.pi) - math.pi
-    return float(d)
+    return float(wrap_angle(y1 - y0))
 
 
 def extra_measures(
