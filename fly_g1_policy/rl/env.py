@@ -21,7 +21,7 @@ from fly_g1_policy.reference import WalkerObservation
 from fly_g1_policy.rl.feet import Feet
 from fly_g1_policy.rl.rewards import Reward, StepQuantities
 from fly_g1_sim import joints
-from fly_g1_sim.episode import load_protocol, roll_pitch_yaw
+from fly_g1_sim.episode import load_protocol, roll_pitch_yaw, wrap_angle
 from fly_g1_sim.interface import projected_gravity, targets_from_action29
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import ModelCache, Simulator, observe
@@ -50,7 +50,7 @@ class EpisodeOutcome:
     contract_physics: bool = False
     """Rolled out at the robot contract's timestep (evaluation's), not the training one."""
     yaw_drift: float = 0.0
-    """rad: base yaw at the end minus at the start (wrapped)."""
+    """rad: base yaw at the end minus at the start (wrapped to [-pi, pi))."""
 
 
 def training_params(cfg: dict[str, Any]):
@@ -155,36 +155,42 @@ class TerrainEnv:
         self.t = 0
         self.ret = 0.0
         self.x0 = float(self.sim.base_pos()[0])
-        self.yaw0 = float(roll_pitch_yaw(self.sim.base_quat())[2])
+        self.yaw0 = self._yaw()
         self.walker.reset()
         self.prev_raw = np.zeros(joints.NUM_JOINTS)
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
-        """(actor inputs (287,), critic inputs (291,)) of the current (pre-call) state."""
+        """(actor inputs (287,), critic inputs (287 + len(CRITIC_EXTRAS),)) of the current (pre-call)
+        state."""
         sim = self.sim
         obs = observe(sim, self.t, self.prev_raw)
         x = r1_inputs(self.walker, self.scan, obs)
         h = sim.height_above_ground()
+        yaw = self._yaw()
         extras = np.array(
-            [*self._v_heading(), h if np.isfinite(h) else 0.0, self._yaw_drift()], dtype=np.float32
+            [*self._v_heading(yaw), h if np.isfinite(h) else 0.0, self._yaw_drift(yaw)], dtype=np.float32
         )
         return x, np.concatenate([x, extras])
 
-    def _yaw_drift(self) -> float:
-        """rad in (-pi, pi]: base yaw minus the yaw at the episode start."""
-        d = float(roll_pitch_yaw(self.sim.base_quat())[2]) - self.yaw0
-        return float(np.pi - (np.pi - d) % (2.0 * np.pi))
+    def _yaw(self) -> float:
+        """The current base yaw (rad)."""
+        return float(roll_pitch_yaw(self.sim.base_quat())[2])
+
+    def _yaw_drift(self, yaw: float | None = None) -> float:
+        """rad in [-pi, pi): base yaw ``yaw`` (default: the current one) minus the episode's start yaw."""
+        return float(wrap_angle((self._yaw() if yaw is None else yaw) - self.yaw0))
 
     def _v_heading(self, yaw: float | None = None) -> np.ndarray:
         """(3,) base linear velocity (m/s) in the frame of base yaw ``yaw`` (default: the current yaw)."""
         if yaw is None:
-            _, _, yaw = roll_pitch_yaw(self.sim.base_quat())
+            yaw = self._yaw()
         v = self.sim.base_lin_vel()
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
 
-    def _foot_quantities(self) -> dict[str, Any]:
-        """StepQuantities foot fields of the post-step state (empty when no foot term is weighted)."""
+    def _foot_quantities(self, yaw: float) -> dict[str, Any]:
+        """StepQuantities foot fields of the post-step state at base yaw ``yaw`` (rad; empty when no foot
+        term is weighted)."""
         if not self.reward.needs_feet:
             return {}
         sim, f = self.sim, self.feet_cfg
@@ -193,7 +199,6 @@ class TerrainEnv:
             # one reader, for the current model only: a cache of readers would keep every model the
             # ModelCache evicts alive (session 5's first try 7 grew each worker to 12 GB that way)
             feet = self._feet = Feet(sim.model, sim.index)
-        _, _, yaw = roll_pitch_yaw(sim.base_quat())
         fs = feet.read(sim.data, sim.terrain, yaw, f["lookahead"], f["max_normal_z"])
         return {"foot_contact": fs.contact, "foot_stumble": fs.stumble, "foot_clearance": fs.clearance,
                 "foot_rise": fs.rise, "rise_min": f["rise_min"], "clearance_margin": f["margin"]}  # fmt: skip
@@ -205,13 +210,15 @@ class TerrainEnv:
         self.walker.advance(raw29)
         idx = joints.POLICY_SDK_INDEX
         term = sim.termination(self.protocol)
+        yaw = self._yaw()
+        drift = self._yaw_drift(yaw)
         q = StepQuantities(
-            v_heading=self._v_heading(), w_body=sim.base_ang_vel(),
+            v_heading=self._v_heading(yaw), w_body=sim.base_ang_vel(),
             gravity_body=projected_gravity(sim.base_quat()),
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
-            v_start=self._v_heading(self.yaw0), yaw_drift=self._yaw_drift(), heading_sigma=self.heading_sigma,
-            **self._foot_quantities(),
+            v_start=self._v_heading(self.yaw0), yaw_drift=drift, heading_sigma=self.heading_sigma,
+            **self._foot_quantities(yaw),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)
@@ -226,6 +233,6 @@ class TerrainEnv:
             outcome = EpisodeOutcome(
                 self.terrain_name, self.level, self.speed, self.t, progress, terminated,
                 truncated and progress >= need, self.ret, self.limit < self.calls,
-                self.contract_physics, self._yaw_drift(),
+                self.contract_physics, drift,
             )  # fmt: skip
         return r, terminated, truncated, outcome

@@ -46,7 +46,7 @@ class StepQuantities:
     """(3,) base linear velocity in the start-heading frame: world rotated by minus the episode's initial
     base yaw (m/s)."""
     yaw_drift: float = 0.0
-    """rad, wrapped to (-pi, pi]: base yaw now minus base yaw at the episode start."""
+    """rad, wrapped to [-pi, pi): base yaw now minus base yaw at the episode start."""
     heading_sigma: float = 0.35
     """rad: the width of the ``heading`` kernel."""
 
