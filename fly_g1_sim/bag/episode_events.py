@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from fly_g1_sim.bag import BagError
-from fly_g1_sim.bridge import TOPIC_EVENTS
+from fly_g1_sim.bridge import TOPIC_EVENTS, stamp_to_sec
 
 RESET, TERMINATION = 0, 1
 """EpisodeEvent.RESET (the episode's condition: terrain, speed, yaw offset, seed) and .TERMINATION."""
@@ -21,7 +21,7 @@ ENDINGS = {1: "termination", 2: "success", 3: "insufficient progress"}
 
 def stamp_step(stamp: Any, hz: float) -> int:
     """The policy step of a message stamped at sim time ``stamp`` (builtin_interfaces/Time), at ``hz``."""
-    return round((stamp.sec + 1e-9 * stamp.nanosec) * hz)
+    return round(stamp_to_sec(stamp) * hz)
 
 
 def episode_bounds(events: Iterable[Any], bag: str | Path) -> tuple[Any, Any]:
