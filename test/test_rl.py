@@ -278,14 +278,17 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     retuned = RLTrainer(str(tmp_path / "tuned.yaml"), tmp_path / "d", init_from=onnx)
     assert retuned.iteration == 2
     assert retuned.lineage == [
-        {"checkpoint": str(onnx), "iteration": 2, "config_digest": first.digest, "changed": ["ppo.lr_bounds"]}
-    ]
+        {"checkpoint": str(onnx), "iteration": 2, "actor_iteration": 2, "config_digest": first.digest,
+         "changed": ["ppo.lr_bounds"]}
+    ]  # fmt: skip
     assert retuned.provenance()["lineage"] == retuned.lineage
     import json
 
     best = first.export(tmp_path / "best.onnx", "best")
     prov = json.loads(best.with_name("best.provenance.json").read_text())
     assert prov["exported"]["which"] == "best" and prov["exported"]["iteration"] <= first.iteration
+    from_best = RLTrainer("rl_smoke", tmp_path / "e", init_from=best)
+    assert from_best.lineage[-1]["actor_iteration"] == prov["exported"]["iteration"]
 
 
 def _ppo(separate: bool, lr: float = 1e-3):

@@ -118,7 +118,9 @@ class RLTrainer:
         """{"iteration", "score", "actor", "log_std"} of the best curriculum score so far (see score())."""
         self.resumed = False
         self.lineage: list[dict[str, Any]] = []
-        """The runs this one continues (``--init-from``), oldest first, with the config keys each changed."""
+        """The runs this one continues (``--init-from``), oldest first, with the config keys each changed.
+        ``iteration``: the run's counter (curriculum, counters, log) at export; ``actor_iteration``: where
+        the exported actor comes from (earlier than ``iteration`` for a ``best`` export)."""
         path = out / "state.pt"
         if path.exists() and not fresh:
             self._load(path)
@@ -166,6 +168,7 @@ class RLTrainer:
         self.lineage = [
             *prov.get("lineage", []),
             {"checkpoint": str(path), "iteration": int(prov["iteration"]),
+             "actor_iteration": int(prov.get("exported", {}).get("iteration", prov["iteration"])),
              "config_digest": prov.get("config_digest"), "changed": changed},
         ]  # fmt: skip
         arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
