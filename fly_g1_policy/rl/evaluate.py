@@ -20,6 +20,10 @@ from typing import Any
 
 _WORKER: dict[str, Any] = {}
 Condition = tuple[str, int | None, float, float]
+UNSEEN = 3
+"""Default unseen seeds per random terrain."""
+FIRST_UNSEEN_SEED = 5000
+"""Default first unseen seed (training draws rl.yaml ``episode.terrain_seeds``)."""
 
 
 def _init(checkpoint: str, physics: str) -> None:
@@ -85,9 +89,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--checkpoint", default="models/r1.onnx", help="R1 ONNX checkpoint (default: models/r1.onnx)"
     )
-    p.add_argument("--unseen", type=int, default=3, help="unseen seeds per random terrain (default: 3)")
-    p.add_argument("--first-unseen-seed", type=int, default=5000,
-                   help="first unseen seed (default 5000; training draws rl.yaml terrain_seeds)")  # fmt: skip
+    p.add_argument("--unseen", type=int, default=UNSEEN,
+                   help=f"unseen seeds per random terrain (default: {UNSEEN})")  # fmt: skip
+    first_help = f"first unseen seed (default {FIRST_UNSEEN_SEED}; training draws rl.yaml terrain_seeds)"
+    p.add_argument("--first-unseen-seed", type=int, default=FIRST_UNSEEN_SEED, help=first_help)
     p.add_argument("--physics", choices=("contract", "train"), default="contract",
                    help="contract: 1 ms x 20 (the study, default); train: rl.yaml's timestep")  # fmt: skip
     p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
