@@ -59,7 +59,11 @@ feet:                            # thresholds of the foot terms (fly_g1_policy.r
   rise_min: 0.05                 # m: ground ahead higher than under the foot by this = a riser to clear
   margin: 0.03                   # m: wanted swing-foot height above the riser top
 heading_sigma: 0.35              # rad: at 0.35 rad of drift the heading term earns exp(-1) of its weight
-tracking_sigma: 0.35             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-2) of the term
+# Try 13 (session 7): run 12 was upright but too slow on 10 deg uphill (0.3 m/s: 0.7-2.0 of 2.52 m; 0.5 m/s:
+# 3.4-4.9 of 4.2 m); at sigma 0.35 half the commanded 0.3 m/s still earned exp(-0.18) = 0.83 of the term.
+# Run 13 (2,773 iterations from run 12's actor): after ~350 worse iterations, uphill reached level 4-5 and
+# upstairs 2-3; its last actor passes 47/63 at 1 ms x 20 (run 12's: 35/63).
+tracking_sigma: 0.25             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-4) of the term
 ppo:
   gamma: 0.99
   lam: 0.95
