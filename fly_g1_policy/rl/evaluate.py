@@ -26,7 +26,8 @@ FIRST_UNSEEN_SEED = 5000
 """Default first unseen seed (training draws rl.yaml ``episode.terrain_seeds``)."""
 
 
-def _init(checkpoint: str, physics: str) -> None:
+def init_worker(checkpoint: str, physics: str) -> None:
+    """Pool initializer: this process's R1 controller and physics (``contract`` or ``train``)."""
     from fly_g1_policy.r1 import R1Walker
     from fly_g1_policy.rl.env import training_params
     from fly_g1_sim.config import load_config
@@ -37,7 +38,8 @@ def _init(checkpoint: str, physics: str) -> None:
     _WORKER["sim"] = None
 
 
-def _episode(cond: Condition) -> dict[str, Any]:
+def run_condition(cond: Condition) -> dict[str, Any]:
+    """One headless episode of ``cond`` in a worker set up by :func:`init_worker`: a JSON row."""
     from fly_g1_sim.runner import Simulator, run_episode
     from fly_g1_sim.terrain import make_terrain
 
@@ -109,8 +111,8 @@ def main(argv: list[str] | None = None) -> int:
 
     conds = conditions(args.unseen, args.first_unseen_seed)
     ctx = mp.get_context("spawn")
-    with ctx.Pool(args.workers, initializer=_init, initargs=(str(ckpt), args.physics)) as pool:
-        rows = list(tqdm(pool.imap(_episode, conds), total=len(conds), desc=f"R1 eval ({args.physics})",
+    with ctx.Pool(args.workers, initializer=init_worker, initargs=(str(ckpt), args.physics)) as pool:
+        rows = list(tqdm(pool.imap(run_condition, conds), total=len(conds), desc=f"R1 eval ({args.physics})",
                          unit="ep", disable=args.no_progress))  # fmt: skip
     out = Path(args.out) if args.out else ckpt.with_name(f"{ckpt.stem}.eval_{args.physics}.json")
     out.write_text(

@@ -86,13 +86,13 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    from fly_g1_policy.rl.evaluate import _episode, _init
+    from fly_g1_policy.rl.evaluate import init_worker, run_condition
 
     results: dict[str, list[dict[str, Any]]] = {}
     ctx = mp.get_context("spawn")
     for ckpt in args.checkpoints:
-        with ctx.Pool(args.workers, initializer=_init, initargs=(ckpt, "contract")) as pool:
-            bar = tqdm(pool.imap(_episode, conds), total=len(conds), unit="ep",
+        with ctx.Pool(args.workers, initializer=init_worker, initargs=(ckpt, "contract")) as pool:
+            bar = tqdm(pool.imap(run_condition, conds), total=len(conds), unit="ep",
                        desc=f"validate {Path(ckpt).name}", disable=args.no_progress)  # fmt: skip
             results[ckpt] = list(bar)
     ranked = rank(results)
