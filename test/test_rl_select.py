@@ -45,6 +45,11 @@ def test_validation_config_that_overlaps_evaluation_or_training_is_refused(key, 
         validation_conditions(cfg)
 
 
+def test_validation_config_without_its_keys_is_refused() -> None:
+    with pytest.raises(ConfigError, match="lacks"):
+        validation_conditions({"yaw_offsets": [0.025]})
+
+
 def test_rank_orders_by_successes_then_progress() -> None:
     def row(ok: bool, dx: float) -> dict:
         return {"success": ok, "forward_displacement": dx, "required_displacement": 2.0}

@@ -30,6 +30,9 @@ def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") 
     from fly_g1_sim.episode import load_protocol
     from fly_g1_sim.terrain import make_terrain, terrain_names
 
+    missing = [k for k in ("yaw_offsets", "seeds") if k not in cfg]
+    if missing:
+        raise ConfigError(f"{config_name}.yaml lacks {missing}")
     yaws = [float(y) for y in cfg["yaw_offsets"]]
     seeds = [int(s) for s in cfg["seeds"]]
     if not yaws or not seeds:
