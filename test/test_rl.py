@@ -166,7 +166,8 @@ def test_the_env_gives_the_start_frame_velocity() -> None:
     np.testing.assert_allclose(env._v_heading(env.yaw0 + 0.3), env._v_heading(env.yaw0) @ np.array(
         [[math.cos(0.3), -math.sin(0.3), 0], [math.sin(0.3), math.cos(0.3), 0], [0, 0, 1]]
     ), atol=1e-12)  # fmt: skip
-    assert env._v_heading() == pytest.approx(env._v_heading(env.yaw0 + env._yaw_drift()))
+    yaw = env._yaw()
+    assert env._v_heading(yaw) == pytest.approx(env._v_heading(env.yaw0 + env._yaw_drift(yaw)))
 
 
 def test_the_heading_term_needs_its_sigma() -> None:
@@ -186,10 +187,10 @@ def test_env_yaw_drift_is_wrapped_and_seen_by_the_critic() -> None:
     env = TerrainEnv(cfg, np.random.default_rng(0))
     cur = Curriculum(cfg["curriculum"])
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
-    assert env._yaw_drift() == pytest.approx(0.0, abs=1e-9)
     yaw = roll_pitch_yaw(env.sim.base_quat())[2]
+    assert env._yaw_drift(yaw) == pytest.approx(0.0, abs=1e-9)
     env.yaw0 = yaw - 0.1 + 2 * math.pi  # the same heading one turn away: drift 0.1, not 0.1 - 2 pi
-    assert env._yaw_drift() == pytest.approx(0.1)
+    assert env._yaw_drift(yaw) == pytest.approx(0.1)
     assert env.observe()[1][287 + CRITIC_EXTRAS.index("yaw_drift")] == pytest.approx(0.1, abs=1e-6)
 
 

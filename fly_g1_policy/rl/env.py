@@ -176,14 +176,12 @@ class TerrainEnv:
         """The current base yaw (rad)."""
         return float(roll_pitch_yaw(self.sim.base_quat())[2])
 
-    def _yaw_drift(self, yaw: float | None = None) -> float:
-        """rad in [-pi, pi): base yaw ``yaw`` (default: the current one) minus the episode's start yaw."""
-        return float(wrap_angle((self._yaw() if yaw is None else yaw) - self.yaw0))
+    def _yaw_drift(self, yaw: float) -> float:
+        """rad in [-pi, pi): base yaw ``yaw`` minus the episode's start yaw."""
+        return float(wrap_angle(yaw - self.yaw0))
 
-    def _v_heading(self, yaw: float | None = None) -> np.ndarray:
-        """(3,) base linear velocity (m/s) in the frame of base yaw ``yaw`` (default: the current yaw)."""
-        if yaw is None:
-            yaw = self._yaw()
+    def _v_heading(self, yaw: float) -> np.ndarray:
+        """(3,) base linear velocity (m/s) in the frame of base yaw ``yaw`` (rad)."""
         v = self.sim.base_lin_vel()
         c, s = np.cos(yaw), np.sin(yaw)
         return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
