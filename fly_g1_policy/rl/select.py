@@ -42,15 +42,15 @@ def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") 
     if clash:
         raise ConfigError(f"{config_name}.yaml: yaw offsets {clash} are the evaluation's")
     lo, hi = load_config("rl")["episode"]["terrain_seeds"]
-    names = terrain_names()
+    instances = {n: make_terrain(n) for n in terrain_names()}
     unseen = range(FIRST_UNSEEN_SEED, FIRST_UNSEEN_SEED + UNSEEN)
-    forbidden = {make_terrain(n).seed for n in names} | set(unseen)
+    forbidden = {t.seed for t in instances.values()} | set(unseen)
     bad = sorted(s for s in seeds if s in forbidden or lo <= s <= hi)
     if bad:
         raise ConfigError(f"{config_name}.yaml: seeds {bad} are evaluation, training or unseen seeds")
     out: list[Condition] = []
-    for name in names:
-        random = make_terrain(name).kind in RANDOM_KINDS
+    for name, terrain in instances.items():
+        random = terrain.kind in RANDOM_KINDS
         for v in proto.speeds:
             out += [(name, seeds[k % len(seeds)] if random else None, v, y) for k, y in enumerate(yaws)]
     return out
