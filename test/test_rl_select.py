@@ -81,3 +81,30 @@ def test_select_refuses_a_missing_checkpoint(tmp_path: Path, capsys) -> None:
 
     assert select.main([str(tmp_path / "none.onnx")]) == 2
     assert "checkpoint not found" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("controller", "model"), [("r1", "t_graph.onnx"), ("t_graph", "r1.onnx")])
+def test_select_refuses_a_checkpoint_of_another_controller_kind(controller, model, tmp_path, capsys) -> None:
+    from fly_g1_policy.rl import select
+
+    ckpt = str(Path(__file__).resolve().parent.parent / "models" / model)
+    out = tmp_path / "select.json"
+    assert select.main([ckpt, "--controller", controller, "--out", str(out), "--no-progress"]) == 2
+    assert "error" in capsys.readouterr().err and not out.exists()
+
+
+@pytest.mark.slow
+def test_evaluate_runs_a_student_checkpoint(tmp_path: Path, monkeypatch, capsys) -> None:
+    import json
+
+    from fly_g1_policy.rl import evaluate
+
+    monkeypatch.setattr(evaluate, "conditions", lambda unseen, first: [("flat", None, 0.5, 0.0)])
+    ckpt = str(Path(__file__).resolve().parent.parent / "models" / "t_graph.onnx")
+    out = tmp_path / "eval.json"
+    argv = ["--checkpoint", ckpt, "--controller", "t_graph", "--workers", "1", "--out", str(out)]
+    argv.append("--no-progress")
+    assert evaluate.main(argv) == 0
+    blob = json.loads(out.read_text())
+    assert blob["controller"] == "t_graph" and len(blob["rows"]) == 1
+    assert blob["rows"][0]["terrain"] == "flat" and blob["rows"][0]["steps"] > 0

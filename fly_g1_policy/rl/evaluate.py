@@ -1,8 +1,9 @@
-"""Evaluate an R1 checkpoint on the study's conditions: ``python -m fly_g1_policy.rl.evaluate``.
+"""Evaluate an R1 or student checkpoint on the study's conditions: ``python -m fly_g1_policy.rl.evaluate``.
 
 Every terrain x speed x yaw offset of the protocol (63 conditions) on the evaluation instances, and on
 ``--unseen`` other seeds of each random terrain (rough, discrete_steps; the other five are fixed geometry
-that no seed changes), through the shared headless runner (termination, success and E_v of
+that no seed changes), with the R1 controller or (``--controller t_graph``) the distilled student, through
+the shared headless runner (termination, success and E_v of
 :mod:`fly_g1_sim.episode`): the contract's 1 ms x 20 physics by default, or the training timestep
 (``--physics train``) to measure what the coarser training physics changes. Prints successes per terrain
 and writes one JSON row per episode.
@@ -24,16 +25,28 @@ UNSEEN = 3
 """Default unseen seeds per random terrain."""
 FIRST_UNSEEN_SEED = 5000
 """Default first unseen seed (training draws rl.yaml ``episode.terrain_seeds``)."""
+CONTROLLERS = ("r1", "t_graph")
+"""Controller kinds a checkpoint can be evaluated as (:func:`fly_g1_policy.controllers.make_controller`)."""
 
 
-def init_worker(checkpoint: str, physics: str) -> None:
-    """Pool initializer: this process's R1 controller and physics (``contract`` or ``train``)."""
-    from fly_g1_policy.r1 import R1Walker
+def load_controller(checkpoint: str, controller: str = "r1") -> Any:
+    """The ``controller`` (:data:`CONTROLLERS`) from ``checkpoint``; ValueError if it is not one of those
+    kinds, the checkpoint's own error if the file is not that kind's model."""
+    from fly_g1_policy.controllers import make_controller
+
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller '{controller}' (valid: {', '.join(CONTROLLERS)})")
+    return make_controller(controller, checkpoint)
+
+
+def init_worker(checkpoint: str, physics: str, controller: str = "r1") -> None:
+    """Pool initializer: this process's controller (:data:`CONTROLLERS`) and physics (``contract`` or
+    ``train``)."""
     from fly_g1_policy.rl.env import training_params
     from fly_g1_sim.config import load_config
     from fly_g1_sim.robot import robot_params
 
-    _WORKER["controller"] = R1Walker(checkpoint)
+    _WORKER["controller"] = load_controller(checkpoint, controller)
     _WORKER["params"] = training_params(load_config("rl")) if physics == "train" else robot_params()
     _WORKER["sim"] = None
 
@@ -88,9 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m fly_g1_policy.rl.evaluate", description=__doc__.split("\n\n")[0]
     )
-    p.add_argument(
-        "--checkpoint", default="models/r1.onnx", help="R1 ONNX checkpoint (default: models/r1.onnx)"
-    )
+    p.add_argument("--checkpoint", default="models/r1.onnx", help="ONNX checkpoint (default: models/r1.onnx)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="r1",
+                   help="what the checkpoint is: r1 (default) or t_graph (the student)")  # fmt: skip
     p.add_argument("--unseen", type=int, default=UNSEEN,
                    help=f"unseen seeds per random terrain (default: {UNSEEN})")  # fmt: skip
     first_help = f"first unseen seed (default {FIRST_UNSEEN_SEED}; training draws rl.yaml terrain_seeds)"
@@ -105,18 +118,29 @@ def main(argv: list[str] | None = None) -> int:
     if not ckpt.is_file():
         print(f"evaluate: error: checkpoint not found: {ckpt}", file=sys.stderr)
         return 2
+    try:
+        load_controller(str(ckpt), args.controller)  # a wrong kind fails here, not in every worker
+    except Exception as exc:  # the checkpoint loaders' own errors (R1ModelError, CheckpointError, ...)
+        print(f"evaluate: error: {exc}", file=sys.stderr)
+        return 2
     import multiprocessing as mp
 
     from tqdm import tqdm
 
     conds = conditions(args.unseen, args.first_unseen_seed)
     ctx = mp.get_context("spawn")
-    with ctx.Pool(args.workers, initializer=init_worker, initargs=(str(ckpt), args.physics)) as pool:
-        rows = list(tqdm(pool.imap(run_condition, conds), total=len(conds), desc=f"R1 eval ({args.physics})",
+    initargs = (str(ckpt), args.physics, args.controller)
+    with ctx.Pool(args.workers, initializer=init_worker, initargs=initargs) as pool:
+        desc = f"{args.controller} eval ({args.physics})"
+        rows = list(tqdm(pool.imap(run_condition, conds), total=len(conds), desc=desc,
                          unit="ep", disable=args.no_progress))  # fmt: skip
     out = Path(args.out) if args.out else ckpt.with_name(f"{ckpt.stem}.eval_{args.physics}.json")
     out.write_text(
-        json.dumps({"checkpoint": str(ckpt), "physics": args.physics, "rows": rows}, indent=1) + "\n"
+        json.dumps(
+            {"checkpoint": str(ckpt), "controller": args.controller, "physics": args.physics, "rows": rows},
+            indent=1,
+        )
+        + "\n"
     )
     print(summarize(rows))
     print(f"wrote {out}")

@@ -1,11 +1,13 @@
-"""Pick an R1 checkpoint on a validation suite: ``python -m fly_g1_policy.rl.select A.onnx B.onnx ...``.
+"""Pick an R1 or student checkpoint on a validation suite: ``python -m fly_g1_policy.rl.select A.onnx ...``.
 
 The trainer's own pick (highest curriculum score) predicts the study poorly: in session 7 run 13's best
 by score evaluated 29/63 where an earlier actor of the same run had 34. Choosing among candidates by the
 study's own 63 conditions would select on the test set, so this runs every candidate on the validation
 conditions of ``config/validation.yaml`` (the study's terrains and speeds at other yaw offsets, random
 terrains at other seeds) with the contract's 1 ms x 20 physics and ranks them by successes, ties broken by
-the mean progress ratio min(1, dx / required dx). Prints a table and writes JSON rows.
+the mean progress ratio min(1, dx / required dx). Prints a table and writes JSON rows. The same suite
+picks among student snapshots (``--controller t_graph``), whose training evaluation also runs on the
+study's instances.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fly_g1_policy.rl.evaluate import FIRST_UNSEEN_SEED, UNSEEN, Condition
+from fly_g1_policy.rl.evaluate import CONTROLLERS, FIRST_UNSEEN_SEED, UNSEEN, Condition
 from fly_g1_sim.config import ConfigError, load_config
 
 
@@ -70,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m fly_g1_policy.rl.select", description=__doc__.split("\n\n")[0]
     )
-    p.add_argument("checkpoints", nargs="+", help="R1 ONNX checkpoints to compare")
+    p.add_argument("checkpoints", nargs="+", help="ONNX checkpoints to compare (all of one --controller)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="r1",
+                   help="what the checkpoints are: r1 (default) or t_graph (students)")  # fmt: skip
     p.add_argument("--config", default="validation", help="config in config/ (default: validation)")
     p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
     p.add_argument("--out", default="select.json", help="JSON rows per checkpoint (default: select.json)")
@@ -85,16 +89,23 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"select: error: {exc}", file=sys.stderr)
         return 2
+    from fly_g1_policy.rl.evaluate import init_worker, load_controller, run_condition
+
+    for ckpt in args.checkpoints:  # a wrong kind fails here, before any run
+        try:
+            load_controller(ckpt, args.controller)
+        except Exception as exc:  # the checkpoint loaders' own errors (R1ModelError, CheckpointError, ...)
+            print(f"select: error: {exc}", file=sys.stderr)
+            return 2
     import multiprocessing as mp
 
     from tqdm import tqdm
 
-    from fly_g1_policy.rl.evaluate import init_worker, run_condition
-
     results: dict[str, list[dict[str, Any]]] = {}
     ctx = mp.get_context("spawn")
     for ckpt in args.checkpoints:
-        with ctx.Pool(args.workers, initializer=init_worker, initargs=(ckpt, "contract")) as pool:
+        initargs = (ckpt, "contract", args.controller)
+        with ctx.Pool(args.workers, initializer=init_worker, initargs=initargs) as pool:
             bar = tqdm(pool.imap(run_condition, conds), total=len(conds), unit="ep",
                        desc=f"validate {Path(ckpt).name}", disable=args.no_progress)  # fmt: skip
             results[ckpt] = list(bar)
@@ -104,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     for ckpt, ok, prog in ranked:
         print(f"{ckpt:<{width}}  {f'{ok}/{len(conds)}':>9}  {prog:13.3f}")
     print(f"pick: {ranked[0][0]}")
-    Path(args.out).write_text(json.dumps({"config": args.config, "results": results}, indent=1) + "\n")
+    blob = {"config": args.config, "controller": args.controller, "results": results}
+    Path(args.out).write_text(json.dumps(blob, indent=1) + "\n")
     print(f"wrote {args.out}")
     return 0
 
