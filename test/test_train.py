@@ -62,6 +62,15 @@ def test_export_is_a_checkpoint_with_training_provenance(uninterrupted: Trainer,
     assert (tmp_path / "student.provenance.json").is_file()
 
 
+def test_export_last_writes_the_current_parameters(uninterrupted: Trainer, tmp_path: Path) -> None:
+    path = uninterrupted.export(tmp_path / "last.onnx", "last")
+    ckpt = load_checkpoint(path)
+    assert ckpt.metadata["provenance"]["training"]["exported"] == {"which": "last", "iteration": 4}
+    assert np.array_equal(ckpt.params.w_mag, uninterrupted.model.to_params().w_mag)
+    with pytest.raises(ValueError, match="best or last"):
+        uninterrupted.export(tmp_path / "x.onnx", "first")
+
+
 def test_changed_config_refuses_to_resume(uninterrupted: Trainer, tmp_path: Path) -> None:
     cfg = load_train_config(SMOKE)
     cfg["learner"]["lr"] = 0.5
@@ -129,3 +138,16 @@ def test_r1_teacher_labels_on_stairs_with_phase_sync(tmp_path: Path) -> None:
     assert trainer.state.samples_collected > 0
     ident = trainer.provenance(0)["teacher"]
     assert ident["kind"] == "r1" and ident["file"] == "r1.onnx" and len(ident["sha256"]) == 64
+
+
+def test_evaluation_condition_may_name_a_random_terrains_seed(uninterrupted: Trainer) -> None:
+    """[terrain, speed, yaw] runs the evaluation instance; a fourth entry names another seed."""
+    from fly_g1_policy.train import rollout
+    from fly_g1_sim.terrain import make_terrain
+
+    rollout._init_worker("hold")
+    params = uninterrupted.model.to_params()
+    default = rollout.evaluate_condition(params, ("rough", 0.5, 0.025))
+    other = rollout.evaluate_condition(params, ("rough", 0.5, 0.025, 6001))
+    assert default["seed"] == make_terrain("rough").seed != 6001
+    assert other["seed"] == 6001 and other["yaw"] == 0.025

@@ -15,10 +15,17 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Distil the T_graph core from the reference walker: DAgger rollouts in the headless simulator "
             "(worker processes), truncated BPTT on CPU, periodic evaluation, resumable checkpoints in --out, "
-            "ONNX export of the best evaluation."
+            "ONNX export of the best evaluation or the last parameters."
         ),
     )
-    add_run_arguments(p, "train", "runs/t_graph", "also write the best checkpoint (+ provenance) here")
+    add_run_arguments(p, "train", "runs/t_graph", "also write the exported checkpoint (+ provenance) here")
+    p.add_argument(
+        "--which",
+        choices=("best", "last"),
+        default="best",
+        help="export the best training evaluation (default; <out>/best.onnx) or the current parameters "
+        "(<out>/last.onnx), e.g. to compare snapshots with python -m fly_g1_policy.rl.select",
+    )
     return p
 
 
@@ -39,10 +46,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"resuming {args.out} at iteration {trainer.state.iteration}")
     if not args.export_only:
         trainer.train(progress=not args.no_progress)
-    best = trainer.export(Path(args.out) / "best.onnx")
-    print(f"wrote {best} (iteration {trainer.best_params()[1]})")
+    exported = trainer.export(Path(args.out) / f"{args.which}.onnx", args.which)
+    iteration = trainer.best_params()[1] if args.which == "best" else trainer.state.iteration
+    print(f"wrote {exported} (iteration {iteration})")
     if args.export:
-        copy_export(best, Path(args.export))
+        copy_export(exported, Path(args.export))
         print(f"wrote {args.export}")
     return 0
 

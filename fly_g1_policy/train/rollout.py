@@ -170,18 +170,18 @@ def _sync_teacher_previous_action(teacher: Any, executed15: np.ndarray) -> None:
         prev[:] = executed15
 
 
-def evaluate_condition(params: Params, condition: tuple[str, float, float]) -> dict[str, Any]:
-    """Student alone on an evaluation instance (study protocol, headless runner): metrics as a dict."""
+def evaluate_condition(params: Params, condition: tuple[Any, ...]) -> dict[str, Any]:
+    """Student alone on ``(terrain, speed m/s, yaw rad[, seed])`` (study protocol, headless runner): the
+    terrain's evaluation instance, or its instance of ``seed`` for a random terrain; metrics as a dict."""
     from fly_g1_sim.runner import run_episode
-    from fly_g1_sim.terrain import make_terrain
 
-    terrain, speed, yaw = condition
-    rec = run_episode(
-        CoreController(params), make_terrain(terrain), float(speed), float(yaw), simulator=_WORKER["sim"]
-    )
+    terrain, speed, yaw = condition[:3]
+    inst = _terrain(terrain, int(condition[3]) if len(condition) > 3 else None)
+    rec = run_episode(CoreController(params), inst, float(speed), float(yaw), simulator=_WORKER["sim"])
     m = rec.metrics
     return {
         "terrain": terrain,
+        "seed": inst.seed,
         "speed": float(speed),
         "yaw": float(yaw),
         "success": bool(m.success),
@@ -196,7 +196,7 @@ def _collect_task(args: tuple[Params, EpisodeSpec]) -> Episode:
     return collect_episode(*args)
 
 
-def _eval_task(args: tuple[Params, tuple[str, float, float]]) -> dict[str, Any]:
+def _eval_task(args: tuple[Params, tuple[Any, ...]]) -> dict[str, Any]:
     return evaluate_condition(*args)
 
 
@@ -223,7 +223,7 @@ class RolloutPool:
             return [_collect_task(t) for t in tasks]
         return self._pool.map(_collect_task, tasks, chunksize=1)
 
-    def evaluate(self, params: Params, conditions: list[tuple[str, float, float]]) -> list[dict[str, Any]]:
+    def evaluate(self, params: Params, conditions: list[tuple[Any, ...]]) -> list[dict[str, Any]]:
         tasks = [(params, tuple(c)) for c in conditions]
         if self._pool is None:
             return [_eval_task(t) for t in tasks]

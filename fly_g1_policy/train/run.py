@@ -314,12 +314,19 @@ class Trainer:
         model.load_state_dict(self.state.best["model"])
         return model.to_params(), int(self.state.best["iteration"])
 
-    def export(self, path: Path) -> Path:
-        """Write the best parameters as the ONNX checkpoint ``path`` and ``<stem>.provenance.json``."""
+    def export(self, path: Path, which: str = "best") -> Path:
+        """Write the ``best`` evaluation's parameters (or the ``last`` ones) as the ONNX checkpoint ``path``
+        and ``<stem>.provenance.json``; ValueError for another ``which``."""
         from fly_g1_sim.interface import interface_metadata
 
-        params, iteration = self.best_params()
+        if which == "best":
+            params, iteration = self.best_params()
+        elif which == "last":
+            params, iteration = self.model.to_params(), self.state.iteration
+        else:
+            raise ValueError(f"export which must be best or last, got '{which}'")
         provenance = self.provenance(iteration)
+        provenance["exported"] = {"which": which, "iteration": iteration}
         export_checkpoint(
             params,
             self.connectome,
