@@ -63,6 +63,8 @@ heading_sigma: 0.35              # rad: at 0.35 rad of drift the heading term ea
 # 3.4-4.9 of 4.2 m); at sigma 0.35 half the commanded 0.3 m/s still earned exp(-0.18) = 0.83 of the term.
 # Run 13 (2,773 iterations from run 12's actor): after ~350 worse iterations, uphill reached level 4-5 and
 # upstairs 2-3; its last actor passes 47/63 at 1 ms x 20 (run 12's: 35/63).
+# Its third start (session 8, the budget's last ~22 min, to 7410): downstairs level 4-5; the last actor
+# passes 51/63 (downstairs 1/9 -> 7/9, upstairs 2/9 -> 0/9).
 tracking_sigma: 0.25             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-4) of the term
 ppo:
   gamma: 0.99
