@@ -76,6 +76,19 @@ def test_select_runs_the_candidates_and_names_a_pick(tmp_path: Path, monkeypatch
     assert len(rows) == 1 and rows[0]["yaw_offset"] == 0.025
 
 
+@pytest.mark.slow
+def test_select_exports_the_pick_with_its_provenance(tmp_path: Path, monkeypatch) -> None:
+    from fly_g1_policy.rl import select
+
+    monkeypatch.setattr(select, "validation_conditions", lambda cfg, name: [("flat", None, 0.5, 0.025)])
+    models = Path(__file__).resolve().parent.parent / "models"
+    dest = tmp_path / "picked.onnx"
+    argv = [str(models / "t_graph.onnx"), "--controller", "t_graph", "--workers", "1", "--no-progress"]
+    assert select.main([*argv, "--out", str(tmp_path / "s.json"), "--export-pick", str(dest)]) == 0
+    assert dest.read_bytes() == (models / "t_graph.onnx").read_bytes()
+    assert (tmp_path / "picked.provenance.json").is_file()
+
+
 def test_select_refuses_a_missing_checkpoint(tmp_path: Path, capsys) -> None:
     from fly_g1_policy.rl import select
 

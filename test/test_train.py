@@ -151,3 +151,20 @@ def test_evaluation_condition_may_name_a_random_terrains_seed(uninterrupted: Tra
     other = rollout.evaluate_condition(params, ("rough", 0.5, 0.025, 6001))
     assert default["seed"] == make_terrain("rough").seed != 6001
     assert other["seed"] == 6001 and other["yaw"] == 0.025
+
+
+def test_snapshot_every_exports_the_current_parameters(tmp_path: Path) -> None:
+    import yaml
+
+    cfg = load_train_config(SMOKE)
+    cfg.update(snapshot_every=2, iterations=2)
+    path = tmp_path / "snap.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    trainer = Trainer(str(path), tmp_path / "run")
+    trainer.train(progress=False)
+    snap = tmp_path / "run" / "snapshots" / "it_0002.onnx"
+    ckpt = load_checkpoint(snap)
+    assert ckpt.metadata["provenance"]["training"]["exported"] == {"which": "last", "iteration": 2}
+    assert np.array_equal(ckpt.params.w_mag, trainer.model.to_params().w_mag)
+    assert sorted(p.name for p in snap.parent.glob("*.onnx")) == ["it_0002.onnx"]
+    assert (snap.parent / "it_0002.provenance.json").is_file()

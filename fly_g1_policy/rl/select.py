@@ -78,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", default="validation", help="config in config/ (default: validation)")
     p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
     p.add_argument("--out", default="select.json", help="JSON rows per checkpoint (default: select.json)")
+    p.add_argument("--export-pick", metavar="ONNX",
+                   help="copy the picked checkpoint (+ its provenance JSON) here")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     missing = [c for c in args.checkpoints if not Path(c).is_file()]
@@ -118,6 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     blob = {"config": args.config, "controller": args.controller, "results": results}
     Path(args.out).write_text(json.dumps(blob, indent=1) + "\n")
     print(f"wrote {args.out}")
+    if args.export_pick:
+        from fly_g1_policy.train.run import copy_export
+
+        copy_export(Path(ranked[0][0]), Path(args.export_pick))
+        print(f"wrote {args.export_pick}")
     return 0
 
 

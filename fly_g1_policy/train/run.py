@@ -30,8 +30,10 @@ from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, sav
 from fly_g1_sim.config import git_commit, load_config, repo_root
 
 STATE_FILE = "state.pt"
-RESUMABLE_KEYS = ("iterations", "max_wall_hours", "lineage")
-"""Config entries a resumed run may change (to extend a run); any other change is refused."""
+RESUMABLE_KEYS = ("iterations", "max_wall_hours", "lineage", "snapshot_every")
+"""Config entries a resumed run may change (to extend a run, or snapshot it); any other change is refused."""
+SNAPSHOT_DIR = "snapshots"
+"""Subfolder of the run directory for ``snapshot_every`` exports (``it_<iteration>.onnx``)."""
 
 
 class TrainError(RuntimeError):
@@ -200,6 +202,7 @@ class Trainer:
                     )
                 if st.iteration % int(cfg["checkpoint_every"]) == 0:
                     self.save()
+                self._snapshot()
         except KeyboardInterrupt:
             bar.write("interrupted: saving the state (resume with the same command)")
         finally:
@@ -207,6 +210,16 @@ class Trainer:
             bar.close()
             self.save()
         return st
+
+    def _snapshot(self) -> Path | None:
+        """Every ``snapshot_every`` iterations (config; 0 or absent = never) export the current parameters as
+        ``<out>/snapshots/it_<iteration>.onnx`` (+ provenance), candidates for ``rl.select``."""
+        every = int(self.cfg.get("snapshot_every") or 0)
+        if every <= 0 or self.state.iteration % every:
+            return None
+        path = self.out / SNAPSHOT_DIR / f"it_{self.state.iteration:04d}.onnx"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return self.export(path, "last")
 
     def _best_text(self) -> str:
         b = self.state.best
