@@ -15,7 +15,7 @@ help:
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
 	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
 	@echo "make train-r1   train the privileged reference R1 by PPO (resumable, runs/r1) and export models/r1.onnx"
-	@echo "make train-student-r1  re-distil T_graph from R1 (runs/t_graph_r1 -> models/t_graph.onnx)"
+	@echo "make train-student-r1  re-distil T_graph from R1 (three stages; rl.select picks a snapshot -> models/t_graph.onnx)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -53,7 +53,12 @@ train-r1: setup
 	@$(ENV) python -m fly_g1_policy.rl --out runs/r1 --export models/r1.onnx
 
 train-student-r1: setup
-	@$(ENV) python -m fly_g1_policy.train --config train_r1 --out runs/t_graph_r1 --export models/t_graph.onnx
+	@$(ENV) python -m fly_g1_policy.train --config train_r1 --out runs/t_graph_r1 && \
+	python -m fly_g1_policy.train --config train_r1_focus --out runs/t_graph_r1_focus --which last && \
+	python -m fly_g1_policy.train --config train_r1_refine --out runs/t_graph_r1_refine && \
+	python -m fly_g1_policy.rl.select --controller t_graph runs/t_graph_r1_focus/last.onnx \
+		runs/t_graph_r1_refine/snapshots/*.onnx \
+		--out runs/t_graph_r1_refine/select.json --export-pick models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh

@@ -1,7 +1,9 @@
 # Re-distillation of T_graph from the privileged reference R1 (issue 8, student part): the blind student
 # (zero depth, no height samples; the study's 82-dim observation) learns R1's actions on all seven terrains.
 # R1 keeps the walker's gait clock, so its clock is re-synchronised to the body at every touchdown (phase
-# sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-student-r1.
+# sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-student-r1
+# (this stage, then train_r1_focus.yaml). The stage-1 run behind stage 2 (session 7) was labelled by
+# run 13's R1 at iteration 6773, shipped then; stage 2 by the one at 7410.
 seed: 5
 teacher: r1
 connectome: {}
@@ -12,7 +14,7 @@ lineage:
   - runs/t_graph_takeover/state.pt
   - runs/t_graph_refine/state.pt
   - runs/t_graph_phase/state.pt
-iterations: 80
+iterations: 34                     # stage 1 ran these (session 7), then stage 2: train_r1_focus.yaml
 max_wall_hours: 1.5
 workers: 2
 rollout:

@@ -1,4 +1,5 @@
-"""Print the shipped checkpoint's training stages (runs/*/state.pt) as one table.
+"""Print the shipped checkpoint's training stages (runs/*/state.pt) as one table: ``make train``'s four,
+then ``make train-student-r1``'s three.
 
 Columns: iterations, samples, gradient steps, wall time split, last loss and best evaluation.
 Run: ``python scripts/training_summary.py``.
@@ -11,7 +12,17 @@ from pathlib import Path
 
 import torch
 
-STAGES = ("t_graph", "t_graph_takeover", "t_graph_refine", "t_graph_phase")
+STAGES = (
+    # make train: from the fastsac walker
+    "t_graph",
+    "t_graph_takeover",
+    "t_graph_refine",
+    "t_graph_phase",
+    # make train-student-r1: from R1
+    "t_graph_r1",
+    "t_graph_r1_focus",
+    "t_graph_r1_refine",
+)
 
 
 def main() -> int:
