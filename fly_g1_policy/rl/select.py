@@ -6,8 +6,8 @@ study's own 63 conditions would select on the test set, so this runs every candi
 conditions of ``config/validation.yaml`` (the study's terrains and speeds at other yaw offsets, random
 terrains at other seeds) with the contract's 1 ms x 20 physics and ranks them by successes, ties broken by
 the mean progress ratio min(1, dx / required dx). Prints a table and writes JSON rows. The same suite
-picks among student snapshots (``--controller t_graph``), whose training evaluation also runs on the
-study's instances.
+picks among student snapshots (``--controller t_graph``; the distillation's own ``best.onnx`` is chosen by
+its few training-evaluation conditions). ``--export-pick`` copies the pick with its provenance.
 """
 
 from __future__ import annotations
