@@ -39,8 +39,11 @@ run_graph() {
     exit_when_done:=true >"$LOGS/$name.graph.log" 2>&1 &
   local graph=$!
   PIDS+=("$graph")
-  wait_log "$LOGS/$name.recorder.log" "subscribed to /fly_g1/core_state" 60
-  wait_log "$LOGS/$name.recorder.log" "subscribed to /fly_g1/joint_targets" 30
+  # every topic the analysis reads: the recorder discovers topics in rounds (~2 s apart), and a realtime
+  # episode publishes from the un-pause on, so a topic subscribed late loses its first steps
+  for topic in /fly_g1/core_state /fly_g1/joint_targets /joint_states /imu /fly_g1/odom /clock /fly_g1/events; do
+    wait_log "$LOGS/$name.recorder.log" "subscribed to $topic " 60
+  done
   sleep 1
   if [[ $name == intact ]]; then
     hr "ros2 node list (graph paused)"; ros2 node list
