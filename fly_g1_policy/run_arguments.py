@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 
 
-def add_run_arguments(p: argparse.ArgumentParser, config: str, out: str, export_help: str) -> None:
-    """--config, --out, --fresh, --iterations, --export, --export-only, --no-progress."""
+def add_run_arguments(
+    p: argparse.ArgumentParser, config: str, out: str, export_help: str, which_help: str
+) -> None:
+    """--config, --out, --fresh, --iterations, --export, --export-only, --which best|last, --no-progress."""
     p.add_argument(
         "--config", default=config, help=f"config name in config/ or a YAML path (default: {config})"
     )
@@ -15,4 +17,5 @@ def add_run_arguments(p: argparse.ArgumentParser, config: str, out: str, export_
     p.add_argument("--iterations", type=int, help="override the config's iteration count (extends a run)")
     p.add_argument("--export", metavar="ONNX", help=export_help)
     p.add_argument("--export-only", action="store_true", help="do not train; export the state in --out")
+    p.add_argument("--which", choices=("best", "last"), default="best", help=which_help)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -18,7 +18,10 @@ def build_parser() -> argparse.ArgumentParser:
             "state in --out, log.csv and curves.png, ONNX export."
         ),
     )
-    add_run_arguments(p, "rl", "runs/r1", "write the actor (+ provenance, log) here at the end")
+    add_run_arguments(
+        p, "rl", "runs/r1", "write the actor (+ provenance, log) here at the end",
+        "export the best actor (highest curriculum score at a save; default) or the last one",
+    )  # fmt: skip
     p.add_argument(
         "--init-from",
         metavar="ONNX",
@@ -30,12 +33,6 @@ def build_parser() -> argparse.ArgumentParser:
         default="train",
         help="rollout physics: train = config/rl.yaml's timestep (default); contract = the evaluation's "
         "1 ms x 20, to fine-tune an --init-from checkpoint where it is judged (slower per sample)",
-    )
-    p.add_argument(
-        "--which",
-        choices=("best", "last"),
-        default="best",
-        help="export the best actor (highest curriculum score at a save; default) or the last one",
     )
     return p
 

@@ -39,6 +39,24 @@ def load_controller(checkpoint: str, controller: str = "r1") -> Any:
     return make_controller(controller, checkpoint)
 
 
+def checkpoint_error(checkpoint: str, controller: str = "r1") -> str | None:
+    """Why ``checkpoint`` cannot be evaluated as ``controller`` (missing file, or the loader's own error:
+    R1ModelError, CheckpointError, ...), or None; checked once in the parent, not in every worker."""
+    if not Path(checkpoint).is_file():
+        return f"checkpoint not found: {checkpoint}"
+    try:
+        load_controller(checkpoint, controller)
+    except Exception as exc:  # whatever the kind's loader raises for a file that is not its model
+        return str(exc)
+    return None
+
+
+def add_controller_argument(p: argparse.ArgumentParser) -> None:
+    """``--controller {r1,t_graph}`` (default r1): what the checkpoint(s) given are."""
+    p.add_argument("--controller", choices=CONTROLLERS, default="r1",
+                   help="what the checkpoint is: r1 (default) or t_graph (a student)")  # fmt: skip
+
+
 def init_worker(checkpoint: str, physics: str, controller: str = "r1") -> None:
     """Pool initializer: this process's controller (:data:`CONTROLLERS`) and physics (``contract`` or
     ``train``)."""
@@ -63,6 +81,26 @@ def run_condition(cond: Condition) -> dict[str, Any]:
     rec = run_episode(_WORKER["controller"], terrain, speed, yaw, simulator=_WORKER["sim"])
     return {"terrain": name, "seed": terrain.seed, "unseen": seed is not None, "speed": speed,
             "yaw_offset": yaw, **dataclasses.asdict(rec.metrics)}  # fmt: skip
+
+
+def run_conditions(
+    checkpoint: str,
+    controller: str,
+    physics: str,
+    conds: list[Condition],
+    workers: int,
+    desc: str,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """One JSON row per condition of ``conds`` (in order), run by ``workers`` spawned processes."""
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers, initializer=init_worker, initargs=(checkpoint, physics, controller)) as pool:
+        rows = pool.imap(run_condition, conds)
+        return list(tqdm(rows, total=len(conds), desc=desc, unit="ep", disable=not progress))
 
 
 def conditions(unseen: int, first_unseen_seed: int) -> list[Condition]:
@@ -102,8 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m fly_g1_policy.rl.evaluate", description=__doc__.split("\n\n")[0]
     )
     p.add_argument("--checkpoint", default="models/r1.onnx", help="ONNX checkpoint (default: models/r1.onnx)")
-    p.add_argument("--controller", choices=CONTROLLERS, default="r1",
-                   help="what the checkpoint is: r1 (default) or t_graph (the student)")  # fmt: skip
+    add_controller_argument(p)
     p.add_argument("--unseen", type=int, default=UNSEEN,
                    help=f"unseen seeds per random terrain (default: {UNSEEN})")  # fmt: skip
     first_help = f"first unseen seed (default {FIRST_UNSEEN_SEED}; training draws rl.yaml terrain_seeds)"
@@ -115,25 +152,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     ckpt = Path(args.checkpoint)
-    if not ckpt.is_file():
-        print(f"evaluate: error: checkpoint not found: {ckpt}", file=sys.stderr)
+    error = checkpoint_error(str(ckpt), args.controller)
+    if error:
+        print(f"evaluate: error: {error}", file=sys.stderr)
         return 2
-    try:
-        load_controller(str(ckpt), args.controller)  # a wrong kind fails here, not in every worker
-    except Exception as exc:  # the checkpoint loaders' own errors (R1ModelError, CheckpointError, ...)
-        print(f"evaluate: error: {exc}", file=sys.stderr)
-        return 2
-    import multiprocessing as mp
-
-    from tqdm import tqdm
-
     conds = conditions(args.unseen, args.first_unseen_seed)
-    ctx = mp.get_context("spawn")
-    initargs = (str(ckpt), args.physics, args.controller)
-    with ctx.Pool(args.workers, initializer=init_worker, initargs=initargs) as pool:
-        desc = f"{args.controller} eval ({args.physics})"
-        rows = list(tqdm(pool.imap(run_condition, conds), total=len(conds), desc=desc,
-                         unit="ep", disable=args.no_progress))  # fmt: skip
+    desc = f"{args.controller} eval ({args.physics})"
+    progress = not args.no_progress
+    rows = run_conditions(str(ckpt), args.controller, args.physics, conds, args.workers, desc, progress)
     out = Path(args.out) if args.out else ckpt.with_name(f"{ckpt.stem}.eval_{args.physics}.json")
     out.write_text(
         json.dumps(

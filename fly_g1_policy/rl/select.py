@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fly_g1_policy.rl.evaluate import CONTROLLERS, FIRST_UNSEEN_SEED, UNSEEN, Condition
+from fly_g1_policy.rl.evaluate import FIRST_UNSEEN_SEED, UNSEEN, Condition, add_controller_argument
 from fly_g1_sim.config import ConfigError, load_config
 
 
@@ -73,8 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m fly_g1_policy.rl.select", description=__doc__.split("\n\n")[0]
     )
     p.add_argument("checkpoints", nargs="+", help="ONNX checkpoints to compare (all of one --controller)")
-    p.add_argument("--controller", choices=CONTROLLERS, default="r1",
-                   help="what the checkpoints are: r1 (default) or t_graph (students)")  # fmt: skip
+    add_controller_argument(p)
     p.add_argument("--config", default="validation", help="config in config/ (default: validation)")
     p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
     p.add_argument("--out", default="select.json", help="JSON rows per checkpoint (default: select.json)")
@@ -91,26 +90,18 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"select: error: {exc}", file=sys.stderr)
         return 2
-    from fly_g1_policy.rl.evaluate import init_worker, load_controller, run_condition
+    from fly_g1_policy.rl.evaluate import checkpoint_error, run_conditions
 
     for ckpt in args.checkpoints:  # a wrong kind fails here, before any run
-        try:
-            load_controller(ckpt, args.controller)
-        except Exception as exc:  # the checkpoint loaders' own errors (R1ModelError, CheckpointError, ...)
-            print(f"select: error: {exc}", file=sys.stderr)
+        error = checkpoint_error(ckpt, args.controller)
+        if error:
+            print(f"select: error: {error}", file=sys.stderr)
             return 2
-    import multiprocessing as mp
-
-    from tqdm import tqdm
-
     results: dict[str, list[dict[str, Any]]] = {}
-    ctx = mp.get_context("spawn")
     for ckpt in args.checkpoints:
-        initargs = (ckpt, "contract", args.controller)
-        with ctx.Pool(args.workers, initializer=init_worker, initargs=initargs) as pool:
-            bar = tqdm(pool.imap(run_condition, conds), total=len(conds), unit="ep",
-                       desc=f"validate {Path(ckpt).name}", disable=args.no_progress)  # fmt: skip
-            results[ckpt] = list(bar)
+        desc = f"validate {Path(ckpt).name}"
+        results[ckpt] = run_conditions(ckpt, args.controller, "contract", conds, args.workers, desc,
+                                       not args.no_progress)  # fmt: skip
     ranked = rank(results)
     width = max(len(c) for c in args.checkpoints)
     print(f"{'checkpoint':<{width}}  successes  mean progress")

@@ -18,14 +18,11 @@ def build_parser() -> argparse.ArgumentParser:
             "ONNX export of the best evaluation or the last parameters."
         ),
     )
-    add_run_arguments(p, "train", "runs/t_graph", "also write the exported checkpoint (+ provenance) here")
-    p.add_argument(
-        "--which",
-        choices=("best", "last"),
-        default="best",
-        help="export the best training evaluation (default; <out>/best.onnx) or the current parameters "
+    add_run_arguments(
+        p, "train", "runs/t_graph", "also write the exported checkpoint (+ provenance) here",
+        "export the best training evaluation (default; <out>/best.onnx) or the current parameters "
         "(<out>/last.onnx), e.g. to compare snapshots with python -m fly_g1_policy.rl.select",
-    )
+    )  # fmt: skip
     return p
 
 
@@ -47,8 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.export_only:
         trainer.train(progress=not args.no_progress)
     exported = trainer.export(Path(args.out) / f"{args.which}.onnx", args.which)
-    iteration = trainer.best_params()[1] if args.which == "best" else trainer.state.iteration
-    print(f"wrote {exported} (iteration {iteration})")
+    print(f"wrote {exported} (iteration {trainer.exported_params(args.which)[1]})")
     if args.export:
         copy_export(exported, Path(args.export))
         print(f"wrote {args.export}")

@@ -327,17 +327,21 @@ class Trainer:
         model.load_state_dict(self.state.best["model"])
         return model.to_params(), int(self.state.best["iteration"])
 
+    def exported_params(self, which: str) -> tuple[Params, int]:
+        """The ``best`` evaluation's parameters or the ``last`` (current) ones, and their iteration;
+        ValueError for another ``which``."""
+        if which == "best":
+            return self.best_params()
+        if which == "last":
+            return self.model.to_params(), self.state.iteration
+        raise ValueError(f"export which must be best or last, got '{which}'")
+
     def export(self, path: Path, which: str = "best") -> Path:
-        """Write the ``best`` evaluation's parameters (or the ``last`` ones) as the ONNX checkpoint ``path``
-        and ``<stem>.provenance.json``; ValueError for another ``which``."""
+        """Write :meth:`exported_params` of ``which`` as the ONNX checkpoint ``path`` and
+        ``<stem>.provenance.json``."""
         from fly_g1_sim.interface import interface_metadata
 
-        if which == "best":
-            params, iteration = self.best_params()
-        elif which == "last":
-            params, iteration = self.model.to_params(), self.state.iteration
-        else:
-            raise ValueError(f"export which must be best or last, got '{which}'")
+        params, iteration = self.exported_params(which)
         provenance = self.provenance(iteration)
         provenance["exported"] = {"which": which, "iteration": iteration}
         export_checkpoint(
