@@ -37,7 +37,10 @@ class HeightScan:
         """(n, 2) world (x, y) of the grid for pelvis position ``base_pos`` (3,) and heading ``yaw`` (rad)."""
         c, s = math.cos(yaw), math.sin(yaw)
         px, py = self.points[:, 0], self.points[:, 1]
-        return np.stack([base_pos[0] + c * px - s * py, base_pos[1] + s * px + c * py], axis=1)
+        w = np.empty_like(self.points)
+        w[:, 0] = base_pos[0] + c * px - s * py
+        w[:, 1] = base_pos[1] + s * px + c * py
+        return w
 
     def sample(
         self, base_pos: np.ndarray, yaw: float, ground_height: Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -46,4 +49,4 @@ class HeightScan:
         w = self.world_points(base_pos, yaw)
         g = np.asarray(ground_height(w[:, 0], w[:, 1]), dtype=np.float64)
         rel = np.where(np.isfinite(g), base_pos[2] - self.offset - g, self.clip)
-        return (np.clip(rel, -self.clip, self.clip) * self.scale).astype(np.float32)
+        return (np.minimum(np.maximum(rel, -self.clip), self.clip) * self.scale).astype(np.float32)

@@ -82,7 +82,7 @@ class WalkerObservation:
         """(size,) float32 walker observation for ``obs`` at the current phase."""
         x = np.empty(self.size)
         s, k = self._slices, self._scales
-        x[s["actions"]] = np.clip(self.prev_action, -self._clip, self._clip) * k["actions"]
+        x[s["actions"]] = np.minimum(np.maximum(self.prev_action, -self._clip), self._clip) * k["actions"]
         x[s["base_ang_vel"]] = obs.gyro_body * k["base_ang_vel"]
         x[s["command_ang_vel"]] = obs.command[2] * k["command_ang_vel"]
         x[s["command_lin_vel"]] = obs.command[:2] * k["command_lin_vel"]

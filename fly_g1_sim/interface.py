@@ -146,7 +146,7 @@ def build_observation(
     r[9:38] = q[joints.ISAAC_FROM_SDK] - q0_isaac
     r[38:67] = qd[joints.ISAAC_FROM_SDK]
     r[67:82] = prev_action15
-    np.clip(r, -prm.observation_clip, prm.observation_clip, out=r)
+    np.minimum(np.maximum(r, -prm.observation_clip, out=r), prm.observation_clip, out=r)  # clip
     r *= scale
     return r
 

@@ -16,12 +16,19 @@
   so ``mj_step(model, data, nstep=20)`` runs one policy period (eq. S-physics).
 
 Terrain geoms are added to the spec before compilation (:mod:`fly_g1_sim.terrain`).
+
+The physics model (``visual=False``, what every simulator steps) leaves out the MJCF's visual meshes: mesh
+geoms that collide with nothing, and the meshes only they use. They carry no mass (the MJCF's bodies have
+explicit inertials), so masses, inertias, contacts and trajectories are bit-identical to the full model
+(``test/test_robot.py``) at a small fraction of its compile time and memory (``benchmarks/bench_rl.py``
+prints both). Rendering compiles the full model (``visual=True``).
 """
 
 from __future__ import annotations
 
 import functools
 import importlib.resources
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -208,21 +215,54 @@ def apply_terrain_contact(geoms: list[mujoco.MjsGeom], params: RobotParams | Non
             geom.solimp = [float(v) for v in c["solimp"]]
 
 
-def build_spec(terrain: TerrainInstance | None, params: RobotParams | None = None) -> mujoco.MjSpec:
-    """Robot spec with the contract applied and ``terrain``'s geoms added (not compiled)."""
+def strip_visual_meshes(spec: mujoco.MjSpec) -> None:
+    """Delete, in place, the mesh geoms that collide with nothing (``contype = conaffinity = 0``) and the
+    meshes no remaining geom uses."""
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.contype == 0 and geom.conaffinity == 0:
+            spec.delete(geom)
+    used = {g.meshname for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH}
+    for mesh in list(spec.meshes):
+        if mesh.name not in used:
+            spec.delete(mesh)
+
+
+_CONTRACT_SPECS: dict[tuple[Any, ...], mujoco.MjSpec] = {}
+
+
+def _contract_spec(params: RobotParams, visual: bool) -> mujoco.MjSpec:
+    """The robot-only spec with the contract applied (and the visual meshes stripped unless ``visual``),
+    made once per process and contract; callers copy it (``MjSpec.copy``) before adding to it."""
+    contract = json.dumps(params.contract, sort_keys=True)
+    gains = (params.kp.tobytes(), params.kd.tobytes(), params.tau_max.tobytes())
+    key = (params.package, params.model_path, params.pelvis_body, contract, params.timestep, gains, visual)
+    if key not in _CONTRACT_SPECS:
+        spec = load_robot_spec(params)
+        apply_contract(spec, params)
+        if not visual:
+            strip_visual_meshes(spec)
+        _CONTRACT_SPECS[key] = spec
+    return _CONTRACT_SPECS[key]
+
+
+def build_spec(
+    terrain: TerrainInstance | None, params: RobotParams | None = None, visual: bool = False
+) -> mujoco.MjSpec:
+    """Robot spec with the contract applied and ``terrain``'s geoms added (not compiled); ``visual``
+    keeps the visual meshes (rendering), else the physics model (module docstring)."""
     params = params or robot_params()
-    spec = load_robot_spec(params)
-    apply_contract(spec, params)
+    spec = _contract_spec(params, visual).copy()
     if terrain is not None:
         apply_terrain_contact(terrain.add_to_spec(spec), params)
     return spec
 
 
 def build_model(
-    terrain: TerrainInstance | None, params: RobotParams | None = None
+    terrain: TerrainInstance | None, params: RobotParams | None = None, visual: bool = False
 ) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """Compile the contract robot on ``terrain`` and return ``(model, data)``."""
-    model = build_spec(terrain, params).compile()
+    """Compile the contract robot on ``terrain`` and return ``(model, data)`` (``visual``: see
+    :func:`build_spec`)."""
+    model = build_spec(terrain, params, visual).compile()
     return model, mujoco.MjData(model)
 
 

@@ -98,8 +98,8 @@ class ModelCache:
     run many on the same terrains); ``max_models`` > 0 drops the oldest beyond that many.
 
     The models are compiled with ``params``, but simulators whose params differ only in the timestep may
-    share them: :meth:`Simulator.step` sets its own timestep on the shared model before stepping (a
-    compile costs ~0.2-0.8 s and ~70 MB, so R1's mixed-physics workers keep one cache, not two)."""
+    share them: :meth:`Simulator.step` sets its own timestep on the shared model before stepping, so R1's
+    mixed-physics workers keep one cache, not two."""
 
     def __init__(self, params: RobotParams, max_models: int = 0, per_simulator: int = 3) -> None:
         self.params = params

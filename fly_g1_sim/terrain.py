@@ -19,6 +19,7 @@ float32 as MuJoCo stores it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -57,15 +58,20 @@ class HeightField:
     data: np.ndarray
     base_thickness: float
 
+    @functools.cached_property
+    def _data64(self) -> np.ndarray:
+        """``data`` as float64 (exact), converted once."""
+        return self.data.astype(np.float64)
+
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Height (m) on MuJoCo's triangulation; points must lie inside the extent."""
         nrow, ncol = self.data.shape
         gx = (x - self.x_min) / (self.x_max - self.x_min) * (ncol - 1)
         gy = (y - self.y_min) / (self.y_max - self.y_min) * (nrow - 1)
-        c = np.clip(np.floor(gx).astype(np.intp), 0, ncol - 2)
-        r = np.clip(np.floor(gy).astype(np.intp), 0, nrow - 2)
+        c = np.minimum(np.maximum(np.floor(gx).astype(np.intp), 0), ncol - 2)
+        r = np.minimum(np.maximum(np.floor(gy).astype(np.intp), 0), nrow - 2)
         u, v = gx - c, gy - r
-        z = self.data.astype(np.float64)
+        z = self._data64
         z00, z10, z01, z11 = z[r, c], z[r, c + 1], z[r + 1, c], z[r + 1, c + 1]
         lower = z00 + u * (z10 - z00) + v * (z11 - z10)  # triangle (0,0)-(1,0)-(1,1), u >= v
         upper = z00 + v * (z01 - z00) + u * (z11 - z01)  # triangle (0,0)-(0,1)-(1,1), u < v
@@ -171,6 +177,11 @@ class _Common:
         return self.ground_extent[3]
 
 
+def _broadcast(h: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``h`` (a function of ``x``) broadcast to the shape of ``x`` and ``y`` together."""
+    return h if np.shape(x) == np.shape(y) else np.broadcast_to(h, np.broadcast(x, y).shape)
+
+
 def _piecewise_x(common: _Common, edges: np.ndarray, levels: np.ndarray) -> tuple[tuple[Box, ...], HeightFn]:
     """Full-width boxes for a height that is constant on ``[edges[k], edges[k+1])`` at ``levels[k]``."""
     w, d = common.half_width, common.box_depth
@@ -184,8 +195,8 @@ def _piecewise_x(common: _Common, edges: np.ndarray, levels: np.ndarray) -> tupl
     )
 
     def profile(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        k = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(levels) - 1)
-        return np.broadcast_to(levels[k], np.broadcast(x, y).shape)
+        k = np.minimum(np.maximum(np.searchsorted(edges, x, side="right") - 1, 0), len(levels) - 1)
+        return _broadcast(levels[k], x, y)
 
     return boxes, profile
 
@@ -215,8 +226,8 @@ def _build_slope(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict
     )
 
     def profile(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        s = np.clip(x - x0, 0.0, common.length) * math.tan(angle)
-        return np.broadcast_to(z0 + s, np.broadcast(x, y).shape)
+        s = np.minimum(np.maximum(x - x0, 0.0), common.length) * math.tan(angle)
+        return _broadcast(z0 + s, x, y)
 
     return {"boxes": tuple(boxes), "profile": profile}
 

@@ -8,7 +8,16 @@ import pytest
 
 from fly_g1_sim import joints
 from fly_g1_sim.interface import servo_torque
-from fly_g1_sim.robot import build_model, load_robot_spec, robot_params, spawn, subtree_mass
+from fly_g1_sim.robot import (
+    apply_contract,
+    apply_terrain_contact,
+    build_model,
+    load_robot_spec,
+    robot_params,
+    spawn,
+    strip_visual_meshes,
+    subtree_mass,
+)
 from fly_g1_sim.terrain import make_terrain
 
 KP_METADATA = [40.179238471, 99.098427777, 40.179238471, 99.098427777, 28.501246196, 28.501246196,
@@ -26,7 +35,7 @@ def _raw_model() -> mujoco.MjModel:
 
 @pytest.fixture(scope="module")
 def flat_model() -> tuple[mujoco.MjModel, mujoco.MjData]:
-    return build_model(make_terrain("flat"))
+    return build_model(make_terrain("flat"), visual=True)
 
 
 def test_mass_is_holosoma_plus_one_kg(flat_model) -> None:
@@ -108,3 +117,46 @@ def test_spawn_puts_feet_just_above_ground(flat_model) -> None:
     assert data.ncon > 0
     w, _, _, z = data.qpos[3:7]
     assert 2 * np.arctan2(z, w) == pytest.approx(0.05, abs=1e-3)
+
+
+def _walk(model: mujoco.MjModel, terrain, calls: int = 150) -> np.ndarray:
+    """(calls, nq + nv + nsensordata) states under fixed swinging targets from the spawn pose."""
+    data = mujoco.MjData(model)
+    spawn(model, data, terrain, yaw=0.03)
+    q0 = robot_params().default_pose
+    out = []
+    for k in range(calls):
+        data.ctrl[:] = q0 + 0.3 * np.sin(0.1 * k + np.arange(29))
+        mujoco.mj_step(model, data, nstep=20)
+        out.append(np.concatenate([data.qpos, data.qvel, data.sensordata]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ["flat", "rough", "upstairs", "discrete_steps"])
+def test_physics_model_steps_bit_identically_to_full_model(name: str) -> None:
+    terrain = make_terrain(name)
+    full, _ = build_model(terrain, visual=True)
+    physics, _ = build_model(terrain)
+    assert physics.nmesh < full.nmesh and physics.ngeom < full.ngeom
+    np.testing.assert_array_equal(physics.body_mass, full.body_mass)
+    np.testing.assert_array_equal(physics.body_inertia, full.body_inertia)
+    np.testing.assert_array_equal(_walk(physics, terrain), _walk(full, terrain))
+
+
+def _array_fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    return {k: getattr(model, k) for k in dir(model) if isinstance(getattr(model, k, None), np.ndarray)}
+
+
+@pytest.mark.parametrize("visual", [False, True])
+def test_cached_contract_spec_compiles_to_the_same_model(visual: bool) -> None:
+    terrain = make_terrain("upstairs", difficulty=0.6)
+    build_model(make_terrain("flat"), visual=visual)  # the contract spec is now cached
+    spec = load_robot_spec()
+    apply_contract(spec, robot_params())
+    if not visual:
+        strip_visual_meshes(spec)
+    apply_terrain_contact(terrain.add_to_spec(spec), robot_params())
+    direct, cached = _array_fields(spec.compile()), _array_fields(build_model(terrain, visual=visual)[0])
+    assert direct.keys() == cached.keys()
+    for k in direct:
+        np.testing.assert_array_equal(cached[k], direct[k], err_msg=k)

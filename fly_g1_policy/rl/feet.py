@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from fly_g1_sim.robot import ModelIndex, foot_capsule_ends, foot_contact_sides, lowest_foot_points
+from fly_g1_sim.robot import ModelIndex
 from fly_g1_sim.terrain import TerrainInstance
 
 
@@ -37,38 +37,46 @@ class FootState:
 
 class Feet:
     """Reads :class:`FootState` from one simulator's model/data (rebuilt when the model changes); the foot
-    capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`."""
+    capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`, resolved once here (the
+    same arithmetic as :func:`fly_g1_sim.robot.foot_capsule_ends` / ``lowest_foot_points``)."""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex) -> None:
         self.model = model
         self.index = index
-        if set(np.asarray(index.foot_side).tolist()) != {0, 1}:
-            raise ValueError(f"foot capsules must have a left and a right side, got {index.foot_side}")
+        side = np.asarray(index.foot_side)
+        rows = [np.flatnonzero(side == s) for s in (0, 1)]
+        if len(rows[0]) == 0 or len(rows[0]) != len(rows[1]) or len(rows[0]) + len(rows[1]) != len(side):
+            raise ValueError(f"foot capsules must be as many on the left as on the right, got {side}")
+        self._k = len(rows[0])
+        self._geoms = np.asarray(index.foot_geoms, dtype=np.intp)[np.concatenate(rows)]  # left, then right
+        self._side_of = np.full(model.ngeom, -1, dtype=np.intp)
+        self._side_of[index.foot_geoms] = side
+        self._half_length = model.geom_size[self._geoms, 1][:, None]
+        self._radius = model.geom_size[self._geoms, 0]
+        self._n = np.arange(len(self._geoms))
+        self._lr = np.arange(2)
 
     def read(
         self, data: mujoco.MjData, terrain: TerrainInstance, yaw: float, lookahead: float, max_normal_z: float
     ) -> FootState:
         """``yaw``: base heading (rad); ``lookahead`` (m) along it; ``max_normal_z``: stumble threshold."""
-        ix = self.index
-        sides = foot_contact_sides(data, ix)  # (ncon, 2)
-        steep = np.abs(data.contact.frame[: data.ncon, 2]) < max_normal_z  # frame[0:3] is the normal
-        touching = [np.any(sides == s, axis=1) for s in (0, 1)]
-        contact = np.array([t.any() for t in touching])
-        stumble = np.array([(t & steep).any() for t in touching])
+        n = data.ncon
+        con = data.contact
+        side = self._side_of[np.concatenate([con.geom1[:n], con.geom2[:n]])] + 1  # 0: not a foot geom
+        steep = np.abs(con.frame[:n, 2]) < max_normal_z  # frame[0:3] is the normal
+        contact = np.bincount(side, minlength=3)[1:] > 0
+        stumble = np.bincount(side[np.concatenate([steep, steep])], minlength=3)[1:] > 0
         heading = np.array([np.cos(yaw), np.sin(yaw)])
-        ends = foot_capsule_ends(self.model, data, ix)  # (n, 2, 3)
-        lows = lowest_foot_points(self.model, data, ix)  # (n, 3)
-        low = np.zeros(2)  # lowest point z per side
-        under = np.zeros((2, 2))  # xy of that point
-        front = np.zeros((2, 2))  # xy of the capsule end farthest along the heading
-        for s in (0, 1):
-            mine = ix.foot_side == s
-            k = np.argmin(lows[mine, 2])
-            low[s], under[s] = lows[mine][k, 2], lows[mine][k, :2]
-            xy = ends[mine].reshape(-1, 3)[:, :2]
-            front[s] = xy[np.argmax(xy @ heading)]
-        ahead = front + heading * lookahead
-        pts = np.concatenate([under, ahead])
+        g, k, lr = self._geoms, self._k, self._lr
+        axis = data.geom_xmat[g][:, 2::3] * self._half_length  # capsule axis (z column) x half length
+        centre = data.geom_xpos[g]
+        ends = np.stack([centre + axis, centre - axis], axis=1)  # (n, 2, 3) capsule end centres
+        lows = ends[self._n, np.argmin(ends[:, :, 2], axis=1)]  # (n, 3) lower end centre
+        low_z = (lows[:, 2] - self._radius).reshape(2, k)  # lowest point of each capsule, per side
+        lowest = np.argmin(low_z, axis=1)
+        xy = ends.reshape(2, 2 * k, 3)[:, :, :2]  # the side's capsule ends
+        front = xy[lr, np.argmax(xy @ heading, axis=1)]  # the end farthest along the heading
+        pts = np.concatenate([lows.reshape(2, k, 3)[lr, lowest, :2], front + heading * lookahead])
         ground = np.asarray(terrain.ground_height(pts[:, 0], pts[:, 1]), dtype=float).reshape(2, 2)
-        clearance = low - np.max(ground, axis=0)
+        clearance = low_z[lr, lowest] - np.max(ground, axis=0)
         return FootState(contact=contact, stumble=stumble, clearance=clearance, rise=ground[1] - ground[0])

@@ -105,7 +105,8 @@ def riser_clearance(q: StepQuantities) -> float:
     level ground, so it shapes only the steps that need a higher swing."""
     swing = ~np.asarray(q.foot_contact, dtype=bool)
     riser = np.asarray(q.foot_rise) > q.rise_min
-    clear = np.nan_to_num(np.asarray(q.foot_clearance, dtype=float), nan=q.clearance_margin)
+    clear = np.asarray(q.foot_clearance, dtype=float)
+    clear = np.where(np.isnan(clear), q.clearance_margin, clear)  # outside the domain: no shortfall
     short = np.maximum(0.0, q.clearance_margin - clear)
     return float(np.sum(short[swing & riser]))
 
@@ -160,6 +161,6 @@ class Reward:
         return any(self.weights.get(k, 0.0) != 0.0 for k in FOOT_TERMS)
 
     def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
-        """(total, per-term weighted values)."""
-        parts = {k: w * TERMS[k](q) for k, w in self.weights.items()}
+        """(total, weighted value of each term with a nonzero weight)."""
+        parts = {k: w * TERMS[k](q) for k, w in self.weights.items() if w != 0.0}
         return float(sum(parts.values())), parts

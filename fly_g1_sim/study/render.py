@@ -91,7 +91,7 @@ class StateRenderer:
         self.width = int(width or cfg["width"])
         self.height = int(height or cfg["height"])
         self.camera_cfg = dict(cfg["camera"])
-        self.model, self.data = build_model(make_terrain(terrain, seed))
+        self.model, self.data = build_model(make_terrain(terrain, seed), visual=True)
         self.model.vis.global_.offwidth = max(self.width, self.model.vis.global_.offwidth)
         self.model.vis.global_.offheight = max(self.height, self.model.vis.global_.offheight)
         light = self.model.vis.headlight
