@@ -47,13 +47,42 @@ def _load_cached(path: str) -> Any:
         return yaml.safe_load(fh)
 
 
+def merge_config(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``changes`` laid over it: mappings merge key by key, any other value replaces."""
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge_config(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def resolve_base(data: dict[str, Any], origin: str, seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A variant (``base: <name>`` plus its differences) resolved over ``config/<name>.yaml``; a mapping
+    without ``base`` as it is. ``origin`` names the file for errors."""
+    if "base" not in data:
+        return data
+    name = data["base"]
+    if not isinstance(name, str):
+        raise ConfigError(f"{origin}: 'base' must name a config file, got {name!r}")
+    if name in seen:
+        raise ConfigError(f"{origin}: config bases form a cycle: {' -> '.join((*seen, name))}")
+    base = _load_one(name, (*seen, name))
+    return merge_config(base, {k: v for k, v in data.items() if k != "base"})
+
+
 def load_config(name: str) -> dict[str, Any]:
-    """Load ``config/<name>.yaml`` and return a fresh copy of its mapping.
+    """Load ``config/<name>.yaml`` (a variant resolved over its ``base``) and return a fresh copy.
 
     Raises ConfigError naming the file when it is missing or not a mapping.
     """
     import copy
 
+    return copy.deepcopy(_load_one(name, (name,)))
+
+
+def _load_one(name: str, seen: tuple[str, ...]) -> dict[str, Any]:
     path = config_dir() / f"{name}.yaml"
     if not path.is_file():
         raise ConfigError(f"config file not found: {path}")
@@ -63,7 +92,7 @@ def load_config(name: str) -> dict[str, Any]:
         raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path} must hold a mapping at top level")
-    return copy.deepcopy(data)
+    return resolve_base(data, str(path), seen)
 
 
 def repo_root() -> Path:

@@ -166,20 +166,41 @@ class SensorReading:
 
 
 class SensorReader:
-    """Reads :class:`SensorReading` from ``(model, data)``: the MJCF's ``base_quat`` framequat and
-    ``base_gyro`` gyro at site ``imu_in_pelvis``, joint qpos/qvel. Addresses are resolved once."""
+    """Reads :class:`SensorReading` of the state x_t in ``(model, data)``: what the MJCF's IMU (the
+    ``base_quat`` framequat and ``base_gyro`` gyro at site ``imu_in_pelvis``) measures, computed from the
+    free joint's qpos/qvel rotated into the site's frame, and the joint qpos/qvel. MuJoCo evaluates its
+    sensors before the last substep's integration, 1 ms behind the joint state; the study defines p_t
+    from x_t, so every entry here reads the same state. Addresses are resolved once."""
 
     def __init__(self, model: mujoco.MjModel, params: RobotParams | None = None) -> None:
-        self.index = ModelIndex.from_model(model, params)
+        params = params or robot_params()
+        self.index = ix = ModelIndex.from_model(model, params)
+        site = model.site(params.imu_site)
+        if model.body_jntadr[site.bodyid[0]] != model.joint(params.base_joint).id:
+            raise ValueError(f"IMU site {params.imu_site} is not on the body of {params.base_joint}")
+        for name in (params.quat_sensor, params.gyro_sensor):
+            if model.sensor(name).objid[0] != site.id:
+                raise ValueError(f"sensor {name} is not at the IMU site {params.imu_site}")
+        self._quat = slice(ix.base_qpos + 3, ix.base_qpos + 7)
+        self._gyro = slice(ix.base_qvel + 3, ix.base_qvel + 6)
+        q_site = np.array(site.quat, dtype=np.float64)
+        self._site_quat = None if np.array_equal(q_site, [1.0, 0.0, 0.0, 0.0]) else q_site
+        """The site's orientation on the pelvis (None: the pelvis frame itself)."""
 
     def read(self, data: mujoco.MjData) -> SensorReading:
-        """Copy the sensor quantities out of ``data`` (valid after mj_forward / mj_step)."""
+        """Copy the sensor quantities of the current state out of ``data``."""
         ix = self.index
+        quat = data.qpos[self._quat].copy()
+        gyro = data.qvel[self._gyro].copy()  # free joint: body-frame angular velocity
+        if self._site_quat is not None:
+            site_quat = quat.copy()
+            mujoco.mju_mulQuat(site_quat, quat, self._site_quat)
+            inverse = self._site_quat * np.array([1.0, -1.0, -1.0, -1.0])
+            body_gyro = gyro.copy()
+            mujoco.mju_rotVecQuat(gyro, body_gyro, inverse)
+            quat = site_quat
         return SensorReading(
-            quat_wxyz=data.sensordata[ix.quat_adr : ix.quat_adr + 4].copy(),
-            gyro_body=data.sensordata[ix.gyro_adr : ix.gyro_adr + 3].copy(),
-            q_sdk=data.qpos[ix.joint_qpos],
-            qd_sdk=data.qvel[ix.joint_qvel],
+            quat_wxyz=quat, gyro_body=gyro, q_sdk=data.qpos[ix.joint_qpos], qd_sdk=data.qvel[ix.joint_qvel]
         )
 
 

@@ -2,6 +2,7 @@
 
 import json
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -13,7 +14,7 @@ from fly_g1_sim.interface import (
     projected_gravity,
     read_sensors,
 )
-from fly_g1_sim.robot import build_model, robot_params, spawn
+from fly_g1_sim.robot import ModelIndex, build_model, robot_params, spawn
 from fly_g1_sim.terrain import make_terrain
 
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
@@ -91,3 +92,19 @@ def test_read_sensors_from_model() -> None:
     np.testing.assert_allclose(s.quat_wxyz, data.qpos[3:7], atol=1e-12)
     np.testing.assert_allclose(s.q_sdk, robot_params().default_pose)
     assert s.gyro_body.shape == (3,) and s.qd_sdk.shape == (29,)
+
+
+def test_imu_reading_is_of_the_same_state_as_the_joints() -> None:
+    """Quat and gyro equal the MJCF's IMU sensors once they are evaluated at x_t (mj_forward)."""
+    terrain = make_terrain("flat")
+    model, data = build_model(terrain)
+    spawn(model, data, terrain, yaw=0.3)
+    data.ctrl[:] = robot_params().default_pose + 0.3
+    mujoco.mj_step(model, data, nstep=37)
+    s = read_sensors(model, data)
+    ix = ModelIndex.from_model(model)
+    lagged = data.sensordata[ix.gyro_adr : ix.gyro_adr + 3].copy()
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(s.quat_wxyz, data.sensordata[ix.quat_adr : ix.quat_adr + 4], atol=1e-12)
+    np.testing.assert_allclose(s.gyro_body, data.sensordata[ix.gyro_adr : ix.gyro_adr + 3], atol=1e-12)
+    assert not np.allclose(s.gyro_body, lagged, atol=1e-6)  # the sensor itself lags one substep

@@ -2,8 +2,9 @@
 
 Same robot contract, terrain generation, spawn, observation builders, action map and termination rule as
 evaluation; only the physics timestep may be coarser (``rl.yaml`` physics: 5 ms x 4 per 50 Hz call, except
-the first ``contract_envs`` envs of each worker, which keep the contract's 1 ms x 20) and random terrain
-instances use training seeds. Episodes end on the study's termination rule or at the time limit
+the first ``contract_envs`` envs of each worker, which keep the contract's 1 ms x 20, and the terrain types
+of ``per_terrain``, which the other envs roll out at their own timestep) and random terrain instances use
+training seeds. Episodes end on the study's termination rule or at the time limit
 (``truncated``: the learner bootstraps the value there).
 """
 
@@ -82,6 +83,22 @@ def _physics(params: Any) -> tuple[float, int]:
     return float(params.timestep), int(params.substeps)
 
 
+def terrain_physics(cfg: dict[str, Any]) -> dict[str, Any]:
+    """RobotParams per terrain type of ``physics.per_terrain`` ({type: {timestep, substeps}}): the physics
+    envs outside ``contract_envs`` roll those types out at (e.g. 2.5 ms x 8, where MuJoCo keeps the
+    contract's 5 ms contact time constant, which it raises to 2 x timestep at 5 ms)."""
+    base = robot_params()
+    out = {}
+    for name, ph in (cfg["physics"].get("per_terrain") or {}).items():
+        if set(ph) != {"timestep", "substeps"}:
+            raise ValueError(f"rl.yaml physics.per_terrain.{name} needs exactly timestep and substeps")
+        dt, n = float(ph["timestep"]), int(ph["substeps"])
+        if abs(dt * n * base.policy_hz - 1.0) > 1e-9:
+            raise ValueError(f"rl.yaml physics.per_terrain.{name}: {n} x {dt} s is not one call")
+        out[str(name)] = dataclasses.replace(base, timestep=dt, substeps=n)
+    return out
+
+
 class TerrainEnv:
     """Reset on a sampled (terrain, level, seed, speed, yaw); step with a 29-entry raw action."""
 
@@ -117,8 +134,18 @@ class TerrainEnv:
         self._terrains: dict[tuple[str, int, int | None], Any] = {}
         self.sim: Simulator | None = None
         self.params = params if params is not None else training_params(cfg)
+        self.env_params = self.params
+        """The env's own physics; an episode on a ``per_terrain`` type uses that type's instead, unless
+        the env rolls out at the contract's physics."""
+        self.per_terrain = terrain_physics(cfg)
         self.contract_physics = _physics(self.params) == _physics(robot_params())
         self.models = models or ModelCache(self.params, int(cfg["physics"]["max_cached_models"]))
+        self.swing_offset = float(self.feet_cfg.get("swing_phase_offset", 0.0))
+        self.swing_target = float(self.feet_cfg.get("swing_target", 0.05))
+        if self.reward.weights.get("swing_clearance", 0.0) != 0.0:
+            need_swing = {"swing_phase_offset", "swing_target"}
+            if not need_swing <= set(self.feet_cfg):
+                raise ValueError(f"rl.yaml: swing_clearance needs feet: {sorted(need_swing)}")
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
         kind_random = make_terrain(name).kind in RANDOM_KINDS
@@ -148,8 +175,12 @@ class TerrainEnv:
         ep = self.cfg["episode"]
         self.speed = float(self.rng.uniform(*ep["speed"]))
         yaw = float(self.rng.uniform(*ep["yaw_offset"]))
+        env_contract = _physics(self.env_params) == _physics(robot_params())
+        self.params = self.env_params if env_contract else self.per_terrain.get(name, self.env_params)
+        self.contract_physics = _physics(self.params) == _physics(robot_params())
         if self.sim is None:
             self.sim = Simulator(terrain, self.params, self.models)
+        self.sim.params = self.params
         self.sim.reset(terrain, speed=self.speed, yaw=yaw)
         self.terrain_name = name
         self.t = 0
@@ -204,6 +235,7 @@ class TerrainEnv:
     def step(self, raw29: np.ndarray) -> tuple[float, bool, bool, EpisodeOutcome | None]:
         """Apply one call; (reward, terminated, truncated, outcome if the episode ended)."""
         sim = self.sim
+        swing = np.maximum(0.0, np.sin(self.walker.phase + self.swing_offset))  # the phase this call acts in
         sim.step(targets_from_action29(raw29, self.walker.action_scale))
         self.walker.advance(raw29)
         idx = joints.POLICY_SDK_INDEX
@@ -216,7 +248,7 @@ class TerrainEnv:
             command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
             prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
             v_start=self._v_heading(self.yaw0), yaw_drift=drift, heading_sigma=self.heading_sigma,
-            **self._foot_quantities(yaw),
+            swing_weight=swing, swing_target=self.swing_target, **self._foot_quantities(yaw),
         )  # fmt: skip
         r, _ = self.reward(q)
         self.prev_raw = np.asarray(raw29, dtype=np.float64)

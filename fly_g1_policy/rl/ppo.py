@@ -85,6 +85,25 @@ class PPO:
         self.optimizers = [o for o in (self.optimizer, self.critic_optimizer) if o is not None]
         """The KL-adapted optimiser first; ``clip_groups``: the parameter lists clipped to max_grad_norm."""
 
+    def noise_floor(self) -> torch.Tensor:
+        """(15,) lowest noise std per acting output: ``min_noise_std``, raised to ``min_noise_std_joints``
+        [pattern] for the joints whose name contains that pattern (raw action units)."""
+        floor = [float(self.cfg["min_noise_std"])] * len(ACTING)
+        names = [joints.SDK_JOINT_NAMES[i] for i in ACTING.tolist()]
+        for pattern, std in (self.cfg.get("min_noise_std_joints") or {}).items():
+            hit = [k for k, n in enumerate(names) if str(pattern) in n]
+            if not hit:
+                raise ValueError(f"ppo.min_noise_std_joints: no acting joint name contains '{pattern}'")
+            for k in hit:
+                floor[k] = max(floor[k], float(std))
+        return torch.tensor(floor, dtype=torch.float64)
+
+    def apply_noise_floor(self) -> None:
+        """Raise every acting output's noise std to at least :meth:`noise_floor`."""
+        low = torch.tensor([math.log(v) for v in self.noise_floor().tolist()], dtype=self.log_std.dtype)
+        with torch.no_grad():
+            self.log_std.copy_(torch.maximum(self.log_std, low))
+
     def state_dict(self) -> dict[str, Any]:
         """Optimiser states (for the run's state.pt)."""
         out = {"optimizer": self.optimizer.state_dict()}
@@ -151,8 +170,7 @@ class PPO:
                     self.log_std.grad = None
                 for opt in self.optimizers:
                     opt.step()
-                with torch.no_grad():
-                    self.log_std.clamp_(min=math.log(float(c["min_noise_std"])))
+                self.apply_noise_floor()
                 if not critic_only:
                     self._adapt_lr(float(kl))
                 stats["surrogate"] += float(surr.detach())

@@ -1,8 +1,8 @@
 """R1's reward terms, one function each, weighted by ``config/rl.yaml`` ``rewards`` (per policy call).
 
 Every term reads a :class:`StepQuantities` of the post-step state; the total is sum(weight * term).
-The two foot terms (``feet_stumble``, ``riser_clearance``) read :mod:`fly_g1_policy.rl.feet` quantities
-with the thresholds of ``rl.yaml`` ``feet``.
+The foot terms (``feet_stumble``, ``riser_clearance``, ``swing_clearance``) read
+:mod:`fly_g1_policy.rl.feet` quantities with the thresholds of ``rl.yaml`` ``feet``.
 """
 
 from __future__ import annotations
@@ -49,6 +49,10 @@ class StepQuantities:
     """rad, wrapped to [-pi, pi): base yaw now minus base yaw at the episode start."""
     heading_sigma: float = 0.35
     """rad: the width of the ``heading`` kernel."""
+    swing_weight: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """(2,) per side in [0, 1]: how far into its swing the gait clock has the foot (1 at mid-swing)."""
+    swing_target: float = 0.05
+    """m: wanted clearance of a swinging foot above the highest ground under it or just ahead of it."""
 
 
 def _planar_tracking(v: np.ndarray, q: StepQuantities) -> float:
@@ -111,6 +115,15 @@ def riser_clearance(q: StepQuantities) -> float:
     return float(np.sum(short[swing & riser]))
 
 
+def swing_clearance(q: StepQuantities) -> float:
+    """Swing-weighted shortfall (m) of each foot's clearance below ``swing_target``. The clearance is
+    terrain-relative (above the highest ground under the foot or just ahead of its toe), so ahead of a
+    riser the target is the riser top plus ``swing_target``; on level ground it asks the usual swing."""
+    clear = np.asarray(q.foot_clearance, dtype=float)
+    clear = np.where(np.isnan(clear), q.swing_target, clear)  # outside the domain: no shortfall
+    return float(np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, q.swing_target - clear)))
+
+
 def heading_drift(q: StepQuantities) -> float:
     """Squared yaw drift (rad^2) since the episode start. The command is body-frame (v, 0, 0) and the
     study scores progress along world x, so a policy that turns steadily loses forward progress and walks
@@ -138,12 +151,13 @@ TERMS = {
     f.__name__: f
     for f in (
         tracking_lin_vel, tracking_lin_vel_start, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation,
-        torques, action_rate, alive, termination, feet_stumble, riser_clearance, heading_drift, heading,
+        torques, action_rate, alive, termination, feet_stumble, riser_clearance, swing_clearance,
+        heading_drift, heading,
     )
 }  # fmt: skip
 
 
-FOOT_TERMS = ("feet_stumble", "riser_clearance")
+FOOT_TERMS = ("feet_stumble", "riser_clearance", "swing_clearance")
 
 
 class Reward:

@@ -20,13 +20,14 @@ import torch
 
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import reference_model_file
-from fly_g1_policy.rl.curriculum import Curriculum
+from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.env import CRITIC_EXTRAS
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
 from fly_g1_policy.rl.ppo import PPO, Batch, gae
 from fly_g1_policy.train.curves import write_csv
 from fly_g1_policy.train.settings import config_digest
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError, load_config, resolve_base
+from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
 
 
@@ -102,7 +103,22 @@ class RLTrainer:
         n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
         self.critic = Critic(n_critic, self.actor.obs_mean, self.actor.obs_std)
         self.ppo = PPO(self.actor, self.critic, self.cfg["ppo"])
+        self.ppo.apply_noise_floor()
         self.curriculum = Curriculum(self.cfg["curriculum"])
+        mode = self.cfg["curriculum"].get("mode", "success")
+        if mode not in ("success", "distance"):
+            raise ConfigError(
+                f"rl config '{config}': curriculum.mode must be success or distance, got {mode}"
+            )
+        self.env_levels: EnvLevels | None = None
+        """The distance curriculum's level per (worker, env, terrain) (``curriculum.mode: distance``)."""
+        if mode == "distance":
+            protocol = load_protocol()
+            self.env_levels = EnvLevels(
+                self.cfg["curriculum"], (int(self.cfg["workers"]), int(self.cfg["envs_per_worker"])),
+                self.curriculum.level, protocol.success_factor, float(self.cfg["episode"]["duration_s"]),
+                int(self.cfg["seed"]),
+            )  # fmt: skip
         self.digest = config_digest({k: v for k, v in self.cfg.items() if k != "iterations"})
         self.iteration = 0
         self.warmup_until = int(self.cfg["ppo"]["value_warmup"])
@@ -140,6 +156,8 @@ class RLTrainer:
         self.ppo.load_state_dict(blob)
         self.ppo.lr = float(blob["lr"])
         self.curriculum.load(blob["curriculum"])
+        if self.env_levels is not None:
+            self.env_levels.load(blob["env_levels"])
         self.iteration = int(blob["iteration"])
         self.warmup_until = int(blob.get("warmup_until", self.warmup_until))
         self.counters = dict(blob["counters"])
@@ -180,7 +198,13 @@ class RLTrainer:
         with torch.no_grad():
             self.ppo.log_std.copy_(torch.tensor(prov["log_std"]))
         self.ppo.lr = float(prov["learning_rate"])
+        self.ppo.apply_noise_floor()
         self.curriculum.load(prov["curriculum"])
+        if self.env_levels is not None:  # each env starts at a level drawn below the checkpoint's
+            self.env_levels = EnvLevels(
+                self.cfg["curriculum"], self.env_levels.table.shape[:2], self.curriculum.level,
+                self.env_levels.success_factor, self.env_levels.duration_s, int(self.cfg["seed"]),
+            )  # fmt: skip
         self.iteration = int(prov["iteration"])
         self.counters = dict(prov["counters"])
         self.warmup_until = self.iteration + int(self.cfg["ppo"]["value_warmup"])
@@ -207,6 +231,7 @@ class RLTrainer:
             "digest": self.digest, "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
             "log_std": self.ppo.log_std.detach().clone(), **self.ppo.state_dict(),
             "lr": self.ppo.lr, "curriculum": self.curriculum.state(), "iteration": self.iteration,
+            "env_levels": None if self.env_levels is None else self.env_levels.state(),
             "warmup_until": self.warmup_until,
             "counters": self.counters, "log": self.log, "best": self.best, "torch_version": torch.__version__,
             "lineage": self.lineage,
@@ -229,6 +254,7 @@ class RLTrainer:
             "curriculum": {
                 "terrains": c.terrains, "weights": c.weights().tolist(), "levels": dict(c.level),
                 "difficulty": c.levels,
+                "env_levels": None if self.env_levels is None else self.env_levels.table.tolist(),
             },
         }  # fmt: skip
 
@@ -257,14 +283,27 @@ class RLTrainer:
                       torch.from_numpy(ret.reshape(-1).astype(np.float32)))  # fmt: skip
         return batch, {"reward_per_call": float(cat["rewards"].mean()), "samples": T * N}
 
+    def _report(self, outcomes: list[dict[str, Any]]) -> None:
+        """Move the curriculum by the finished (not shortened) episodes."""
+        for o in outcomes:
+            if o["partial"]:
+                continue
+            if self.env_levels is None:
+                self.curriculum.report(o["terrain"], o["level"], o["success"])
+                continue
+            self.env_levels.report(
+                o["worker"], o["env"], o["terrain"], o["level"], o["progress_m"], o["speed"]
+            )
+            self.curriculum.record(o["terrain"], o["success"])
+        if self.env_levels is not None:
+            self.curriculum.level.update(self.env_levels.typical())
+
     def step(self, pool: Any) -> dict[str, Any]:
         t0 = time.perf_counter()
         parts = pool.rollout(self._job())
         t1 = time.perf_counter()
         outcomes = [o for p in parts for o in p["outcomes"]]
-        for o in outcomes:
-            if not o["partial"]:
-                self.curriculum.report(o["terrain"], o["level"], o["success"])
+        self._report(outcomes)
         outcomes = [o for o in outcomes if not o["partial"]]
         batch, info = self._batch(parts)
         critic_only = self.iteration < self.warmup_until
@@ -296,8 +335,11 @@ class RLTrainer:
                 mine = [o["success"] for o in outcomes if o["contract_physics"] == flag]
                 if mine:
                     row[f"success_{name}"] = float(np.mean(mine))
+        mean_level = self.env_levels.mean() if self.env_levels is not None else None
         for t in self.curriculum.terrains:
             row[f"level_{t}"] = self.curriculum.level[t]
+            if mean_level is not None:
+                row[f"mean_level_{t}"] = mean_level[t]
             mine = [o["success"] for o in outcomes if o["terrain"] == t]
             if mine:
                 row[f"success_{t}"] = float(np.mean(mine))
@@ -396,5 +438,5 @@ def _load_rl_config(name_or_path: str) -> dict[str, Any]:
         cfg = yaml.safe_load(path.read_text())
         if not isinstance(cfg, dict):
             raise ConfigError(f"rl config {path} must hold a mapping")
-        return cfg
+        return resolve_base(cfg, str(path))
     return load_config(name_or_path)

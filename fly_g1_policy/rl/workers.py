@@ -50,10 +50,21 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
             job = msg[1]
             actor.load_state_dict(job["actor"])
             cur = job["curriculum"]
-            reset_args = (cur["terrains"], np.asarray(cur["weights"]), cur["levels"], cur["difficulty"])
+            terrains, weights, difficulty = cur["terrains"], np.asarray(cur["weights"]), cur["difficulty"]
+            table = cur.get("env_levels")  # (workers, envs, terrains) level indices, distance curriculum
+            env_levels = [
+                cur["levels"]
+                if table is None
+                else dict(zip(terrains, map(int, table[worker_id][i]), strict=True))
+                for i in range(n)
+            ]
+
             if not started:
-                for e in envs:  # first episodes of random length: the batch does not reset in step
-                    e.reset(*reset_args, max_calls=int(noise_rng.integers(e.calls // 8, e.calls + 1)))
+                for i, e in enumerate(
+                    envs
+                ):  # first episodes of random length: the batch does not reset in step
+                    e.reset(terrains, weights, env_levels[i], difficulty,
+                            max_calls=int(noise_rng.integers(e.calls // 8, e.calls + 1)))  # fmt: skip
                 started = True
             steps = int(job["steps"])
             std = np.asarray(job["noise_std"], dtype=np.float64)
@@ -81,8 +92,8 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
                     if tr:
                         trunc_obs[t, i] = e.observe()[1]
                     if out is not None:
-                        outcomes.append(asdict(out))
-                        e.reset(*reset_args)
+                        outcomes.append({**asdict(out), "worker": worker_id, "env": i})
+                        e.reset(terrains, weights, env_levels[i], difficulty)
             final = [e.observe() for e in envs]
             last_a = np.stack([f[0] for f in final]).astype(np.float32)
             last = np.stack([f[1] for f in final]).astype(np.float32)

@@ -1,0 +1,34 @@
+# R1's stairs fine-tune: python -m fly_g1_policy.rl --config rl_stairs --init-from models/r1.onnx
+# A variant of rl.yaml (base) that changes only what is listed here.
+base: rl
+iterations: 20000                # PPO iterations in all (the run counter continues the checkpoint's)
+physics:
+  per_terrain:                   # stairs at 2.5 ms x 8: MuJoCo keeps the contract's 5 ms contact time
+    upstairs: {timestep: 0.0025, substeps: 8}      # constant there (it raises it to 2 x timestep = 10 ms
+    downstairs: {timestep: 0.0025, substeps: 8}    # at 5 ms); contract_envs keep 1 ms x 20
+curriculum:
+  mode: distance                 # a level per env, moved by the distance walked (rl.curriculum.EnvLevels)
+  distance:
+    promote_distance: 2.4        # m (8 treads): up one level after this much world-x progress ...
+    demote_fraction: 0.5         # ... down one below this fraction of the commanded v T
+  weights:                       # fixed terrain sampling weights: half of the episodes on stairs
+    flat: 0.1
+    rough: 0.1
+    uphill: 0.1
+    downhill: 0.05
+    upstairs: 0.3
+    downstairs: 0.2
+    discrete_steps: 0.15
+rewards:
+  feet_stumble: -2.0             # sides whose foot touches a vertical face
+  swing_clearance: -10.0         # m, swing-weighted shortfall below feet.swing_target (terrain-relative)
+feet:
+  lookahead: 0.2                 # m along the heading: a riser within two thirds of a tread counts
+  swing_target: 0.05             # m above the highest ground under the foot or `lookahead` ahead of its toe
+  swing_phase_offset: 2.0        # rad: swing weight max(0, sin(phase + offset)), 1 at mid-swing
+ppo:
+  min_noise_std_joints:          # exploration floor on the sagittal leg joints (raw action units)
+    hip_pitch: 0.2
+    knee: 0.2
+    ankle_pitch: 0.15
+  value_warmup: 20               # the critic refits to the new rewards before the actor moves
