@@ -1,8 +1,8 @@
 # The study's reported values, so that `fly-g1 report` can show them next to the reproduced ones.
-# Source: /work/shared/paper/fly_g1_study.tex, "%% file: results.tex" (the \newcommand macros and
-# \ConditionRows, lines ~168-207). Columns of conditions: terrain, v (m/s), T_graph successes / 3,
+# Source: the study "Humanoid Locomotion with a Fly-Inspired Recurrent Controller", its results.tex (the
+# \newcommand macros and \ConditionRows). Columns of conditions: terrain, v (m/s), T_graph successes / 3,
 # median Delta x (m), median E_v (m/s), R1 (reference) successes / 3.
-source: "/work/shared/paper/fly_g1_study.tex (results.tex: macros and \\ConditionRows)"
+source: "Humanoid Locomotion with a Fly-Inspired Recurrent Controller (results.tex: macros and \\ConditionRows)"
 macros:
   GraphSuccess: 61          # intact T_graph successes / 63
   TeacherSuccess: 62        # reference (R1) successes / 63

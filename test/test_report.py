@@ -104,3 +104,11 @@ def test_report_in_headless_browser(built, tmp_path):
     assert saturated > 0.02, f"no figure rendered ({saturated:.4f} of the page coloured)"
     top = rgb[:600]  # the terrain-speed table comes first: dark text on white, no figure colours yet
     assert (top.min(axis=2) < 128).mean() > 0.01 and ((top.max(axis=2) - top.min(axis=2)) > 80).mean() < 0.01
+
+
+def test_the_report_names_no_absolute_path(tmp_path) -> None:
+    from fly_g1_sim.study.report import _shown_path
+    from fly_g1_sim.study.summary import paper_values
+
+    assert not paper_values()["source"].startswith("/")
+    assert _shown_path(tmp_path / "study") == "study"

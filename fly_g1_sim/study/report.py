@@ -16,6 +16,7 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from fly_g1_sim.config import repo_root
 from fly_g1_sim.study.analysis import StudyData, condition_table
 from fly_g1_sim.study.summary import paper_values
 
@@ -58,6 +59,15 @@ def checkpoint_facts(path: str | Path | None) -> dict[str, Any]:
     }
 
 
+def _shown_path(path: Path) -> str:
+    """``path`` relative to the checkout when inside it, else its last component: a report names no
+    absolute path of the machine it was made on."""
+    try:
+        return str(path.resolve().relative_to(repo_root()))
+    except ValueError:
+        return path.name
+
+
 def provenance(data: StudyData) -> dict[str, Any]:
     """Commit, checkpoints, creation time of the protocol, machine and wall times."""
     walls: dict[str, float] = {}
@@ -67,7 +77,7 @@ def provenance(data: StudyData) -> dict[str, Any]:
             walls[key] = walls.get(key, 0.0) + float(r["wall_s"])
     proto = data.protocol
     return {
-        "source": f"{data.source}: {data.root}",
+        "source": f"{data.source}: {_shown_path(Path(data.root))}",
         "commit": proto.get("commit", "unknown"),
         "created": proto.get("created", "unknown"),
         "checkpoints": proto.get("checkpoints", {}),
