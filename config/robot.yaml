@@ -93,3 +93,32 @@ interface:
   observation_clip: 100.0
   ang_vel_scale: 0.2
   joint_vel_scale: 0.05
+
+# Accepted range of every input the nodes take from the graph (topics and service requests); the single source
+# of these bounds (loaded by fly_g1_sim/input_ranges.py, explained in docs/input_ranges.md). Each range is
+# [low, high], inclusive, in the unit noted; a value outside it (or NaN/inf) is rejected with a message naming
+# the field, the value and the range, counted, and changes nothing.
+input_ranges:
+  cmd_vel:                          # geometry_msgs/Twist on /cmd_vel -> policy_node's command
+    linear_x: [-2.0, 2.0]           # m/s, forward
+    linear_y: [-1.0, 1.0]           # m/s, lateral
+    angular_z: [-2.0, 2.0]          # rad/s, yaw rate
+  joint_targets:                    # fly_g1_msgs/JointTargets on /fly_g1/joint_targets -> sim_node
+    position_margin: 5.0            # rad accepted beyond each joint's MJCF range (the action map reaches +-5 rad)
+    kp: [1.0, 1000.0]               # N m/rad, every entry of a non-empty kp
+    kd: [0.01, 100.0]               # N m s/rad, every entry of a non-empty kd
+  joint_state:                      # sensor_msgs/JointState on /joint_states -> policy_node
+    position: [-6.3, 6.3]           # rad
+    velocity: [-1000.0, 1000.0]     # rad/s
+  imu:                              # sensor_msgs/Imu on /imu -> policy_node
+    angular_velocity: [-100.0, 100.0]  # rad/s, body frame
+    quaternion_norm_tolerance: 1.0e-3  # | |q|^2 - 1 | above this: not a unit quaternion (imu and odometry)
+  odometry:                         # nav_msgs/Odometry on /fly_g1/odom -> privileged policy_node
+    position: [-1000.0, 1000.0]     # m, world frame, each coordinate
+  reset:                            # fly_g1_msgs/srv/Reset on /sim_node/reset
+    speed: [-2.0, 2.0]              # m/s
+    yaw_offset: [-3.141592653589793, 3.141592653589793]  # rad
+  step_simulation:                  # fly_g1_msgs/srv/StepSimulation on /sim_node/step_simulation
+    steps: [0, 1500]                # policy periods per call (1500 = 30 s of sim time, 2.5 study episodes)
+  substitute:                       # fly_g1_msgs/srv/Substitute (intervention_node and policy_node)
+    calls: [1, 30000]               # policy calls of one substitution (30000 = 10 min); -1 = until cleared

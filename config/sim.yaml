@@ -15,7 +15,7 @@ sim_node:
     start_paused: false
     publish_odometry: true    # base ground truth on /fly_g1/odom (nav_msgs/Odometry) for analysis
     stats_period: 5.0         # [s] how often to log rate / jitter / missed deadlines
-    target_margin: 5.0        # [rad] targets outside the joint range widened by this are rejected
-                              #  (the action map reaches offset +-20*0.25 = +-5 rad)
+    targets_depth: 1000       # KEEP_LAST depth of the /fly_g1/joint_targets subscription (a burst beyond it is lost in transport)
+    policy_lost_periods: 25   # realtime: warn after this many policy periods (0.5 s) without joint targets (0 = never)
     frame_id: pelvis          # frame of /imu
     error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs

@@ -56,11 +56,18 @@ def default_depth_value() -> float:
 
 
 def validate_request(kind: str, calls: int) -> None:
-    """Raise :class:`InterventionError` unless (kind, calls) is a valid Substitute request."""
+    """Raise :class:`InterventionError` unless (kind, calls) is a valid Substitute request: a known kind,
+    and (except for ``clear``) calls = -1 or within config/robot.yaml input_ranges.substitute.calls."""
     if kind not in valid_kinds():
         raise InterventionError(f"unknown substitution kind '{kind}' (valid: {', '.join(valid_kinds())})")
-    if kind != CLEAR and not (calls >= 1 or calls == UNTIL_CLEARED):
-        raise InterventionError(f"bad duration calls={calls} ({DURATIONS_TEXT})")
+    if kind == CLEAR:
+        return
+    from fly_g1_sim.input_ranges import MessageError, check_substitute_calls, input_ranges
+
+    try:
+        check_substitute_calls(calls, input_ranges())
+    except MessageError as exc:
+        raise InterventionError(f"bad duration: {exc} ({DURATIONS_TEXT})") from None
 
 
 def substitution(kind: str, shapes: dict[str, tuple[int, ...]], depth_value: float) -> dict[str, np.ndarray]:

@@ -12,6 +12,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fly_g1_sim import joints
+from fly_g1_sim.input_ranges import (
+    InputRanges,
+    MessageError,
+    check_array,
+    check_unit_quaternion,
+    input_ranges,
+)
 from fly_g1_sim.interface import SensorReading
 
 TOPIC_JOINT_STATES = "/joint_states"
@@ -22,10 +29,6 @@ TOPIC_CORE_STATE = "/fly_g1/core_state"
 TOPIC_EVENTS = "/fly_g1/events"
 TOPIC_ODOM = "/fly_g1/odom"
 TOPIC_INTERVENTION = "/fly_g1/intervention/state"
-
-
-class MessageError(ValueError):
-    """A message that cannot be used; the text says why (for throttled logs and counters)."""
 
 
 def stamp_to_sec(stamp) -> float:
@@ -87,8 +90,11 @@ def fill_imu(msg, reading: SensorReading, accel: np.ndarray, frame_id: str) -> N
 _SDK_INDEX = {name: i for i, name in enumerate(joints.SDK_JOINT_NAMES)}
 
 
-def joint_arrays(names, position, velocity) -> tuple[np.ndarray, np.ndarray]:
-    """(q, qd) in SDK order from JointState fields (any name order); MessageError if the set is wrong."""
+def joint_arrays(
+    names, position, velocity, ranges: InputRanges | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q [rad], qd [rad/s]) in SDK order from JointState fields (any name order); MessageError if the set
+    of names is wrong or a value is NaN/inf or outside ``ranges`` (default: config/robot.yaml)."""
     if len(names) != joints.NUM_JOINTS or len(position) != len(names) or len(velocity) != len(names):
         raise MessageError(
             f"joint state needs {joints.NUM_JOINTS} names/positions/velocities, got "
@@ -105,28 +111,35 @@ def joint_arrays(names, position, velocity) -> tuple[np.ndarray, np.ndarray]:
         q[i], qd[i] = p, v
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
         raise MessageError("joint state contains NaN or inf")
+    r = ranges or input_ranges()
+    check_array("position", q, r.joint_position, joints.SDK_JOINT_NAMES)
+    check_array("velocity", qd, r.joint_velocity, joints.SDK_JOINT_NAMES)
     return q, qd
 
 
-def reading_from_msgs(joint_state, imu) -> SensorReading:
-    """The SensorReading a JointState + Imu pair carries (inverse of fill_joint_state/fill_imu)."""
-    q, qd = joint_arrays(joint_state.name, joint_state.position, joint_state.velocity)
+def reading_from_msgs(joint_state, imu, ranges: InputRanges | None = None) -> SensorReading:
+    """The SensorReading a JointState + Imu pair carries (inverse of fill_joint_state/fill_imu), every value
+    checked against ``ranges`` (default: config/robot.yaml); MessageError names the first bad field."""
+    r = ranges or input_ranges()
+    q, qd = joint_arrays(joint_state.name, joint_state.position, joint_state.velocity, r)
     o, g = imu.orientation, imu.angular_velocity
     quat = np.array([o.w, o.x, o.y, o.z], dtype=np.float64)
     gyro = np.array([g.x, g.y, g.z], dtype=np.float64)
     if not (np.all(np.isfinite(quat)) and np.all(np.isfinite(gyro))):
         raise MessageError("imu contains NaN or inf")
-    if abs(float(np.dot(quat, quat)) - 1.0) > 1e-3:
-        raise MessageError(f"imu orientation is not a unit quaternion (|q|^2 = {np.dot(quat, quat):.4f})")
+    check_unit_quaternion("imu orientation", quat, r.quaternion_norm_tolerance)
+    check_array("angular_velocity", gyro, r.gyro, ("x", "y", "z"))
     return SensorReading(quat_wxyz=quat, gyro_body=gyro, q_sdk=q, qd_sdk=qd)
 
 
 @dataclass(frozen=True)
 class TargetLimits:
-    """Valid joint targets: the joint range widened by ``margin`` rad on both sides, SDK order."""
+    """Valid joint targets: the joint range widened by ``margin`` rad on both sides, SDK order [rad]; valid
+    gains: every entry of a non-empty kp [N m/rad] / kd [N m s/rad] within ``ranges``."""
 
     low: np.ndarray
     high: np.ndarray
+    ranges: InputRanges | None = None
 
 
 def targets_from_msg(msg, limits: TargetLimits) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -155,18 +168,20 @@ def targets_from_msg(msg, limits: TargetLimits) -> tuple[np.ndarray, np.ndarray 
     if bad.size:
         i = int(bad[0])
         raise MessageError(
-            f"target {q[i]:.3f} rad for {joints.SDK_JOINT_NAMES[i]} outside "
-            f"[{limits.low[i]:.3f}, {limits.high[i]:.3f}]"
+            f"position[{joints.SDK_JOINT_NAMES[i]}] = {q[i]:.3g} rad outside "
+            f"[{limits.low[i]:.3g}, {limits.high[i]:.3g}] rad"
         )
+    r = limits.ranges or input_ranges()
     gains = []
-    for label, values in (("kp", msg.kp), ("kd", msg.kd)):
+    for label, values, rng in (("kp", msg.kp, r.kp), ("kd", msg.kd, r.kd)):
         arr = np.asarray(values, dtype=np.float64)
         if arr.size == 0:
             gains.append(None)
             continue
-        if arr.shape != (joints.NUM_JOINTS,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-            raise MessageError(f"{label} must be empty or {joints.NUM_JOINTS} finite non-negative values")
+        if arr.shape != (joints.NUM_JOINTS,):
+            raise MessageError(f"{label} must be empty or {joints.NUM_JOINTS} values, got {arr.size}")
         g = np.empty(joints.NUM_JOINTS)
         g[order] = arr
+        check_array(label, g, rng, joints.SDK_JOINT_NAMES)
         gains.append(g)
     return q, gains[0], gains[1]

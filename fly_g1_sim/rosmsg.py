@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import array
 import importlib
+import math
 from typing import Any
 
 import numpy as np
@@ -65,10 +66,117 @@ def _element_class(msg: Any, field: str) -> type | None:
     return None
 
 
+_INT_RANGES = {
+    "int8": (-(2**7), 2**7 - 1),
+    "uint8": (0, 2**8 - 1),
+    "int16": (-(2**15), 2**15 - 1),
+    "uint16": (0, 2**16 - 1),
+    "int32": (-(2**31), 2**31 - 1),
+    "uint32": (0, 2**32 - 1),
+    "int64": (-(2**63), 2**63 - 1),
+    "uint64": (0, 2**64 - 1),
+    "octet": (0, 2**8 - 1),
+}
+_FLOAT32_MAX = 3.4028234663852886e38
+
+
+def _describe(value: Any) -> str:
+    return f"{value!r} ({type(value).__name__})"
+
+
+def _split_type(type_str: str) -> tuple[str, str, int | None]:
+    """(container, element type, size) of a field type string: container "" (single value), "sequence"
+    (size = bound or None) or "array" (size = fixed length)."""
+    if type_str.startswith("sequence<") and type_str.endswith(">"):
+        inner = type_str[len("sequence<") : -1]
+        elem, _, bound = inner.partition(",")
+        return "sequence", elem.strip(), int(bound) if bound.strip() else None
+    if type_str.endswith("]") and "[" in type_str:
+        elem, _, size = type_str[:-1].rpartition("[")
+        return "array", elem, int(size)
+    return "", type_str, None
+
+
+def convert_scalar(type_str: str, value: Any, where: str) -> Any:
+    """``value`` (as parsed from YAML) converted to a field of ROS type ``type_str`` (boolean, an integer
+    type, float/double, string/wstring with optional bound <=N, char, octet), or InterfaceError naming
+    ``where``, the value and what the type accepts. Booleans take only true/false; integers only integers
+    within their width and signedness; floats take ints, floats and strings that parse as a float."""
+    if type_str == "boolean":
+        if not isinstance(value, bool):
+            raise InterfaceError(f"field '{where}' (boolean) expects true or false, got {_describe(value)}")
+        return value
+    if type_str in _INT_RANGES:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InterfaceError(f"field '{where}' ({type_str}) expects an integer, got {_describe(value)}")
+        low, high = _INT_RANGES[type_str]
+        if not low <= value <= high:
+            raise InterfaceError(f"field '{where}' ({type_str}) = {value} outside [{low}, {high}]")
+        return bytes([value]) if type_str == "octet" else value
+    if type_str in ("float", "double", "long double"):
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise InterfaceError(f"field '{where}' ({type_str}) expects a number, got {_describe(value)}")
+        try:
+            number = float(value)
+        except (ValueError, OverflowError):
+            raise InterfaceError(
+                f"field '{where}' ({type_str}) expects a number, got {_describe(value)}"
+            ) from None
+        if type_str == "float" and math.isfinite(number) and abs(number) > _FLOAT32_MAX:
+            raise InterfaceError(f"field '{where}' (float) = {number:.3g} outside the float32 range")
+        return number
+    if type_str == "char":
+        if not (isinstance(value, str) and len(value) == 1):
+            raise InterfaceError(f"field '{where}' (char) expects one character, got {_describe(value)}")
+        return value
+    base, _, bound = type_str.partition("<=")
+    if base in ("string", "wstring"):
+        if not isinstance(value, str):
+            raise InterfaceError(f"field '{where}' ({type_str}) expects a string, got {_describe(value)}")
+        if bound and len(value) > int(bound):
+            raise InterfaceError(f"field '{where}' ({type_str}) is {len(value)} characters, at most {bound}")
+        if base == "string":
+            try:
+                value.encode("utf-8")
+            except UnicodeEncodeError:
+                raise InterfaceError(f"field '{where}' (string) is not valid UTF-8 text") from None
+        return value
+    raise InterfaceError(f"field '{where}' has unsupported type '{type_str}'")
+
+
+def _convert_field(msg: Any, key: str, type_str: str, value: Any, where: str) -> Any:
+    """The value to assign to ``msg.<key>`` (ROS type ``type_str``) from YAML ``value``."""
+    container, elem, size = _split_type(type_str)
+    if not container:
+        current = getattr(msg, key)
+        if _is_message(current):
+            set_fields(current, value, where)
+            return current
+        return convert_scalar(elem, value, where)
+    if not isinstance(value, list):
+        raise InterfaceError(f"field '{where}' ({type_str}) expects a list, got {_describe(value)}")
+    if container == "array" and len(value) != size:
+        raise InterfaceError(f"field '{where}' ({type_str}) expects exactly {size} values, got {len(value)}")
+    if container == "sequence" and size is not None and len(value) > size:
+        raise InterfaceError(f"field '{where}' ({type_str}) expects at most {size} values, got {len(value)}")
+    element_cls = _element_class(msg, key)
+    if element_cls is not None:
+        return [set_fields(element_cls(), v, f"{where}[{i}]") for i, v in enumerate(value)]
+    items = [convert_scalar(elem, v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if elem == "octet":
+        return b"".join(items) if container == "sequence" else items
+    current = getattr(msg, key)
+    if isinstance(current, np.ndarray):
+        return np.asarray(items, dtype=current.dtype)
+    return items
+
+
 def set_fields(msg: Any, values: dict[str, Any] | None, path: str = "") -> Any:
     """Fill ``msg`` in place from a mapping (as parsed from YAML); returns ``msg``.
 
-    Raises InterfaceError naming the field for unknown fields or values of the wrong type.
+    Every value is converted and checked against its field's ROS type first (:func:`convert_scalar`), so
+    the generated message code never sees a value of the wrong type or range. Raises InterfaceError naming
+    the field for unknown fields and values that do not fit.
     """
     if values is None:
         return msg
@@ -79,25 +187,9 @@ def set_fields(msg: Any, values: dict[str, Any] | None, path: str = "") -> Any:
         where = f"{path}.{key}" if path else str(key)
         if key not in fields:
             raise InterfaceError(f"unknown field '{where}' (fields: {', '.join(fields)})")
-        current = getattr(msg, key)
+        converted = _convert_field(msg, key, fields[key], value, where)
         try:
-            if _is_message(current):
-                set_fields(current, value, where)
-                continue
-            element_cls = _element_class(msg, key)
-            if element_cls is not None:
-                if not isinstance(value, list):
-                    raise InterfaceError(f"field '{where}' expects a list")
-                value = [set_fields(element_cls(), v, f"{where}[{i}]") for i, v in enumerate(value)]
-            elif isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
-            elif isinstance(current, np.ndarray) and isinstance(value, list):
-                if current.dtype.kind in "iu" and not all(isinstance(v, int) for v in value):
-                    raise InterfaceError(f"field '{where}' expects integers, got {value!r}")
-                value = np.asarray(value, dtype=current.dtype)
-            setattr(msg, key, value)
-        except InterfaceError:
-            raise
+            setattr(msg, key, converted)
         except (AssertionError, TypeError, ValueError, OverflowError) as exc:
             detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InterfaceError(f"bad value for field '{where}': {value!r} ({detail})") from None

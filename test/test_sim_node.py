@@ -160,7 +160,7 @@ def test_bad_targets_are_rejected_and_previous_targets_held(ros_env, procs, ros)
         "targets need 29 names and positions, got 28 and 28",
         "unknown or repeated joint name 'bogus_joint'",
         "targets contain NaN or inf",
-        "target 100.000 rad for right_hip_roll_joint outside",
+        "position[right_hip_roll_joint] = 100 rad outside [",
     ):
         assert needle in out, needle
     # the node stays alive and keeps publishing (held targets, missed deadlines) after the last answer
@@ -211,7 +211,7 @@ def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
     np.testing.assert_allclose(stamps, PERIOD * np.arange(1, 6), atol=1e-9)  # t: 0 -> 0.1 s
     assert answered.wait(3.0), "~/step_simulation advanced 5 periods but did not answer within 3 s"
     res = future.result()
-    assert res.success and res.message == "at step 5", res
+    assert res.success and res.message == "advanced 5 of 5 steps, at step 5", res
 
 
 def test_step_simulation_zero_waits_for_the_answer_without_stepping(ros_env, procs, ros):
@@ -230,7 +230,7 @@ def test_step_simulation_zero_waits_for_the_answer_without_stepping(ros_env, pro
     assert res.success and res.message == "at step 0, answered", res
     assert set(responder.steps) == {0}
     res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=3), timeout=20)
-    assert res.success and res.message == "at step 3", res
+    assert res.success and res.message == "advanced 3 of 3 steps, at step 3", res
     res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
     assert res.success and res.message == "at step 3, answered", res
     time.sleep(0.3)
@@ -346,8 +346,8 @@ def test_bad_reset_is_refused_and_changes_nothing(ros_env, procs, ros):
     n_events, n_cmd = resets(events), len(cmd)
     for args, needle in (
         (("mars", 0.5, 0.0), "unknown terrain 'mars'"),
-        (("flat", math.nan, 0.0), "speed must be finite"),
-        (("flat", 0.5, 10.0), "yaw_offset must be finite within [-pi, pi], got 10.0"),
+        (("flat", math.nan, 0.0), "speed = nan m/s outside [-2, 2] m/s"),
+        (("flat", 0.5, 10.0), "yaw_offset = 10 rad outside [-3.14, 3.14] rad"),
     ):
         clock.clear()
         res = ros.call(Reset, f"{NODE}/reset", reset_request(*args), timeout=10)

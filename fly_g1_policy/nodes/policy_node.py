@@ -1,16 +1,20 @@
 """policy_node: runs a controller (t_graph | reference | hold) once per simulator observation.
 
-Subscribes /joint_states (sensor_msgs/JointState), /imu (sensor_msgs/Imu) and /cmd_vel
-(geometry_msgs/Twist: linear.x, linear.y, angular.z form the command). When a JointState and an Imu with
-the same stamp have arrived it builds the study observation with the shared builder, calls the controller
-and publishes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, stamped with the observation's
-stamp, step = round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
+Subscribes /joint_states (sensor_msgs/JointState), /imu (sensor_msgs/Imu) and /cmd_vel (geometry_msgs/Twist:
+linear.x, linear.y, angular.z form the command), the last twice: reliable + transient-local (sim_node's
+latched condition command) and best-effort + volatile (any publisher, e.g. a plain `ros2 topic pub /cmd_vel
+...`); a sample both receive is used and counted once. When a JointState and an Imu with the same stamp have
+arrived it builds the study observation with the shared builder, calls the controller and publishes
+/fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, stamped with the observation's stamp, step =
+round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
 An observation stamped earlier than the previous one (or at t = 0) starts a new episode: the controller
 is reset (h = beta = 0, previous action 0). A privileged controller (r1, or reference when it means r1)
 also needs /fly_g1/odom (nav_msgs/Odometry, same stamp: the base pose) and the terrain named by the latest
 RESET event on /fly_g1/events; until both are there its observations are rejected.
-Malformed messages are rejected, counted and logged
-(throttled); the node keeps running.
+Malformed messages and values outside config/robot.yaml input_ranges (commands, joint positions and
+velocities, gyro, quaternions, odometry, Substitute calls) are rejected with a message naming field, value
+and range, counted per input and logged (throttled); the node keeps running. ~/input_stats
+(std_srvs/srv/Trigger) answers the counts (received / rejected / lost in transport) as JSON.
 
 Interventions (t_graph only; paper, "State and input interventions"; names in
 fly_g1_policy.intervention_names). intervention_node forwards the public /fly_g1/intervention/* services
@@ -53,11 +57,19 @@ from fly_g1_sim.bridge import (
     TOPIC_ODOM,
     TOPIC_TARGETS,
     MessageError,
+    joint_arrays,
     reading_from_msgs,
     sec_to_stamp,
     stamp_to_sec,
 )
-from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
+from fly_g1_sim.input_ranges import (
+    InputCounters,
+    check_array,
+    check_command,
+    check_unit_quaternion,
+    input_ranges,
+)
+from fly_g1_sim.nodes.base import create_counted_subscription, declare_parameters, run_node, usage
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import make_observation
 
@@ -80,10 +92,11 @@ def make_node():
     from fly_g1_msgs.srv import Probe, Substitute
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
+    from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
-    from std_srvs.srv import SetBool
+    from std_srvs.srv import SetBool, Trigger
 
     latched = QoSProfile(
         depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -104,26 +117,37 @@ def make_node():
             self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
             self.rejected = 0
             self.calls = 0
+            self.ranges = input_ranges()
+            self.counters = InputCounters()
+            self.counters.declare(
+                TOPIC_JOINT_STATES, TOPIC_IMU, TOPIC_CMD_VEL, "observation", "motor_state_reset", "substitute"
+            )
+            self._seen_cmd: dict[tuple[int, int], None] = {}  # (source stamp, sequence) of recent /cmd_vel
             self.pub_targets = self.create_publisher(JointTargets, TOPIC_TARGETS, 10)
             self.pub_core = self.create_publisher(CoreState, TOPIC_CORE_STATE, 10)
-            self.create_subscription(JointState, TOPIC_JOINT_STATES, lambda m: self._on_part("js", m), 10)
-            self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on_part("imu", m), 10)
+            for kind, msg_type, topic in (("js", JointState, TOPIC_JOINT_STATES), ("imu", Imu, TOPIC_IMU)):
+                create_counted_subscription(
+                    self, msg_type, topic, lambda m, k=kind: self._on_part(k, m), 10, self.counters
+                )
             self.privileged = bool(getattr(self.controller, "privileged", False))
             self.terrain = None
             if self.privileged:
-                self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on_part("odom", m), 10)
+                self.counters.declare(TOPIC_ODOM)
+                create_counted_subscription(
+                    self, Odometry, TOPIC_ODOM, lambda m: self._on_part("odom", m), 10, self.counters
+                )
                 self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched)
             self._needed = 3 if self.privileged else 2
-            self.create_subscription(
-                Twist,
-                TOPIC_CMD_VEL,
-                self._on_cmd,
-                QoSProfile(
-                    depth=1,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                ),
+            latched_cmd = QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
             )
+            # a volatile publisher is incompatible with this one by design: the best-effort one takes it
+            quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
+            self.create_subscription(Twist, TOPIC_CMD_VEL, self._on_cmd, latched_cmd, event_callbacks=quiet)
+            any_cmd = QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+            )
+            create_counted_subscription(self, Twist, TOPIC_CMD_VEL, self._on_cmd, any_cmd, self.counters)
             self._msg_types = (JointTargets, CoreState, InterventionState)
             self.tgraph = getattr(self.controller, "tgraph", None)
             self.schedule = InterventionSchedule()
@@ -142,18 +166,30 @@ def make_node():
             self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
             self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
             self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
+            self.create_service(Trigger, "~/input_stats", self._srv_stats)
             source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
             self.get_logger().info(
                 f"policy_node ready: controller={self.controller.name}"
                 + (f" checkpoint={source.path}" if source is not None else "")
             )
 
-        def _reject(self, what: str, exc: Exception) -> None:
-            self.rejected += 1
+        def _reject(self, what: str, exc: Exception, counted: str | None = None) -> None:
+            """Count a rejection of input ``counted`` (default ``what``) and log it, throttled; ``what``
+            groups the log's running count (observation = /joint_states, /imu, /fly_g1/odom, pairing)."""
+            self.counters.rejected(counted or what)
+            if what == "observation":
+                self.rejected += 1
+                count = self.rejected
+            else:
+                count = self.counters.get(what)[1]
             self.get_logger().error(
-                f"rejected {what} ({self.rejected} so far): {exc}",
+                f"rejected {what} ({count} so far): {exc}",
                 throttle_duration_sec=float(self.cfg["error_throttle"]),
             )
+
+        def _srv_stats(self, _req, res):
+            res.success, res.message = True, self.counters.to_json()
+            return res
 
         # ------------------------------------------------------------------ interventions
         def _no_interventions(self) -> str | None:
@@ -174,6 +210,7 @@ def make_node():
                 self.pub_state.publish(msg)
 
         def _srv_reset(self, req, res):
+            self.counters.received("motor_state_reset")
             problem = self._no_interventions()
             if problem:
                 res.success, res.message = False, problem
@@ -186,6 +223,7 @@ def make_node():
 
         def _srv_substitute(self, req, res):
             res.valid_kinds = list(valid_kinds())
+            self.counters.received("substitute")
             problem = self._no_interventions()
             if problem:
                 res.success, res.message = False, problem
@@ -193,6 +231,7 @@ def make_node():
             try:
                 self.schedule.set_substitution(req.kind, int(req.calls))
             except InterventionError as exc:
+                self.counters.rejected("substitute")
                 res.success, res.message = False, f"{exc}; nothing changed ({self.schedule.describe()})"
                 return res
             self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
@@ -217,14 +256,53 @@ def make_node():
             res.message = f"probe at the inputs of call {res.step} (eq. 5, raw action inf-norm)"
             return res
 
-        def _on_cmd(self, msg) -> None:
-            cmd = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=np.float64)
-            if not np.all(np.isfinite(cmd)):
-                self._reject("/cmd_vel", MessageError("command contains NaN or inf"))
+        def _on_cmd(self, msg, info) -> None:
+            """A /cmd_vel sample (``info``: rclpy's message info) from either subscription, used once."""
+            key = (int(info.get("source_timestamp", 0)), int(info.get("publication_sequence_number", 0)))
+            if key != (0, 0):
+                if key in self._seen_cmd:
+                    return  # the same sample through the other /cmd_vel subscription
+                self._seen_cmd[key] = None
+                if len(self._seen_cmd) > 64:
+                    del self._seen_cmd[next(iter(self._seen_cmd))]
+            self.counters.received(TOPIC_CMD_VEL)
+            try:
+                cmd = check_command(msg.linear.x, msg.linear.y, msg.angular.z, self.ranges)
+            except MessageError as exc:
+                self._reject(TOPIC_CMD_VEL, MessageError(f"{exc}; the command stays {self._command_text()}"))
                 return
             self.command = cmd
 
+        def _command_text(self) -> str:
+            vx, vy, wz = (float(v) for v in self.command)
+            return f"(linear.x {vx:.3g} m/s, linear.y {vy:.3g} m/s, angular.z {wz:.3g} rad/s)"
+
+        def _check_part(self, kind: str, msg) -> None:
+            """MessageError unless one observation part is usable on its own (names, lengths, ranges)."""
+            if kind == "js":
+                joint_arrays(msg.name, msg.position, msg.velocity, self.ranges)
+            elif kind == "imu":
+                o, g = msg.orientation, msg.angular_velocity
+                gyro = np.array([g.x, g.y, g.z], dtype=np.float64)
+                if not (np.all(np.isfinite([o.w, o.x, o.y, o.z])) and np.all(np.isfinite(gyro))):
+                    raise MessageError("imu contains NaN or inf")
+                tol = self.ranges.quaternion_norm_tolerance
+                check_unit_quaternion("imu orientation", np.array([o.w, o.x, o.y, o.z]), tol)
+                check_array("angular_velocity", gyro, self.ranges.gyro, ("x", "y", "z"))
+            else:
+                p, q = msg.pose.pose.position, msg.pose.pose.orientation
+                check_array("pose.position", np.array([p.x, p.y, p.z]), self.ranges.odom_position, "xyz")
+                tol = self.ranges.quaternion_norm_tolerance
+                check_unit_quaternion("pose.orientation", np.array([q.w, q.x, q.y, q.z]), tol)
+
         def _on_part(self, kind: str, msg) -> None:
+            topic = {"js": TOPIC_JOINT_STATES, "imu": TOPIC_IMU, "odom": TOPIC_ODOM}[kind]
+            self.counters.received(topic)
+            try:
+                self._check_part(kind, msg)
+            except (MessageError, ValueError, TypeError) as exc:
+                self._reject("observation", exc, counted=topic)
+                return
             key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             parts = self._pending.setdefault(key, {})
             parts[kind] = msg

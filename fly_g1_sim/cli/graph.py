@@ -69,3 +69,32 @@ def settle_discovery(
 def is_hidden(name: str) -> bool:
     """Names starting with an underscore in any segment are hidden in ros2cli listings."""
     return any(part.startswith("_") for part in name.split("/") if part)
+
+
+def incompatible_qos_events(topic: str, publisher: bool) -> Any:
+    """Event callbacks for a verb's publisher (``publisher`` True) or subscription on ``topic`` that print
+    ros2cli's warning to stderr when a peer with incompatible QoS is discovered (no messages flow to or from
+    it), naming the last incompatible policy."""
+    import sys
+
+    from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+    from rclpy.qos import qos_policy_name_from_kind
+
+    def warn(event: Any) -> None:
+        policy = qos_policy_name_from_kind(event.last_policy_kind)
+        if publisher:
+            text = (
+                f"New subscription discovered on topic '{topic}', requesting incompatible QoS. "
+                "No messages will be sent to it."
+            )
+        else:
+            text = (
+                f"New publisher discovered on topic '{topic}', offering incompatible QoS. "
+                "No messages will be received from it."
+            )
+        sys.stderr.write(f"[WARN] {text} Last incompatible policy: {policy}\n")
+        sys.stderr.flush()
+
+    if publisher:
+        return PublisherEventCallbacks(incompatible_qos=warn)
+    return SubscriptionEventCallbacks(incompatible_qos=warn)

@@ -143,3 +143,21 @@ def matched_by(node: Any, publisher: Any, subscriber: str) -> bool:
     infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
     listed = any(i.node_name == subscriber for i in infos)
     return listed and publisher.get_subscription_count() >= len(infos)
+
+
+def create_counted_subscription(
+    node: Any, msg_type: Any, topic: str, callback: Callable, qos: Any, counters: Any
+):
+    """``node.create_subscription(...)`` whose middleware message-lost total (messages the transport
+    dropped before the node could take them) is kept in ``counters`` (an InputCounters) under ``topic``;
+    without that event (an RMW that does not report it) a plain subscription."""
+    from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+
+    def on_lost(info: Any) -> None:
+        counters.lost(topic, int(info.total_count))
+
+    try:
+        events = SubscriptionEventCallbacks(message_lost=on_lost)
+        return node.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
+    except UnsupportedEventTypeError:
+        return node.create_subscription(msg_type, topic, callback, qos)

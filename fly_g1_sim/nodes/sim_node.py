@@ -5,18 +5,24 @@ Publishes, once per 50 Hz policy period (stamped with sim time):
   /clock (rosgraph_msgs/Clock), /fly_g1/odom (nav_msgs/Odometry: base ground truth, twist in the body
   frame), and /fly_g1/events (fly_g1_msgs/EpisodeEvent: reset, termination, success) and, latched at each
   reset, the condition's command on /cmd_vel (geometry_msgs/Twist).
-Subscribes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries). Bad targets (wrong length,
-unknown names, NaN/inf, out of range) are rejected with a throttled error and counted; the previous
-targets are held.
-Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool),
-  ~/step_simulation (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused; it answers
-  when they are done, so it is served by a hidden helper node `_sim_node_step` on its own executor thread
-  and never blocks the target subscription). N = 0 (lockstep) advances nothing and answers once the policy
-  has answered the current observation; at step 0 it sends observation 0 again (every 0.5 s until
-  answered, at most wait_for_policy s), as un-pausing at step 0 does: a paused driver then knows call t
-  has been made before it steps past it. With wait_for_subscriber set (a node name, e.g. the recorder's),
-  observation 0 is first sent only once that node's subscriptions of /joint_states, /imu, /clock and
-  /fly_g1/odom have been matched (so a recording started just before the sim gets step 0).
+Subscribes /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, queue depth targets_depth). Bad
+targets (wrong length, unknown names, NaN/inf, positions or gains outside config/robot.yaml input_ranges)
+are rejected with a throttled error naming field, value and range, and counted; the previous targets are
+held. Every message taken from the queue is counted (received / rejected), and the middleware's
+message-lost total where it reports one; ~/input_stats (std_srvs/srv/Trigger) answers these counts as
+JSON. In realtime mode, policy_lost_periods policy periods without targets log a warning (once per loss);
+targets arriving after the episode ended are ignored with a throttled warning naming the end.
+Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
+  (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused, N within
+  input_ranges.step_simulation.steps (else refused at once); it answers when they are done with how many it
+  advanced, also when ~/set_pause or ~/reset cancels the rest, so it is served by a hidden helper node
+  `_sim_node_step` on its own executor thread and never blocks the target subscription). N = 0 (lockstep)
+  advances nothing and answers once the policy has answered the current observation; at step 0 it sends
+  observation 0 again (every 0.5 s until answered, at most wait_for_policy s), as un-pausing at step 0 does:
+  a paused driver then knows call t has been made before it steps past it. With wait_for_subscriber set (a
+  node name, e.g. the recorder's), observation 0 is first sent only once that node's subscriptions of
+  /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording started just before the sim
+  gets step 0).
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -26,7 +32,6 @@ period-error p50/p99 and missed deadlines).
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 
@@ -48,8 +53,10 @@ from fly_g1_sim.bridge import (
     targets_from_msg,
 )
 from fly_g1_sim.episode import load_protocol
+from fly_g1_sim.input_ranges import InputCounters, check, check_int, input_ranges
 from fly_g1_sim.interface import targets_from_action15
 from fly_g1_sim.nodes.base import (
+    create_counted_subscription,
     create_helper_node,
     declare_parameters,
     matched_by,
@@ -77,7 +84,8 @@ PARAM_HELP = {
     "start_paused": "start paused (use ~/set_pause, ~/step_simulation)",
     "publish_odometry": "publish base ground truth on /fly_g1/odom",
     "stats_period": "[s] timing log period",
-    "target_margin": "[rad] accepted excess of targets beyond the joint range",
+    "targets_depth": "queue depth (KEEP_LAST) of the /fly_g1/joint_targets subscription",
+    "policy_lost_periods": "realtime: warn after this many policy periods without targets (0 = never)",
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
 }
@@ -93,7 +101,7 @@ def make_node():
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu, JointState
-    from std_srvs.srv import SetBool
+    from std_srvs.srv import SetBool, Trigger
 
     latched = QoSProfile(
         depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -109,8 +117,11 @@ def make_node():
             self.sim = Simulator(self._terrain(self.cfg["terrain"], int(self.cfg["seed"])))
             self.period = 1.0 / self.sim.params.policy_hz
             jr = self.sim.model.jnt_range[[self.sim.model.joint(n).id for n in self._joint_names()]]
-            margin = float(self.cfg["target_margin"])
-            self.limits = TargetLimits(low=jr[:, 0] - margin, high=jr[:, 1] + margin)
+            self.ranges = input_ranges()
+            margin = self.ranges.target_margin
+            self.limits = TargetLimits(low=jr[:, 0] - margin, high=jr[:, 1] + margin, ranges=self.ranges)
+            self.counters = InputCounters()
+            self.counters.declare(TOPIC_TARGETS, "~/reset", "~/set_pause", "~/step_simulation")
             self._accel_adr = int(self.sim.model.sensor("base_accel").adr[0])
 
             self.pub_js = self.create_publisher(JointState, TOPIC_JOINT_STATES, 10)
@@ -127,9 +138,17 @@ def make_node():
                     durability=DurabilityPolicy.TRANSIENT_LOCAL,
                 ),
             )
-            self.sub_targets = self.create_subscription(JointTargets, TOPIC_TARGETS, self._on_targets, 10)
+            self.sub_targets = create_counted_subscription(
+                self,
+                JointTargets,
+                TOPIC_TARGETS,
+                self._on_targets,
+                int(self.cfg["targets_depth"]),
+                self.counters,
+            )
             self.create_service(Reset, "~/reset", self._srv_reset)
             self.create_service(SetBool, "~/set_pause", self._srv_pause)
+            self.create_service(Trigger, "~/input_stats", self._srv_stats)
             self.step_node = create_helper_node(self, "step")
             self.step_node.create_service(
                 StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
@@ -140,6 +159,11 @@ def make_node():
             self._cond = threading.Condition(self._lock)
             self._paused = bool(self.cfg["start_paused"])
             self._pending_steps = 0
+            self._step_serial = 0  # bumped by each ~/step_simulation, ~/set_pause and ~/reset
+            self._end_text = ""  # why the episode ended (empty while it runs)
+            self._periods = 0  # policy periods advanced since start (never reset; ~/step_simulation reports)
+            self._last_targets_at = 0  # self._periods when targets were last accepted
+            self._policy_lost = False
             self._stop = False
             self.rejected = 0
             self.stale = 0
@@ -188,6 +212,11 @@ def make_node():
             self.speed, self.yaw_offset, self.seed = speed, yaw, seed
             self.step = 0
             self.done = False
+            self._end_text = ""
+            self._pending_steps = 0  # a reset cancels what a ~/step_simulation call has left
+            self._step_serial += 1
+            self._last_targets_at = self._periods
+            self._policy_lost = False
             self.terminated = False
             self.start_x = float(self.sim.base_pos()[0])
             self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
@@ -235,18 +264,25 @@ def make_node():
 
         # ------------------------------------------------------------------ callbacks
         def _on_targets(self, msg) -> None:
+            self.counters.received(TOPIC_TARGETS)
             try:
                 q, kp, kd = targets_from_msg(msg, self.limits)
-            except MessageError as exc:
+            except (MessageError, ValueError, TypeError) as exc:
+                count = self.counters.rejected(TOPIC_TARGETS)
                 with self._lock:
-                    self.rejected += 1
-                    count = self.rejected
+                    self.rejected = count
                 self.get_logger().error(
                     f"rejected joint targets ({count} so far): {exc}; holding the previous targets",
                     throttle_duration_sec=float(self.cfg["error_throttle"]),
                 )
                 return
             with self._cond:
+                if self.done:
+                    self.get_logger().warning(
+                        f"episode is over ({self._end_text}): targets ignored; call ~/reset to start one",
+                        throttle_duration_sec=max(5.0, float(self.cfg["error_throttle"])),
+                    )
+                    return
                 answer = (int(msg.step), (msg.header.stamp.sec, msg.header.stamp.nanosec))
                 if self.cfg["mode"] == "lockstep" and answer != (self.step, self.obs_stamp):
                     self.stale += 1  # an answer to an earlier observation (e.g. a re-sent step 0)
@@ -255,19 +291,30 @@ def make_node():
                 if kp is not None or kd is not None:
                     self.sim.set_gains(kp, kd)
                 self._answer = answer
+                self._last_targets_at = self._periods
+                if self._policy_lost:
+                    self._policy_lost = False
+                    self.get_logger().info(f"joint targets arrive again at step {self.step}")
                 self._cond.notify_all()
 
         def _srv_reset(self, req, res):
+            self.counters.received("~/reset")
             problems = []
             terrain = req.terrain or self.sim.terrain.name
             if terrain not in terrain_names():
                 problems.append(f"unknown terrain '{terrain}' (known: {', '.join(terrain_names())})")
-            if not (math.isfinite(req.speed) and abs(req.speed) <= 2.0):
-                problems.append(f"speed must be finite with |speed| <= 2 m/s, got {req.speed}")
-            if not (math.isfinite(req.yaw_offset) and abs(req.yaw_offset) <= math.pi):
-                problems.append(f"yaw_offset must be finite within [-pi, pi], got {req.yaw_offset}")
+            for name, value, rng in (
+                ("speed", req.speed, self.ranges.reset_speed),
+                ("yaw_offset", req.yaw_offset, self.ranges.reset_yaw_offset),
+            ):
+                try:
+                    check(name, value, rng)
+                except MessageError as exc:
+                    problems.append(str(exc))
             if problems:
-                res.success, res.message = False, "; ".join(problems)
+                self.counters.rejected("~/reset")
+                res.success, res.message = False, "; ".join(problems) + "; nothing changed"
+                self.get_logger().warning(f"reset refused: {res.message}")
                 return res
             with self._cond:
                 self._reset_locked(terrain, float(req.speed), float(req.yaw_offset), int(req.seed))
@@ -279,11 +326,17 @@ def make_node():
             )
             return res
 
+        def _srv_stats(self, _req, res):
+            res.success, res.message = True, self.counters.to_json()
+            return res
+
         def _srv_pause(self, req, res):
+            self.counters.received("~/set_pause")
             with self._cond:
                 was_paused = self._paused
                 self._paused = bool(req.data)
-                self._pending_steps = 0
+                self._pending_steps = 0  # cancels what a ~/step_simulation call has left
+                self._step_serial += 1
                 if was_paused and not self._paused and self.step == 0 and not self.done:
                     # the spawn state was published at reset, before late subscribers (a recorder) matched:
                     # publish it again so every record of the episode starts at step 0
@@ -293,24 +346,52 @@ def make_node():
             return res
 
         def _srv_step(self, req, res):
+            self.counters.received("~/step_simulation")
+            try:
+                steps = check_int("steps", int(req.steps), self.ranges.step_steps)
+            except MessageError as exc:
+                self.counters.rejected("~/step_simulation")
+                res.success, res.message = False, f"{exc}; nothing advanced (at step {self.step})"
+                self.get_logger().warning(f"step_simulation refused: {res.message}")
+                return res
             with self._cond:
                 if not self._paused:
                     res.success, res.message = False, "not paused: call ~/set_pause {data: true} first"
                     return res
                 if self.done:
-                    res.success, res.message = False, "episode is over: call ~/reset first"
+                    res.success, res.message = (
+                        False,
+                        f"episode is over ({self._end_text}): call ~/reset first",
+                    )
                     return res
-                if int(req.steps) == 0:
+                if steps == 0:
                     return self._await_answer_locked(res)
-                target = self.step + int(req.steps)
-                self._pending_steps += int(req.steps)
-                self._cond.notify_all()
-                ok = self._cond.wait_for(
-                    lambda: self.step >= target or self.done or self._stop or not self._paused,
-                    timeout=60.0 + 2 * int(req.steps),
-                )
-            res.success = bool(ok and self.step >= target)
-            res.message = f"at step {self.step}" + ("" if res.success else " (episode ended or unpaused)")
+                return self._step_locked(steps, res)
+
+        def _step_locked(self, steps: int, res):
+            """Advance ``steps`` periods (lock held, released while waiting) and say how many were done.
+
+            A ~/set_pause or ~/reset call meanwhile cancels what is left (pending steps = 0), the end of the
+            episode stops it; the wait is bounded by lockstep_timeout + 1 s per step (+ 10 s)."""
+            start, serial = self._periods, self._step_serial + 1
+            self._step_serial = serial
+            self._pending_steps = steps
+            self._cond.notify_all()
+            per_step = self.period + (
+                float(self.cfg["lockstep_timeout"]) if self.cfg["mode"] == "lockstep" else 0
+            )
+            self._cond.wait_for(
+                lambda: self._pending_steps == 0 or self._step_serial != serial or self.done or self._stop,
+                timeout=10.0 + float(self.cfg["wait_for_policy"]) + steps * (per_step + 1.0),
+            )
+            done = self._periods - start
+            if self._step_serial == serial and self._pending_steps:
+                self._pending_steps = 0  # never leave steps running after the answer
+            res.success = done == steps
+            why = ""
+            if not res.success:
+                why = f" ({self._end_text})" if self.done else " (cancelled by ~/set_pause or ~/reset)"
+            res.message = f"advanced {done} of {steps} steps, at step {self.step}{why}"
             return res
 
         def _await_answer_locked(self, res):
@@ -386,7 +467,8 @@ def make_node():
                     last_stats = time.monotonic()
                     self.get_logger().info(
                         f"{self.cfg['mode']}: step {self.step}, {self.stats.line()}, "
-                        f"rejected targets {self.rejected}, stale answers {self.stale}"
+                        f"rejected targets {self.rejected}, stale answers {self.stale}; inputs: "
+                        f"{self.counters.line()}"
                     )
 
         def _tick(self, lockstep: bool) -> None:
@@ -404,6 +486,18 @@ def make_node():
             self.stats.tick(time.perf_counter())
             with self._cond:
                 self._advance_locked()
+                self._check_policy_locked()
+
+        def _check_policy_locked(self) -> None:
+            """Realtime: warn once when policy_lost_periods periods have passed without accepted targets."""
+            n = int(self.cfg["policy_lost_periods"])
+            if n <= 0 or self.done or self._policy_lost or self._periods - self._last_targets_at < n:
+                return
+            self._policy_lost = True
+            self.get_logger().warning(
+                f"no joint targets for {self._periods - self._last_targets_at} policy periods "
+                f"({n * self.period:.2f} s) at step {self.step}: policy lost? holding the last targets"
+            )
 
         def _advance_lockstep(self) -> None:
             with self._cond:
@@ -443,6 +537,7 @@ def make_node():
                 return
             self.sim.step(self.targets)
             self.step += 1
+            self._periods += 1
             if self._pending_steps > 0:
                 self._pending_steps -= 1
             self._cond.notify_all()  # ~/step_simulation waits on the step count
@@ -461,9 +556,10 @@ def make_node():
                 self._event(2 if success else 3, f"dx={dx:.3f} m required={need:.3f} m steps={self.step}")
                 self.done = True
             if self.done:
+                self._end_text = f"ended at step {self.step}: {term or 'completed'}"
                 self.get_logger().info(
                     f"episode over at step {self.step} (t={self.sim.time:.2f} s): "
-                    f"{term or 'completed'}; {self.stats.line()}"
+                    f"{term or 'completed'}; {self.stats.line()}; call ~/reset for a new one"
                 )
                 self._cond.notify_all()
                 if self.cfg["exit_when_done"]:

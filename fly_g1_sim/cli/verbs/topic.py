@@ -7,7 +7,14 @@ import statistics
 import time
 from collections import deque
 
-from fly_g1_sim.cli.graph import cli_node, is_hidden, settle_discovery, spin_for, wait_for
+from fly_g1_sim.cli.graph import (
+    cli_node,
+    incompatible_qos_events,
+    is_hidden,
+    settle_discovery,
+    spin_for,
+    wait_for,
+)
 from fly_g1_sim.rosmsg import parse_yaml_values, resolve_type, set_fields, to_yaml
 
 
@@ -115,7 +122,13 @@ def echo(args) -> int:
             count += 1
             print(to_yaml(msg, no_arr=args.no_arr) + "---", flush=True)
 
-        node.create_subscription(msg_cls, topic, callback, _qos_for(node, topic))
+        node.create_subscription(
+            msg_cls,
+            topic,
+            callback,
+            _qos_for(node, topic),
+            event_callbacks=incompatible_qos_events(topic, False),
+        )
         while limit is None or count < limit:
             spin_for(node, 0.1)
     return 0
@@ -158,7 +171,9 @@ def pub(args) -> int:
     msg = set_fields(msg_cls(), parse_yaml_values(args.values))
     limit = 1 if args.once else args.times
     with cli_node("topic_pub") as node:
-        publisher = node.create_publisher(msg_cls, topic, 10)
+        publisher = node.create_publisher(
+            msg_cls, topic, 10, event_callbacks=incompatible_qos_events(topic, publisher=True)
+        )
         if limit is not None and args.wait_matching_subscriptions > 0:
             wait_for(
                 node, lambda: publisher.get_subscription_count() >= args.wait_matching_subscriptions, 5.0
