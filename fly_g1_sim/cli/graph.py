@@ -71,16 +71,58 @@ def is_hidden(name: str) -> bool:
     return any(part.startswith("_") for part in name.split("/") if part)
 
 
-def incompatible_qos_events(topic: str, publisher: bool) -> Any:
-    """Event callbacks for a verb's publisher (``publisher`` True) or subscription on ``topic`` that print
-    ros2cli's warning to stderr when a peer with incompatible QoS is discovered (no messages flow to or from
-    it), naming the last incompatible policy."""
+def unserved_peers(node: Any, topic: str, qos: Any, publisher: bool) -> list[str] | None:
+    """Nodes on ``topic`` none of whose subscriptions (``publisher`` True: we publish with ``qos``) or
+    publishers (we subscribe with ``qos``) is QoS-compatible with us: no message flows between us. None
+    while the graph shows no incompatible endpoint, or an endpoint whose node is not known yet (discovery of
+    node names lags the QoS event)."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    def compatible(offered: Any, requested: Any) -> bool:  # the two policies the verbs choose
+        if offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+            if requested.reliability == ReliabilityPolicy.RELIABLE:
+                return False
+        volatile = offered.durability == DurabilityPolicy.VOLATILE
+        return not (volatile and requested.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+
+    infos = (
+        node.get_subscriptions_info_by_topic(topic) if publisher else node.get_publishers_info_by_topic(topic)
+    )
+    served: dict[str, bool] = {}
+    seen_bad = False
+    for info in infos:
+        pair = (qos, info.qos_profile) if publisher else (info.qos_profile, qos)
+        ok = compatible(*pair)
+        if (
+            not info.node_name
+            or info.node_name.startswith("_NODE_NAME_UNKNOWN")
+            or (info.node_name == "_CREATED_BY_BARE_DDS_APP_")
+        ):
+            return None
+        key = info.node_namespace.rstrip("/") + "/" + info.node_name
+        served[key] = served.get(key, False) or ok
+        seen_bad = seen_bad or not ok
+    if not seen_bad:
+        return None
+    return sorted(name for name, ok in served.items() if not ok and not is_hidden(name))
+
+
+def incompatible_qos_events(node: Any, topic: str, qos: Any, publisher: bool) -> Any:
+    """Event callbacks for a verb's publisher (``publisher`` True) or subscription on ``topic`` with
+    ``qos`` that print ros2cli's warning to stderr when a peer with incompatible QoS is discovered, naming
+    the last incompatible policy and the nodes no message flows with (a node with another, compatible
+    subscription or publisher on the topic is served and not named; with none left, nothing is printed)."""
     import sys
 
     from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
     from rclpy.qos import qos_policy_name_from_kind
 
     def warn(event: Any) -> None:
+        end = time.monotonic() + 2.0
+        while (peers := unserved_peers(node, topic, qos, publisher)) is None and time.monotonic() < end:
+            time.sleep(0.05)  # the graph cache is filled by discovery threads, not by spinning
+        if peers == []:
+            return
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         if publisher:
             text = (
@@ -92,7 +134,8 @@ def incompatible_qos_events(topic: str, publisher: bool) -> Any:
                 f"New publisher discovered on topic '{topic}', offering incompatible QoS. "
                 "No messages will be received from it."
             )
-        sys.stderr.write(f"[WARN] {text} Last incompatible policy: {policy}\n")
+        who = f" (node {', '.join(peers)})" if peers else ""
+        sys.stderr.write(f"[WARN] {text} Last incompatible policy: {policy}{who}\n")
         sys.stderr.flush()
 
     if publisher:

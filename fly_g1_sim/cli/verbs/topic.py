@@ -122,12 +122,13 @@ def echo(args) -> int:
             count += 1
             print(to_yaml(msg, no_arr=args.no_arr) + "---", flush=True)
 
+        qos = _qos_for(node, topic)
         node.create_subscription(
             msg_cls,
             topic,
             callback,
-            _qos_for(node, topic),
-            event_callbacks=incompatible_qos_events(topic, False),
+            qos,
+            event_callbacks=incompatible_qos_events(node, topic, qos, publisher=False),
         )
         while limit is None or count < limit:
             spin_for(node, 0.1)
@@ -166,14 +167,16 @@ def hz(args) -> int:
 
 
 def pub(args) -> int:
+    from rclpy.qos import QoSProfile
+
     topic = _abs(args.topic_name)
     msg_cls = resolve_type(args.message_type)
     msg = set_fields(msg_cls(), parse_yaml_values(args.values))
     limit = 1 if args.once else args.times
     with cli_node("topic_pub") as node:
-        publisher = node.create_publisher(
-            msg_cls, topic, 10, event_callbacks=incompatible_qos_events(topic, publisher=True)
-        )
+        qos = QoSProfile(depth=10)
+        events = incompatible_qos_events(node, topic, qos, publisher=True)
+        publisher = node.create_publisher(msg_cls, topic, qos, event_callbacks=events)
         if limit is not None and args.wait_matching_subscriptions > 0:
             wait_for(
                 node, lambda: publisher.get_subscription_count() >= args.wait_matching_subscriptions, 5.0
