@@ -4,12 +4,13 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast lint format bench train train-r1 train-student-r1 study lock clean
+.PHONY: help setup demo test test-fast fuzz lint format bench train train-r1 train-student-r1 study lock clean
 
 help:
 	@echo "make demo       set up, then the demo: headless episodes, the recorded ROS graph (intact + live reset), bag summaries"
 	@echo "make test       set up, then ruff + the whole test suite (what CI runs)"
 	@echo "make test-fast  tests without the slow ones"
+	@echo "make fuzz       the input fuzzing soak against live nodes (FUZZ_MINUTES=30), prints its figures"
 	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop, recorder, whole study)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
@@ -32,6 +33,12 @@ test: lint
 
 test-fast: setup
 	@$(ENV) python -m pytest -q -p no:cacheprovider -m "not slow"
+
+FUZZ_MINUTES ?= 30
+fuzz: setup
+	@$(ENV) FLY_G1_FUZZ_SOAK=1 FLY_G1_FUZZ_MINUTES=$(FUZZ_MINUTES) FLY_G1_FUZZ_RANDOM=1 FLY_G1_FUZZ_EXAMPLES=25 \
+	python -m pytest -q -s -p no:cacheprovider --timeout=$$(( $(FUZZ_MINUTES) * 60 + 600 )) \
+		test/test_fuzz_inputs.py -k test_soak
 
 format: setup
 	@$(ENV) ruff format . && ruff check --fix .

@@ -123,7 +123,11 @@ def test_schedule_replaces_substitution_and_keeps_reset_flag() -> None:
 
 @pytest.mark.parametrize(
     ("kind", "calls", "text"),
-    [("bogus", 1, "unknown"), ("depth_neg", 0, "calls = 0 outside [1, 30000]"), ("depth_neg", -2, "calls = -2")],
+    [
+        ("bogus", 1, "unknown"),
+        ("depth_neg", 0, "calls = 0 outside [1, 30000]"),
+        ("depth_neg", -2, "calls = -2"),
+    ],
 )
 def test_bad_request_lists_valid_and_changes_nothing(kind: str, calls: int, text: str) -> None:
     s = InterventionSchedule()

@@ -163,7 +163,11 @@ def test_substitute_until_cleared(graph) -> None:
 
 @pytest.mark.parametrize(
     ("kind", "calls", "text"),
-    [("bogus", 1, "unknown"), ("zero_input", 0, "calls = 0 outside [1, 30000]"), ("zero_input", -3, "calls = -3")],
+    [
+        ("bogus", 1, "unknown"),
+        ("zero_input", 0, "calls = 0 outside [1, 30000]"),
+        ("zero_input", -3, "calls = -3"),
+    ],
 )
 def test_substitute_bad_request_is_refused_and_changes_nothing(
     graph, kind: str, calls: int, text: str

@@ -9,6 +9,7 @@ Services (public; names in fly_g1_policy.intervention_names):
       change nothing.
   /fly_g1/intervention/probe (fly_g1_msgs/srv/Probe): Delta = ||pi(I(xi)) - pi(xi)||_inf per substitution
       (eq. 5) at the inputs of the latest policy call, as counterfactual calls; the rollout is untouched.
+Requests counted per service (received / rejected here) on ~/input_stats (std_srvs/srv/Trigger, JSON).
 Interface to policy_node: each request is validated here, then forwarded to its twin service
 /fly_g1/policy/{motor_state_reset,substitute,probe} (policy_node applies it and answers what is in force;
 the reply is passed back). The forwarding clients live on a hidden helper node `_intervention_node_client`
@@ -29,6 +30,7 @@ from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
 from fly_g1_policy.intervention_events import transitions
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, episode_event, stamp_to_sec
+from fly_g1_sim.input_ranges import InputCounters
 from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
 
 NAME = "intervention_node"
@@ -44,7 +46,7 @@ def make_node():
     from fly_g1_msgs.srv import Probe, Substitute
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from std_srvs.srv import SetBool
+    from std_srvs.srv import SetBool, Trigger
 
     def latched(depth: int) -> QoSProfile:
         return QoSProfile(
@@ -70,6 +72,9 @@ def make_node():
             self.create_service(SetBool, names.SRV_MOTOR_STATE_RESET, self._srv_reset)
             self.create_service(Substitute, names.SRV_SUBSTITUTE, self._srv_substitute)
             self.create_service(Probe, names.SRV_PROBE, self._srv_probe)
+            self.counters = InputCounters()
+            self.counters.declare("motor_state_reset", "substitute", "probe")
+            self.create_service(Trigger, "~/input_stats", self._srv_stats)
             self._msg_types = (EpisodeEvent,)
             self.get_logger().info(f"{NAME} started with {self.cfg}")
 
@@ -96,19 +101,27 @@ def make_node():
                 res.success, res.message = answer.success, answer.message
             return res
 
+        def _srv_stats(self, _req, res):
+            res.success, res.message = True, self.counters.to_json()
+            return res
+
         def _srv_reset(self, req, res):
+            self.counters.received("motor_state_reset")
             return self._relay(SetBool, req, res)
 
         def _srv_substitute(self, req, res):
             res.valid_kinds = list(valid_kinds())
+            self.counters.received("substitute")
             try:
                 validate_request(req.kind, int(req.calls))
             except InterventionError as exc:
+                self.counters.rejected("substitute")
                 res.success, res.message = False, f"{exc}; nothing changed"
                 return res
             return self._relay(Substitute, req, res)
 
         def _srv_probe(self, req, res):
+            self.counters.received("probe")
             answer, error = self._forward(Probe, req)
             if answer is None:
                 res.success, res.message = False, error
