@@ -228,6 +228,9 @@ def _recurrence_nodes(params: Params, cfg: dict[str, Any]) -> tuple[list, list, 
     N = helper.make_node
     n, nnz = params.n, params.nnz
     layout = cfg["onnx"].get("sparse_layout", "ell")
+    if nnz == 0:  # W = 0 (the no-recurrence control): hW is zero
+        inits = [_init("zeros_n", np.zeros((1, n)))]
+        return [N("Mul", ["h", "zeros_n"], ["hW"])], inits, {"layout": "empty"}
     if layout == "scatter":
         inits = [
             _init("edge_src", params.src.reshape(1, nnz), np.int32),
@@ -420,6 +423,9 @@ def make_session(model_bytes: bytes) -> ort.InferenceSession:
 def _edges_from_model(arrays: dict[str, np.ndarray], meta: dict[str, Any], n: int, path: Path) -> tuple:
     """(src, dst, signed values) in canonical (src, dst) order, from either recurrence layout."""
     layout = meta["edges"].get("layout")
+    if layout == "empty":
+        empty = np.empty(0, np.int64)
+        return empty, empty, np.empty(0)
     if layout == "scatter":
         need = ("edge_src", "edge_dst", "edge_w")
     elif layout == "ell":
