@@ -48,13 +48,16 @@ def _load_cached(path: str) -> Any:
 
 
 def merge_config(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
-    """``base`` with ``changes`` laid over it: mappings merge key by key, any other value replaces."""
-    out = dict(base)
+    """A copy of ``base`` with ``changes`` laid over it: mappings merge key by key, any other value
+    replaces (neither input is changed or shared with the result)."""
+    import copy
+
+    out = copy.deepcopy(base)
     for key, value in changes.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = merge_config(out[key], value)
         else:
-            out[key] = value
+            out[key] = copy.deepcopy(value)
     return out
 
 

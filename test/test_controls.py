@@ -80,3 +80,20 @@ def test_a_control_core_exports_and_matches_its_float64_reference(con, name: str
     if name == "no_recurrence":
         model = TGraphModel(params)
         assert torch.count_nonzero(model.recurrent_input(torch.ones(2, params.n))) == 0
+
+
+@pytest.mark.slow
+def test_a_control_arm_distils_and_exports_its_own_support(tmp_path: Path) -> None:
+    import yaml
+
+    from fly_g1_policy.train.run import Trainer
+
+    variant = tmp_path / "arm.yaml"
+    variant.write_text(yaml.safe_dump({"base": "train_smoke", "iterations": 1,
+                                       "control": {"name": "rewired", "seed": 2}}))  # fmt: skip
+    trainer = Trainer(str(variant), tmp_path / "run")
+    trainer.train(progress=False)
+    ck = load_checkpoint(trainer.export(tmp_path / "arm.onnx"))
+    assert ck.metadata["provenance"]["control"] == "rewired"
+    assert ck.params.nnz == trainer.connectome.nnz
+    assert np.array_equal(ck.params.src, trainer.connectome.src)

@@ -19,13 +19,13 @@ import numpy as np
 import torch
 
 from fly_g1_policy.checkpoint import export_checkpoint
-from fly_g1_policy.connectome import Connectome, build_connectome
+from fly_g1_policy.connectome import Connectome
 from fly_g1_policy.core import Params, init_params
 from fly_g1_policy.model import TGraphModel
 from fly_g1_policy.train.curves import plot_curves, write_csv
 from fly_g1_policy.train.learner import make_batch, tbptt_update
 from fly_g1_policy.train.rollout import Episode, EpisodeSpec, RolloutPool
-from fly_g1_policy.train.settings import beta_at, config_digest, connectome_config, load_train_config
+from fly_g1_policy.train.settings import beta_at, config_digest, core_connectome, load_train_config
 from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, save_state
 from fly_g1_sim.config import git_commit, load_config, repo_root
 
@@ -114,7 +114,7 @@ class Trainer:
             self.cfg["iterations"] = int(iterations)
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.connectome: Connectome = build_connectome(connectome_config(self.cfg))
+        self.connectome: Connectome = core_connectome(self.cfg)
         self.core_cfg = load_config("core")
         params0 = init_params(self.connectome, seed=int(self.cfg["core_init_seed"]), cfg=self.core_cfg)
         torch.set_num_threads(int(self.cfg["learner"]["threads"]))

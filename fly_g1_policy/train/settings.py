@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 from pathlib import Path
@@ -10,20 +9,9 @@ from typing import Any
 
 import yaml
 
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError, load_config, merge_config, resolve_base
 
 REQUIRED = ("seed", "teacher", "iterations", "workers", "rollout", "mixing", "learner", "eval")
-
-
-def deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """A copy of ``base`` with ``over`` merged in (mappings recursively, everything else replaced)."""
-    out = copy.deepcopy(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = deep_merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 def load_train_config(name_or_path: str = "train") -> dict[str, Any]:
@@ -34,6 +22,7 @@ def load_train_config(name_or_path: str = "train") -> dict[str, Any]:
             cfg = yaml.safe_load(f)
         if not isinstance(cfg, dict):
             raise ConfigError(f"training config {path} must hold a mapping")
+        cfg = resolve_base(cfg, str(path))
     elif path.suffix in (".yaml", ".yml"):
         raise ConfigError(f"training config not found: {path}")
     else:
@@ -51,7 +40,7 @@ def load_train_config(name_or_path: str = "train") -> dict[str, Any]:
 
 def connectome_config(cfg: dict[str, Any]) -> dict[str, Any]:
     """``config/connectome.yaml`` with the training config's ``connectome`` overrides merged in."""
-    return deep_merge(load_config("connectome"), cfg.get("connectome") or {})
+    return merge_config(load_config("connectome"), cfg.get("connectome") or {})
 
 
 def config_digest(cfg: dict[str, Any]) -> str:
@@ -64,3 +53,19 @@ def beta_at(cfg: dict[str, Any], iteration: int) -> float:
     mix = cfg["mixing"]
     b0, b1, n = float(mix["beta_start"]), float(mix["beta_end"]), max(1, int(mix["decay_iterations"]))
     return b1 if iteration >= n else b0 + (b1 - b0) * iteration / n
+
+
+def core_connectome(cfg: dict[str, Any]) -> Any:
+    """The training core's support: the connectome of :func:`connectome_config`, or its resource-matched
+    control when the config names one (``control: {name, seed, options}``, :mod:`fly_g1_policy.controls`)."""
+    from fly_g1_policy.connectome import build_connectome
+    from fly_g1_policy.controls import make_control
+
+    con = build_connectome(connectome_config(cfg))
+    ctl = cfg.get("control")
+    if not ctl:
+        return con
+    unknown = sorted(set(ctl) - {"name", "seed", "options"})
+    if unknown or "name" not in ctl:
+        raise ConfigError(f"training config 'control' needs name (and seed, options), got {sorted(ctl)}")
+    return make_control(con, str(ctl["name"]), int(ctl.get("seed", 0)), **(ctl.get("options") or {}))
