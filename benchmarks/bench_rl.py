@@ -6,10 +6,11 @@ Usage: ``python benchmarks/bench_rl.py [--baseline DIR] [--calls N] [--iteration
 figure is then measured for it too, in the same run, by this same script run with that checkout first on
 ``PYTHONPATH`` (its own env, rewards and configs), and the ratio is printed. Figures:
 
-* env call: wall time of ``TerrainEnv.observe`` + ``step`` per call (height scan, foot quantities and
-  reward included; no network) on one core, per terrain at its curriculum level 4, driven by R1's own
-  actions (``models/r1.onnx``, computed before the timing), against the physics floor: the same calls'
-  ``mj_step`` alone from the same start state.
+* env call: wall time per env and call of a worker's envs (``--envs``, stepped together where the checkout
+  batches them: observation, height scan, foot quantities, reward and termination included; no network)
+  on one core, per terrain at its curriculum level 4, driven by R1's own actions (``models/r1.onnx``,
+  computed before the timing), against the physics floor: the same calls' ``mj_step`` alone from the same
+  start states.
 * compile: seconds to compile the robot on one terrain.
 * training: samples per second of ``python -m fly_g1_policy.rl`` (config ``rl``, ``--init-from
   models/r1.onnx``, its 2 worker processes and learner) over ``--iterations`` PPO iterations after the
@@ -33,52 +34,65 @@ ROOT = Path(__file__).resolve().parents[1]
 TERRAINS = ("flat", "rough", "upstairs", "downstairs", "discrete_steps")
 
 
-def env_part(calls: int) -> dict[str, dict[str, float]]:
-    """Per terrain: {"call_ms", "physics_ms"} of ``calls`` env calls on one core."""
+def env_part(calls: int, n_envs: int) -> dict[str, dict[str, float]]:
+    """Per terrain: {"call_ms", "physics_ms"} per env call, ``n_envs`` envs stepped together (a worker's
+    batch where the checkout has one, else one after another), over ``calls`` calls, on one core."""
     import mujoco
     import numpy as np
 
     from fly_g1_policy.r1 import R1Walker
-    from fly_g1_policy.rl.env import TerrainEnv, env_physics
+    from fly_g1_policy.rl import env as env_module
     from fly_g1_sim.config import load_config
+    from fly_g1_sim.interface import targets_from_action29
 
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     cfg = load_config("rl")
-    physics, models = env_physics(cfg)
+    physics, models = env_module.env_physics(cfg)
     r1 = R1Walker(ROOT / "models" / "r1.onnx")
+    levels = cfg["curriculum"]["levels"]
+    batched = hasattr(env_module, "TerrainEnvs")
     out = {}
     for name in TERRAINS:
-        env = TerrainEnv(cfg, np.random.default_rng(0), models, physics[-1])  # the training timestep
-        env.reset([name], np.ones(1), {name: 4}, cfg["curriculum"]["levels"])
-        start = env.sim.save_state()
-        actions = []
-        for _ in range(calls):  # R1's gait, so that the timed calls see real contacts
-            x = env.observe()[0]
-            a = r1.session.run(None, {r1._input: x[None, :]})[0][0].astype(np.float64)
-            actions.append(a)
-            if env.step(a)[3] is not None:
-                break
-        for _ in range(2):  # the second pass is timed (caches warm)
-            env.sim.restore_state(start)
-            env.reset([name], np.ones(1), {name: 4}, cfg["curriculum"]["levels"])
-            env.sim.restore_state(start)
-            t0 = time.perf_counter()
-            for a in actions:
-                env.observe()
-                env.step(a)
-            call = (time.perf_counter() - t0) / len(actions)
-        env.sim.restore_state(start)
-        m, d, n = env.sim.model, env.sim.data, env.sim.params.substeps
-        from fly_g1_sim.interface import targets_from_action29
-
-        targets = [targets_from_action29(a, env.walker.action_scale) for a in actions]
+        envs = [
+            env_module.TerrainEnv(cfg, np.random.default_rng([0, i]), models, physics[-1])
+            for i in range(n_envs)
+        ]
+        for e in envs:
+            e.reset([name], np.ones(1), {name: 4}, levels)
+        starts = [e.sim.save_state() for e in envs]
+        actions = np.zeros((calls, n_envs, 29))
+        for t in range(calls):  # R1's gait, so that the timed calls see real contacts (falls included)
+            for i, e in enumerate(envs):
+                x = e.observe()[0][None]
+                actions[t, i] = r1.session.run(None, {r1._input: x})[0][0].astype(np.float64)
+            for e, a in zip(envs, actions[t], strict=True):
+                e.step(a)
+        for e, st in zip(envs, starts, strict=True):
+            e.reset([name], np.ones(1), {name: 4}, levels)
+            e.sim.restore_state(st)
+            e.limit = calls + 1  # the timed calls never reset an env
         t0 = time.perf_counter()
-        for q in targets:
-            d.ctrl[:] = q
-            mujoco.mj_step(m, d, nstep=n)
-        floor = (time.perf_counter() - t0) / len(targets)
-        out[name] = {"call_ms": 1e3 * call, "physics_ms": 1e3 * floor, "calls": len(actions)}
+        if batched:
+            group = env_module.TerrainEnvs(envs)
+            group.observe()
+            for t in range(calls):
+                group.step(actions[t])
+        else:
+            for t in range(calls):
+                for e, a in zip(envs, actions[t], strict=True):
+                    e.observe()
+                    e.step(a)
+        call = (time.perf_counter() - t0) / (calls * n_envs)
+        for e, st in zip(envs, starts, strict=True):
+            e.sim.restore_state(st)
+        t0 = time.perf_counter()
+        for t in range(calls):
+            for e, a in zip(envs, actions[t], strict=True):
+                e.sim.data.ctrl[:] = targets_from_action29(a, 0.25)
+                mujoco.mj_step(e.sim.model, e.sim.data, nstep=e.sim.params.substeps)
+        floor = (time.perf_counter() - t0) / (calls * n_envs)
+        out[name] = {"call_ms": 1e3 * call, "physics_ms": 1e3 * floor}
     return out
 
 
@@ -118,9 +132,9 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
     return {"samples_per_s": samples / wall, "iterations": iterations, "wall_s": wall}
 
 
-def _in_tree(tree: Path, part: str, calls: int) -> dict:
+def _in_tree(tree: Path, part: str, calls: int, n_envs: int) -> dict:
     env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    cmd = [sys.executable, __file__, "--part", part, "--calls", str(calls)]
+    cmd = [sys.executable, __file__, "--part", part, "--calls", str(calls), "--envs", str(n_envs)]
     done = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -135,13 +149,14 @@ def _commit(tree: Path) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="another checkout to measure side by side")
-    ap.add_argument("--calls", type=int, default=300, help="env calls per terrain (default 300)")
+    ap.add_argument("--calls", type=int, default=200, help="calls per env and terrain (default 200)")
+    ap.add_argument("--envs", type=int, default=16, help="envs stepped together (default 16)")
     ap.add_argument("--iterations", type=int, default=10, help="PPO iterations timed (default 10)")
     ap.add_argument("--skip-train", action="store_true", help="only the env and compile figures")
     ap.add_argument("--part", choices=["env", "compile"], help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.part == "env":
-        print(json.dumps(env_part(args.calls)))
+        print(json.dumps(env_part(args.calls, args.envs)))
         return 0
     if args.part == "compile":
         print(json.dumps(compile_part()))
@@ -149,8 +164,10 @@ def main() -> int:
     trees = {"this": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs; "
           + ", ".join(f"{k} = {_commit(t)}" for k, t in trees.items()))  # fmt: skip
-    env = {k: _in_tree(t, "env", args.calls) for k, t in trees.items()}
-    print("\nenv call on one core, training timestep (ms per call; floor = mj_step alone on the same calls)")
+    env = {k: _in_tree(t, "env", args.calls, args.envs) for k, t in trees.items()}
+    print(
+        f"\nenv call, one core, {args.envs} envs, training timestep (ms per env call; floor: mj_step alone)"
+    )
     print(
         f"{'terrain':15s} " + " ".join(f"{k + ' call':>14s} {k + ' floor':>14s} {'ratio':>6s}" for k in trees)
     )
@@ -162,7 +179,7 @@ def main() -> int:
                 f"{r['call_ms']:14.3f} {r['physics_ms']:14.3f} {r['call_ms'] / r['physics_ms']:6.2f}"
             )
         print(f"{name:15s} " + " ".join(cells))
-    comp = {k: _in_tree(t, "compile", args.calls) for k, t in trees.items()}
+    comp = {k: _in_tree(t, "compile", args.calls, args.envs) for k, t in trees.items()}
     print("\nmodel compile (s): " + ", ".join(f"{k} {v['compile_s']:.4f}" for k, v in comp.items()))
     if not args.skip_train:
         print(

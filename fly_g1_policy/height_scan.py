@@ -35,11 +35,16 @@ class HeightScan:
 
     def world_points(self, base_pos: np.ndarray, yaw: float) -> np.ndarray:
         """(n, 2) world (x, y) of the grid for pelvis position ``base_pos`` (3,) and heading ``yaw`` (rad)."""
-        c, s = math.cos(yaw), math.sin(yaw)
+        return self.world_points_many(np.asarray(base_pos)[None], [yaw])[0]
+
+    def world_points_many(self, base_pos: np.ndarray, yaw: list[float]) -> np.ndarray:
+        """(N, n, 2) world (x, y) of the grids of N pelvis positions (N, 3) and headings (rad)."""
+        c = np.array([math.cos(a) for a in yaw])[:, None]
+        s = np.array([math.sin(a) for a in yaw])[:, None]
         px, py = self.points[:, 0], self.points[:, 1]
-        w = np.empty_like(self.points)
-        w[:, 0] = base_pos[0] + c * px - s * py
-        w[:, 1] = base_pos[1] + s * px + c * py
+        w = np.empty((len(yaw), *self.points.shape))
+        w[:, :, 0] = base_pos[:, 0:1] + c * px - s * py
+        w[:, :, 1] = base_pos[:, 1:2] + s * px + c * py
         return w
 
     def sample(
@@ -48,5 +53,10 @@ class HeightScan:
         """(n,) float32: clip(pelvis_z - offset - ground, +-clip) * scale; NaN ground (outside) -> +clip."""
         w = self.world_points(base_pos, yaw)
         g = np.asarray(ground_height(w[:, 0], w[:, 1]), dtype=np.float64)
-        rel = np.where(np.isfinite(g), base_pos[2] - self.offset - g, self.clip)
+        return self.scaled(np.asarray(base_pos)[None, 2:3], g[None])[0]
+
+    def scaled(self, pelvis_z: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """(N, n) float32 samples from pelvis heights (N, 1) m and the ground heights under the grids (N, n)
+        m (NaN outside the query domain: read as +clip)."""
+        rel = np.where(np.isfinite(ground), pelvis_z - self.offset - ground, self.clip)
         return (np.minimum(np.maximum(rel, -self.clip), self.clip) * self.scale).astype(np.float32)

@@ -80,17 +80,34 @@ class WalkerObservation:
 
     def vector(self, obs: Observation) -> np.ndarray:
         """(size,) float32 walker observation for ``obs`` at the current phase."""
-        x = np.empty(self.size)
+        return self.vectors(
+            self.phase[None], self.prev_action[None], obs.gyro_body[None], obs.command[None], obs.q_sdk[None],
+            obs.qd_sdk[None], obs.quat_wxyz[None],
+        )[0]  # fmt: skip
+
+    def vectors(
+        self,
+        phase: np.ndarray,
+        prev_action: np.ndarray,
+        gyro: np.ndarray,
+        command: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        quat: np.ndarray,
+    ) -> np.ndarray:
+        """(N, size) float32 walker observations of N bodies: phase (N, 2) rad, previous raw action (N, 29),
+        gyro (N, 3) rad/s, command (N, 3), joint q / qd (N, 29) SDK order, quaternion (N, 4) w, x, y, z."""
+        x = np.empty((phase.shape[0], self.size))
         s, k = self._slices, self._scales
-        x[s["actions"]] = np.minimum(np.maximum(self.prev_action, -self._clip), self._clip) * k["actions"]
-        x[s["base_ang_vel"]] = obs.gyro_body * k["base_ang_vel"]
-        x[s["command_ang_vel"]] = obs.command[2] * k["command_ang_vel"]
-        x[s["command_lin_vel"]] = obs.command[:2] * k["command_lin_vel"]
-        x[s["cos_phase"]] = np.cos(self.phase) * k["cos_phase"]
-        x[s["dof_pos"]] = (obs.q_sdk - self._q0) * k["dof_pos"]
-        x[s["dof_vel"]] = obs.qd_sdk * k["dof_vel"]
-        x[s["projected_gravity"]] = projected_gravity(obs.quat_wxyz) * k["projected_gravity"]
-        x[s["sin_phase"]] = np.sin(self.phase) * k["sin_phase"]
+        x[:, s["actions"]] = np.minimum(np.maximum(prev_action, -self._clip), self._clip) * k["actions"]
+        x[:, s["base_ang_vel"]] = gyro * k["base_ang_vel"]
+        x[:, s["command_ang_vel"]] = command[:, 2:3] * k["command_ang_vel"]
+        x[:, s["command_lin_vel"]] = command[:, :2] * k["command_lin_vel"]
+        x[:, s["cos_phase"]] = np.cos(phase) * k["cos_phase"]
+        x[:, s["dof_pos"]] = (q - self._q0) * k["dof_pos"]
+        x[:, s["dof_vel"]] = qd * k["dof_vel"]
+        x[:, s["projected_gravity"]] = projected_gravity(quat) * k["projected_gravity"]
+        x[:, s["sin_phase"]] = np.sin(phase) * k["sin_phase"]
         return x.astype(np.float32)
 
     def advance(self, raw_action: np.ndarray) -> None:

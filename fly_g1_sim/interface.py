@@ -103,10 +103,15 @@ def layout_metadata(config_name: str = "robot") -> dict[str, str]:
 
 
 def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(3,) unit gravity direction in the body frame, g^B = R^T (0, 0, -1), from a (w, x, y, z) quaternion
-    rotating body to world."""
-    w, x, y, z = quat_wxyz
-    return np.array([2.0 * (w * y - x * z), -2.0 * (y * z + w * x), -(w * w - x * x - y * y + z * z)])
+    """(..., 3) unit gravity direction in the body frame, g^B = R^T (0, 0, -1), from (..., 4) (w, x, y, z)
+    quaternions rotating body to world."""
+    q = np.asarray(quat_wxyz)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty((*q.shape[:-1], 3))
+    out[..., 0] = 2.0 * (w * y - x * z)
+    out[..., 1] = -2.0 * (y * z + w * x)
+    out[..., 2] = -(w * w - x * x - y * y + z * z)
+    return out
 
 
 @functools.lru_cache(maxsize=2)

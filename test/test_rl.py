@@ -155,19 +155,21 @@ def test_start_frame_tracking_charges_turning_in_proportion_to_the_speed() -> No
     assert tracking_lin_vel_start(q(0.8, 0.5)) == pytest.approx(math.exp(-err / 0.35**2))
 
 
-def test_the_env_gives_the_start_frame_velocity() -> None:
-    from fly_g1_policy.rl.env import TerrainEnv
+def test_the_critic_sees_the_heading_frame_velocity() -> None:
+    from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
+    from fly_g1_sim.episode import roll_pitch_yaw
 
     cfg = load_config("rl_smoke")
     env = TerrainEnv(cfg, np.random.default_rng(0))
     cur = Curriculum(cfg["curriculum"])
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     env.step(np.zeros(29))
-    np.testing.assert_allclose(env._v_heading(env.yaw0 + 0.3), env._v_heading(env.yaw0) @ np.array(
-        [[math.cos(0.3), -math.sin(0.3), 0], [math.sin(0.3), math.cos(0.3), 0], [0, 0, 1]]
-    ), atol=1e-12)  # fmt: skip
-    yaw = env._yaw()
-    assert env._v_heading(yaw) == pytest.approx(env._v_heading(env.yaw0 + env._yaw_drift(yaw)))
+    yaw = roll_pitch_yaw(env.sim.base_quat())[2]
+    v = env.sim.base_lin_vel()
+    c, s = math.cos(yaw), math.sin(yaw)
+    want = [c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]]
+    got = env.observe()[1][287 + CRITIC_EXTRAS.index("v_heading_x") :][:3]
+    np.testing.assert_allclose(got, want, atol=1e-6)
 
 
 def test_the_heading_term_needs_its_sigma() -> None:
@@ -188,9 +190,8 @@ def test_env_yaw_drift_is_wrapped_and_seen_by_the_critic() -> None:
     cur = Curriculum(cfg["curriculum"])
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     yaw = roll_pitch_yaw(env.sim.base_quat())[2]
-    assert env._yaw_drift(yaw) == pytest.approx(0.0, abs=1e-9)
+    assert env.observe()[1][287 + CRITIC_EXTRAS.index("yaw_drift")] == pytest.approx(0.0, abs=1e-6)
     env.yaw0 = yaw - 0.1 + 2 * math.pi  # the same heading one turn away: drift 0.1, not 0.1 - 2 pi
-    assert env._yaw_drift(yaw) == pytest.approx(0.1)
     assert env.observe()[1][287 + CRITIC_EXTRAS.index("yaw_drift")] == pytest.approx(0.1, abs=1e-6)
 
 

@@ -137,3 +137,39 @@ def test_a_distance_curriculum_run_moves_env_levels_and_resumes(tmp_path: Path) 
     resumed = RLTrainer(str(path), tmp_path / "run")
     assert resumed.resumed and np.array_equal(resumed.env_levels.table, first.env_levels.table)
     assert "mean_level_upstairs" in resumed.log[-1]
+
+
+def _rollout(batched: bool, calls: int = 45) -> tuple[np.ndarray, np.ndarray, list]:
+    """Three smoke envs over ``calls`` calls of fixed random actions, stepped together or one by one."""
+    from fly_g1_policy.rl.env import TerrainEnv, TerrainEnvs, env_physics
+
+    cfg = load_config("rl_smoke")
+    cfg["envs_per_worker"] = 3
+    physics, cache = env_physics(cfg)
+    envs = [TerrainEnv(cfg, np.random.default_rng([4, i]), cache, p) for i, p in enumerate(physics)]
+    cur = Curriculum(cfg["curriculum"])
+    for e in envs:
+        e.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+    actions = np.random.default_rng(9).normal(0.0, 0.3, (calls, 3, 29))
+    obs, rew, ends = [], [], []
+    groups = [TerrainEnvs(envs)] if batched else [TerrainEnvs([e]) for e in envs]
+    for t in range(calls):
+        o = [g.observe()[1] for g in groups]
+        starts = (0,) if batched else (0, 1, 2)
+        steps = [g.step(actions[t, k : k + len(g.envs)]) for k, g in zip(starts, groups, strict=True)]
+        obs.append(np.concatenate(o))
+        rew.append(np.concatenate([s[0] for s in steps]))
+        outs = [o for s in steps for o in s[3]]
+        for i, out in enumerate(outs):
+            if out is not None:
+                ends.append((t, i, out.terminated, round(out.progress_m, 9)))
+                envs[i].reset(cur.terrains, cur.weights(), cur.level, cur.levels)
+    return np.array(obs), np.array(rew), ends
+
+
+def test_envs_stepped_together_give_what_each_gives_alone() -> None:
+    obs_b, rew_b, ends_b = _rollout(batched=True)
+    obs_a, rew_a, ends_a = _rollout(batched=False)
+    assert ends_b == ends_a and len(ends_b) >= 3  # episodes of 20 calls end and reset inside the run
+    np.testing.assert_allclose(obs_b, obs_a, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(rew_b, rew_a, rtol=0, atol=1e-9)

@@ -17,15 +17,20 @@ from typing import Any
 import numpy as np
 
 from fly_g1_policy.height_scan import HeightScan
-from fly_g1_policy.r1 import r1_inputs
 from fly_g1_policy.reference import WalkerObservation
-from fly_g1_policy.rl.feet import Feet
+from fly_g1_policy.rl.feet import Feet, clearance_and_rise
 from fly_g1_policy.rl.rewards import Reward, StepQuantities
 from fly_g1_sim import joints
-from fly_g1_sim.episode import load_protocol, roll_pitch_yaw, wrap_angle
+from fly_g1_sim.episode import (
+    check_termination,
+    heading_frame_velocity,
+    load_protocol,
+    roll_pitch_yaw,
+    wrap_angle,
+)
 from fly_g1_sim.interface import projected_gravity, targets_from_action29
 from fly_g1_sim.robot import robot_params
-from fly_g1_sim.runner import ModelCache, Simulator, observe
+from fly_g1_sim.runner import ModelCache, Simulator
 from fly_g1_sim.terrain import make_terrain
 
 RANDOM_KINDS = ("blocks", "heightfield")
@@ -132,6 +137,8 @@ class TerrainEnv:
             int(s) for s in rng.integers(lo, hi + 1, size=int(cfg["episode"]["seeds_per_terrain"]))
         ]
         self._terrains: dict[tuple[str, int, int | None], Any] = {}
+        self._kinds: dict[str, str] = {}
+        self._batch: TerrainEnvs | None = None
         self.sim: Simulator | None = None
         self.params = params if params is not None else training_params(cfg)
         self.env_params = self.params
@@ -148,8 +155,9 @@ class TerrainEnv:
                 raise ValueError(f"rl.yaml: swing_clearance needs feet: {sorted(need_swing)}")
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
-        kind_random = make_terrain(name).kind in RANDOM_KINDS
-        seed = int(self.rng.choice(self.seed_pool)) if kind_random else None
+        if name not in self._kinds:
+            self._kinds[name] = make_terrain(name).kind
+        seed = int(self.rng.choice(self.seed_pool)) if self._kinds[name] in RANDOM_KINDS else None
         key = (name, level, seed)
         if key not in self._terrains:
             t = make_terrain(name, seed=seed, difficulty=difficulty)
@@ -186,83 +194,196 @@ class TerrainEnv:
         self.t = 0
         self.ret = 0.0
         self.x0 = float(self.sim.base_pos()[0])
-        self.yaw0 = self._yaw()
+        self.yaw0 = float(roll_pitch_yaw(self.sim.base_quat())[2])
         self.walker.reset()
         self.prev_raw = np.zeros(joints.NUM_JOINTS)
 
+    def feet(self) -> Feet:
+        """The foot reader of the current model (one, for the current model only: a cache of readers would
+        keep every model the ModelCache evicts alive)."""
+        if self._feet is None or self._feet.model is not self.sim.model:
+            self._feet = Feet(self.sim.model, self.sim.index)
+        return self._feet
+
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
         """(actor inputs (287,), critic inputs (287 + len(CRITIC_EXTRAS),)) of the current (pre-call)
-        state."""
-        sim = self.sim
-        obs = observe(sim, self.t, self.prev_raw)
-        x = r1_inputs(self.walker, self.scan, obs)
-        h = sim.height_above_ground()
-        yaw = self._yaw()
-        extras = np.array(
-            [*self._v_heading(yaw), h if np.isfinite(h) else 0.0, self._yaw_drift(yaw)], dtype=np.float32
-        )
-        return x, np.concatenate([x, extras])
-
-    def _yaw(self) -> float:
-        """The current base yaw (rad)."""
-        return float(roll_pitch_yaw(self.sim.base_quat())[2])
-
-    def _yaw_drift(self, yaw: float) -> float:
-        """rad in [-pi, pi): base yaw ``yaw`` minus the episode's start yaw."""
-        return float(wrap_angle(yaw - self.yaw0))
-
-    def _v_heading(self, yaw: float) -> np.ndarray:
-        """(3,) base linear velocity (m/s) in the frame of base yaw ``yaw`` (rad)."""
-        v = self.sim.base_lin_vel()
-        c, s = np.cos(yaw), np.sin(yaw)
-        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2]])
-
-    def _foot_quantities(self, yaw: float) -> dict[str, Any]:
-        """StepQuantities foot fields of the post-step state at base yaw ``yaw`` (rad; empty when no foot
-        term is weighted)."""
-        if not self.reward.needs_feet:
-            return {}
-        sim, f = self.sim, self.feet_cfg
-        feet = self._feet
-        if feet is None or feet.model is not sim.model:
-            # one reader, for the current model only: a cache of readers would keep every model the
-            # ModelCache evicts alive (session 5's first try 7 grew each worker to 12 GB that way)
-            feet = self._feet = Feet(sim.model, sim.index)
-        fs = feet.read(sim.data, sim.terrain, yaw, f["lookahead"], f["max_normal_z"])
-        return {"foot_contact": fs.contact, "foot_stumble": fs.stumble, "foot_clearance": fs.clearance,
-                "foot_rise": fs.rise, "rise_min": f["rise_min"], "clearance_margin": f["margin"]}  # fmt: skip
+        state: :meth:`TerrainEnvs.observe` of this env alone."""
+        x, c = self._alone().observe()
+        return x[0], c[0]
 
     def step(self, raw29: np.ndarray) -> tuple[float, bool, bool, EpisodeOutcome | None]:
-        """Apply one call; (reward, terminated, truncated, outcome if the episode ended)."""
-        sim = self.sim
-        swing = np.maximum(0.0, np.sin(self.walker.phase + self.swing_offset))  # the phase this call acts in
-        sim.step(targets_from_action29(raw29, self.walker.action_scale))
-        self.walker.advance(raw29)
-        idx = joints.POLICY_SDK_INDEX
-        term = sim.termination(self.protocol)
-        yaw = self._yaw()
-        drift = self._yaw_drift(yaw)
-        q = StepQuantities(
-            v_heading=self._v_heading(yaw), w_body=sim.base_ang_vel(),
-            gravity_body=projected_gravity(sim.base_quat()),
-            command=sim.command, torques=sim.data.actuator_force, action15=raw29[idx],
-            prev_action15=self.prev_raw[idx], terminated=term is not None, sigma=self.sigma,
-            v_start=self._v_heading(self.yaw0), yaw_drift=drift, heading_sigma=self.heading_sigma,
-            swing_weight=swing, swing_target=self.swing_target, **self._foot_quantities(yaw),
+        """Apply one call; (reward, terminated, truncated, outcome if the episode ended):
+        :meth:`TerrainEnvs.step` of this env alone."""
+        r, te, tr, outs, _ = self._alone().step(np.asarray(raw29, dtype=np.float64)[None])
+        return float(r[0]), bool(te[0]), bool(tr[0]), outs[0]
+
+    def _alone(self) -> TerrainEnvs:
+        if self._batch is None:
+            self._batch = TerrainEnvs([self])
+        return self._batch
+
+
+@dataclass
+class _State:
+    """Per env of a batch, the quantities of the current state (N envs)."""
+
+    pos: np.ndarray
+    """(N, 3) world pelvis position (m)."""
+    quat: np.ndarray
+    """(N, 4) pelvis orientation, body -> world (w, x, y, z)."""
+    lin_vel: np.ndarray
+    """(N, 3) world-frame pelvis velocity (m/s)."""
+    gyro: np.ndarray
+    """(N, 3) body-frame angular velocity (rad/s)."""
+    q: np.ndarray
+    """(N, 29) joint positions (rad), SDK order."""
+    qd: np.ndarray
+    """(N, 29) joint velocities (rad/s)."""
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    """(N,) rad each."""
+
+
+class TerrainEnvs:
+    """Envs stepped together (a worker's): physics and ground queries per env, then the observations,
+    rewards, terminations and outcomes of all envs at once (one array operation for every env, where the
+    per-env work is a few MuJoCo reads and one ground query per call)."""
+
+    def __init__(self, envs: list[TerrainEnv]) -> None:
+        self.envs = envs
+        e = envs[0]
+        self.cfg, self.protocol, self.reward, self.scan = e.cfg, e.protocol, e.reward, e.scan
+        self.walker = e.walker  # the observation layout (each env keeps its own clock)
+        self.feet_cfg = e.feet_cfg
+        self.idx = joints.POLICY_SDK_INDEX
+
+    def _state(self, envs: list[TerrainEnv]) -> _State:
+        readings = [e.sim.sensors() for e in envs]
+        rpy = np.array([roll_pitch_yaw(e.sim.data.qpos[e.sim._quat]) for e in envs]).reshape(-1, 3)
+        return _State(
+            pos=np.stack([e.sim.data.qpos[e.sim._pos] for e in envs]),
+            quat=np.stack([e.sim.data.qpos[e.sim._quat] for e in envs]),
+            lin_vel=np.stack([e.sim.data.qvel[e.sim._linvel] for e in envs]),
+            gyro=np.stack([r.gyro_body for r in readings]),
+            q=np.stack([r.q_sdk for r in readings]),
+            qd=np.stack([r.qd_sdk for r in readings]),
+            roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2],
         )  # fmt: skip
-        r, _ = self.reward(q)
-        self.prev_raw = np.asarray(raw29, dtype=np.float64)
-        self.t += 1
-        self.ret += r
-        terminated = term is not None
-        truncated = not terminated and self.t >= self.limit
-        outcome = None
-        if terminated or truncated:
-            progress = float(sim.base_pos()[0]) - self.x0
-            need = self.protocol.success_factor * self.speed * self.calls / robot_params().policy_hz
-            outcome = EpisodeOutcome(
-                self.terrain_name, self.level, self.speed, self.t, progress, terminated,
-                truncated and progress >= need, self.ret, self.limit < self.calls,
-                self.contract_physics, drift,
-            )  # fmt: skip
-        return r, terminated, truncated, outcome
+
+    def _ground(
+        self, envs: list[TerrainEnv], st: _State, extra: np.ndarray | None = None
+    ) -> list[np.ndarray]:
+        """Per env one ground query (m): the scan grid, the pelvis point, then ``extra`` (N, k, 2) points."""
+        pts = [self.scan.world_points_many(st.pos, st.yaw.tolist()), st.pos[:, None, :2]]
+        if extra is not None:
+            pts.append(extra)
+        allp = np.concatenate(pts, axis=1)
+        out = []
+        for e, p in zip(envs, allp, strict=True):
+            out.append(np.asarray(e.sim.terrain.ground_height(p[:, 0], p[:, 1]), dtype=np.float64))
+        return out
+
+    def _inputs(
+        self, envs: list[TerrainEnv], st: _State, ground: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(actor (N, 287), critic (N, 292)) float32 from the state and the ground under the scan grid and
+        the pelvis (N, 188)."""
+        command = np.array([[e.speed, 0.0, 0.0] for e in envs])
+        phase = np.stack([e.walker.phase for e in envs])
+        prev = np.stack([e.walker.prev_action for e in envs])
+        walker = self.walker.vectors(phase, prev, st.gyro, command, st.q, st.qd, st.quat)
+        n_scan = self.scan.size
+        scan = self.scan.scaled(st.pos[:, 2:3], ground[:, :n_scan])
+        x = np.concatenate([walker, scan], axis=1)
+        h = st.pos[:, 2] - ground[:, n_scan]
+        drift = wrap_angle(st.yaw - np.array([e.yaw0 for e in envs]))
+        extras = np.concatenate(
+            [_heading_frame(st.lin_vel, st.yaw), np.where(np.isfinite(h), h, 0.0)[:, None], drift[:, None]],
+            axis=1,
+        ).astype(np.float32)
+        return x, np.concatenate([x, extras], axis=1)
+
+    def observe(self, which: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(actor inputs (N, 287), critic inputs (N, 287 + len(CRITIC_EXTRAS))) float32 of the current
+        (pre-call) states of the envs ``which`` (default: all)."""
+        envs = self.envs if which is None else [self.envs[i] for i in which]
+        st = self._state(envs)
+        return self._inputs(envs, st, np.stack(self._ground(envs, st)))
+
+    def step(
+        self, raw: np.ndarray
+    ) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, list[EpisodeOutcome | None], tuple[np.ndarray, np.ndarray]
+    ]:
+        """Apply one call to every env: raw (N, 29). Returns rewards (N,), terminated (N,), truncated (N,),
+        each env's outcome if its episode ended, and the inputs of the post-step states (the next call's,
+        before any reset), as :meth:`observe` gives them."""
+        envs, f = self.envs, self.feet_cfg
+        swing = np.stack([np.maximum(0.0, np.sin(e.walker.phase + e.swing_offset)) for e in envs])
+        for e, a in zip(envs, raw, strict=True):
+            e.sim.step(targets_from_action29(a, e.walker.action_scale))
+            e.walker.advance(a)
+        st = self._state(envs)
+        feet: dict[str, Any] = {}
+        extra = None
+        if self.reward.needs_feet:
+            readers = [e.feet() for e in envs]
+            touch = [r.contacts(e.sim.data, f["max_normal_z"]) for r, e in zip(readers, envs, strict=True)]
+            ends = np.stack([r.ends(e.sim.data) for r, e in zip(readers, envs, strict=True)])
+            low, extra = readers[0].points(ends, st.yaw, f["lookahead"])
+        ground = self._ground(envs, st, extra)
+        n_scan = self.scan.size
+        g = np.stack([gr[: n_scan + 1] for gr in ground])
+        if extra is not None:
+            clearance, rise = clearance_and_rise(low, np.stack([gr[n_scan + 1 :] for gr in ground]))
+            feet = {
+                "foot_contact": np.stack([t[0] for t in touch]),
+                "foot_stumble": np.stack([t[1] for t in touch]),
+                "foot_clearance": clearance, "foot_rise": rise, "rise_min": f["rise_min"],
+                "clearance_margin": f["margin"],
+            }  # fmt: skip
+        h = st.pos[:, 2] - g[:, n_scan]
+        term = [
+            check_termination(float(hi), float(r), float(p), self.protocol)
+            for hi, r, p in zip(h, st.roll, st.pitch, strict=True)
+        ]
+        terminated = np.array([t is not None for t in term])
+        yaw0 = np.array([e.yaw0 for e in envs])
+        drift = wrap_angle(st.yaw - yaw0)
+        prev = np.stack([e.prev_raw for e in envs])
+        e0 = envs[0]
+        q = StepQuantities(
+            v_heading=_heading_frame(st.lin_vel, st.yaw), w_body=st.gyro,
+            gravity_body=projected_gravity(st.quat),
+            command=np.array([[e.speed, 0.0, 0.0] for e in envs]),
+            torques=np.stack([e.sim.data.actuator_force for e in envs]), action15=raw[:, self.idx],
+            prev_action15=prev[:, self.idx], terminated=terminated, sigma=e0.sigma,
+            v_start=_heading_frame(st.lin_vel, yaw0), yaw_drift=drift, heading_sigma=e0.heading_sigma,
+            swing_weight=swing, swing_target=e0.swing_target, **feet,
+        )  # fmt: skip
+        rewards, _ = self.reward(q)
+        truncated = np.zeros(len(envs), dtype=bool)
+        outcomes: list[EpisodeOutcome | None] = []
+        hz = robot_params().policy_hz
+        for i, e in enumerate(envs):
+            e.prev_raw = np.asarray(raw[i], dtype=np.float64).copy()
+            e.t += 1
+            e.ret += float(rewards[i])
+            truncated[i] = not terminated[i] and e.t >= e.limit
+            out = None
+            if terminated[i] or truncated[i]:
+                progress = float(st.pos[i, 0]) - e.x0
+                need = self.protocol.success_factor * e.speed * e.calls / hz
+                out = EpisodeOutcome(
+                    e.terrain_name, e.level, e.speed, e.t, progress, bool(terminated[i]),
+                    bool(truncated[i]) and progress >= need, e.ret, e.limit < e.calls, e.contract_physics,
+                    float(drift[i]),
+                )  # fmt: skip
+            outcomes.append(out)
+        return rewards, terminated, truncated, outcomes, self._inputs(envs, st, g)
+
+
+def _heading_frame(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, 3) world velocities (N, 3) in the frames of yaws (N,) rad (the vertical component unchanged)."""
+    return np.concatenate([heading_frame_velocity(v, yaw), v[:, 2:3]], axis=1)

@@ -60,23 +60,50 @@ class Feet:
         self, data: mujoco.MjData, terrain: TerrainInstance, yaw: float, lookahead: float, max_normal_z: float
     ) -> FootState:
         """``yaw``: base heading (rad); ``lookahead`` (m) along it; ``max_normal_z``: stumble threshold."""
+        contact, stumble = self.contacts(data, max_normal_z)
+        low, pts = self.points(self.ends(data)[None], np.array([yaw]), lookahead)
+        ground = np.asarray(terrain.ground_height(pts[0, :, 0], pts[0, :, 1]), dtype=float)
+        clearance, rise = clearance_and_rise(low, ground[None])
+        return FootState(contact=contact, stumble=stumble, clearance=clearance[0], rise=rise[0])
+
+    def contacts(self, data: mujoco.MjData, max_normal_z: float) -> tuple[np.ndarray, np.ndarray]:
+        """((2,) touching anything, (2,) touching a face with |n_z| < ``max_normal_z``) per side."""
         n = data.ncon
         con = data.contact
         side = self._side_of[np.concatenate([con.geom1[:n], con.geom2[:n]])] + 1  # 0: not a foot geom
         steep = np.abs(con.frame[:n, 2]) < max_normal_z  # frame[0:3] is the normal
         contact = np.bincount(side, minlength=3)[1:] > 0
         stumble = np.bincount(side[np.concatenate([steep, steep])], minlength=3)[1:] > 0
-        heading = np.array([np.cos(yaw), np.sin(yaw)])
-        g, k, lr = self._geoms, self._k, self._lr
+        return contact, stumble
+
+    def ends(self, data: mujoco.MjData) -> np.ndarray:
+        """(n_capsules, 2, 3) world centres of both end spheres of each foot capsule, left side first."""
+        g = self._geoms
         axis = data.geom_xmat[g][:, 2::3] * self._half_length  # capsule axis (z column) x half length
         centre = data.geom_xpos[g]
-        ends = np.stack([centre + axis, centre - axis], axis=1)  # (n, 2, 3) capsule end centres
-        lows = ends[self._n, np.argmin(ends[:, :, 2], axis=1)]  # (n, 3) lower end centre
-        low_z = (lows[:, 2] - self._radius).reshape(2, k)  # lowest point of each capsule, per side
-        lowest = np.argmin(low_z, axis=1)
-        xy = ends.reshape(2, 2 * k, 3)[:, :, :2]  # the side's capsule ends
-        front = xy[lr, np.argmax(xy @ heading, axis=1)]  # the end farthest along the heading
-        pts = np.concatenate([lows.reshape(2, k, 3)[lr, lowest, :2], front + heading * lookahead])
-        ground = np.asarray(terrain.ground_height(pts[:, 0], pts[:, 1]), dtype=float).reshape(2, 2)
-        clearance = low_z[lr, lowest] - np.max(ground, axis=0)
-        return FootState(contact=contact, stumble=stumble, clearance=clearance, rise=ground[1] - ground[0])
+        return np.stack([centre + axis, centre - axis], axis=1)
+
+    def points(self, ends: np.ndarray, yaw: np.ndarray, lookahead: float) -> tuple[np.ndarray, np.ndarray]:
+        """For N bodies' capsule ends (N, n_capsules, 2, 3) and headings (N,) rad: the lowest foot point
+        height per side (N, 2) m and the ground query points (N, 4, 2): under that point (left, right),
+        then ``lookahead`` ahead of the toe, the end farthest along the heading (left, right)."""
+        nb, k = ends.shape[0], self._k
+        heading = np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)  # (N, 2)
+        lower = np.argmin(ends[:, :, :, 2], axis=2)  # (N, n) the lower end of each capsule
+        lows = np.take_along_axis(ends, lower[:, :, None, None], axis=2)[:, :, 0]  # (N, n, 3)
+        low_z = (lows[:, :, 2] - self._radius).reshape(nb, 2, k)  # lowest point of each capsule, per side
+        lowest = np.argmin(low_z, axis=2)  # (N, 2)
+        under = np.take_along_axis(lows.reshape(nb, 2, k, 3), lowest[:, :, None, None], axis=2)[:, :, 0, :2]
+        xy = ends.reshape(nb, 2, 2 * k, 3)[..., :2]  # each side's capsule ends
+        along = np.einsum("bsjc,bc->bsj", xy, heading)
+        front = np.take_along_axis(xy, np.argmax(along, axis=2)[:, :, None, None], axis=2)[:, :, 0]
+        pts = np.concatenate([under, front + heading[:, None, :] * lookahead], axis=1)
+        return np.take_along_axis(low_z, lowest[:, :, None], axis=2)[:, :, 0], pts
+
+
+def clearance_and_rise(low: np.ndarray, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(clearance, rise), each (N, 2) m, from the lowest foot points (N, 2) and the ground at the query
+    points of :meth:`Feet.points` (N, 4): clearance above the higher of under and ahead; rise = ahead -
+    under."""
+    g = ground.reshape(-1, 2, 2)
+    return low - np.max(g, axis=1), g[:, 1] - g[:, 0]

@@ -1,6 +1,7 @@
 """R1's reward terms, one function each, weighted by ``config/rl.yaml`` ``rewards`` (per policy call).
 
-Every term reads a :class:`StepQuantities` of the post-step state; the total is sum(weight * term).
+Every term reads a :class:`StepQuantities` of the post-step state, of one env or of a batch of envs (a
+leading env axis); the total is sum(weight * term).
 The foot terms (``feet_stumble``, ``riser_clearance``, ``swing_clearance``) read
 :mod:`fly_g1_policy.rl.feet` quantities with the thresholds of ``rl.yaml`` ``feet``.
 """
@@ -14,7 +15,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class StepQuantities:
-    """Post-step quantities of one call (heading frame = world rotated by minus the base yaw)."""
+    """Post-step quantities of one call (heading frame = world rotated by minus the base yaw). Shapes are
+    those of one env; with a leading env axis (N, ...) every term gives one value per env."""
 
     v_heading: np.ndarray
     """(3,) base linear velocity in the heading frame (m/s)."""
@@ -55,56 +57,55 @@ class StepQuantities:
     """m: wanted clearance of a swinging foot above the highest ground under it or just ahead of it."""
 
 
-def _planar_tracking(v: np.ndarray, q: StepQuantities) -> float:
-    err = (v[0] - q.command[0]) ** 2 + (v[1] - q.command[1]) ** 2
-    return float(np.exp(-err / q.sigma**2))
+def _planar_tracking(v: np.ndarray, q: StepQuantities) -> np.ndarray:
+    err = (v[..., 0] - q.command[..., 0]) ** 2 + (v[..., 1] - q.command[..., 1]) ** 2
+    return np.exp(-err / q.sigma**2)
 
 
-def tracking_lin_vel(q: StepQuantities) -> float:
+def tracking_lin_vel(q: StepQuantities) -> np.ndarray:
     return _planar_tracking(q.v_heading, q)
 
 
-def tracking_lin_vel_start(q: StepQuantities) -> float:
+def tracking_lin_vel_start(q: StepQuantities) -> np.ndarray:
     """exp(-|v_xy - v*|^2 / sigma^2) in the start-heading frame: the command held along the direction the
     episode started in, which is what the study's progress along x measures. Turning by an angle d costs
     |v*| sin d sideways and |v*| (1 - cos d) forward, so it matters in proportion to the speed; standing
-    still earns what it earns in :func:`tracking_lin_vel` (try 11's heading kernel made standing pay at
-    0.3 m/s)."""
+    still earns what it earns in :func:`tracking_lin_vel`."""
     return _planar_tracking(q.v_start, q)
 
 
-def tracking_yaw_rate(q: StepQuantities) -> float:
-    return float(np.exp(-((q.w_body[2] - q.command[2]) ** 2) / q.sigma**2))
+def tracking_yaw_rate(q: StepQuantities) -> np.ndarray:
+    return np.exp(-((q.w_body[..., 2] - q.command[..., 2]) ** 2) / q.sigma**2)
 
 
-def lin_vel_z(q: StepQuantities) -> float:
-    return float(q.v_heading[2] ** 2)
+def lin_vel_z(q: StepQuantities) -> np.ndarray:
+    return q.v_heading[..., 2] ** 2
 
 
-def ang_vel_xy(q: StepQuantities) -> float:
-    return float(q.w_body[0] ** 2 + q.w_body[1] ** 2)
+def ang_vel_xy(q: StepQuantities) -> np.ndarray:
+    return q.w_body[..., 0] ** 2 + q.w_body[..., 1] ** 2
 
 
-def orientation(q: StepQuantities) -> float:
-    return float(q.gravity_body[0] ** 2 + q.gravity_body[1] ** 2)
+def orientation(q: StepQuantities) -> np.ndarray:
+    return q.gravity_body[..., 0] ** 2 + q.gravity_body[..., 1] ** 2
 
 
-def torques(q: StepQuantities) -> float:
-    return float(np.dot(q.torques, q.torques))
+def torques(q: StepQuantities) -> np.ndarray:
+    return np.sum(q.torques * q.torques, axis=-1)
 
 
-def action_rate(q: StepQuantities) -> float:
+def action_rate(q: StepQuantities) -> np.ndarray:
     d = q.action15 - q.prev_action15
-    return float(np.dot(d, d))
+    return np.sum(d * d, axis=-1)
 
 
-def feet_stumble(q: StepQuantities) -> float:
-    """Sides whose foot meets a vertical face (0, 1 or 2): the toe catching a riser is how R1 fell on
-    the stairs (session-5 diagnosis: 7 cm swing clearance against 10 cm risers)."""
-    return float(np.count_nonzero(q.foot_stumble))
+def feet_stumble(q: StepQuantities) -> np.ndarray:
+    """Sides whose foot meets a vertical face (0, 1 or 2): the toe catching a riser (a swing foot that
+    clears about 7 cm against 10 cm risers) is how a walker falls on stairs."""
+    return np.count_nonzero(q.foot_stumble, axis=-1).astype(float)
 
 
-def riser_clearance(q: StepQuantities) -> float:
+def riser_clearance(q: StepQuantities) -> np.ndarray:
     """Summed shortfall (m) of swing feet below ``clearance_margin`` over a riser just ahead; zero on
     level ground, so it shapes only the steps that need a higher swing."""
     swing = ~np.asarray(q.foot_contact, dtype=bool)
@@ -112,39 +113,38 @@ def riser_clearance(q: StepQuantities) -> float:
     clear = np.asarray(q.foot_clearance, dtype=float)
     clear = np.where(np.isnan(clear), q.clearance_margin, clear)  # outside the domain: no shortfall
     short = np.maximum(0.0, q.clearance_margin - clear)
-    return float(np.sum(short[swing & riser]))
+    return np.sum(np.where(swing & riser, short, 0.0), axis=-1)
 
 
-def swing_clearance(q: StepQuantities) -> float:
+def swing_clearance(q: StepQuantities) -> np.ndarray:
     """Swing-weighted shortfall (m) of each foot's clearance below ``swing_target``. The clearance is
     terrain-relative (above the highest ground under the foot or just ahead of its toe), so ahead of a
     riser the target is the riser top plus ``swing_target``; on level ground it asks the usual swing."""
     clear = np.asarray(q.foot_clearance, dtype=float)
     clear = np.where(np.isnan(clear), q.swing_target, clear)  # outside the domain: no shortfall
-    return float(np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, q.swing_target - clear)))
+    return np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, q.swing_target - clear), axis=-1)
 
 
-def heading_drift(q: StepQuantities) -> float:
+def heading_drift(q: StepQuantities) -> np.ndarray:
     """Squared yaw drift (rad^2) since the episode start. The command is body-frame (v, 0, 0) and the
     study scores progress along world x, so a policy that turns steadily loses forward progress and walks
-    out of the corridor; the heading-frame tracking terms cannot see that (session 6: run 8's R1 ended
-    flat 0.8 m/s runs 4.5-5.1 m to the side)."""
-    return float(q.yaw_drift**2)
+    out of the corridor; the heading-frame tracking terms cannot see that."""
+    return np.asarray(q.yaw_drift) ** 2
 
 
-def heading(q: StepQuantities) -> float:
-    """exp(-yaw_drift^2 / heading_sigma^2): the bounded, positive form of :func:`heading_drift`. Try 10's
-    penalty reached -2 per call at 1 rad of drift, more than the tracking terms earn, so ending the
-    episode early paid (falls rose from 12 to 27 % in 200 iterations); a positive kernel never does."""
-    return float(np.exp(-(q.yaw_drift**2) / q.heading_sigma**2))
+def heading(q: StepQuantities) -> np.ndarray:
+    """exp(-yaw_drift^2 / heading_sigma^2): the bounded, positive form of :func:`heading_drift` (a penalty
+    that grows past what the tracking terms earn makes ending the episode early pay; a positive kernel
+    never does)."""
+    return np.exp(-(np.asarray(q.yaw_drift) ** 2) / q.heading_sigma**2)
 
 
-def alive(q: StepQuantities) -> float:
-    return 0.0 if q.terminated else 1.0
+def alive(q: StepQuantities) -> np.ndarray:
+    return 1.0 - np.asarray(q.terminated, dtype=float)
 
 
-def termination(q: StepQuantities) -> float:
-    return 1.0 if q.terminated else 0.0
+def termination(q: StepQuantities) -> np.ndarray:
+    return np.asarray(q.terminated, dtype=float)
 
 
 TERMS = {
@@ -174,7 +174,11 @@ class Reward:
         """Whether a foot term is weighted (the env reads the contacts only then)."""
         return any(self.weights.get(k, 0.0) != 0.0 for k in FOOT_TERMS)
 
-    def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
-        """(total, weighted value of each term with a nonzero weight)."""
+    def __call__(self, q: StepQuantities) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(total, weighted value of each term with a nonzero weight): per env for quantities with a
+        leading env axis, 0-d for one env's."""
         parts = {k: w * TERMS[k](q) for k, w in self.weights.items() if w != 0.0}
-        return float(sum(parts.values())), parts
+        total = np.zeros(np.shape(q.terminated))
+        for v in parts.values():
+            total = total + v
+        return total, parts

@@ -1,5 +1,6 @@
-"""Rollout worker processes: each steps ``envs_per_worker`` :class:`~fly_g1_policy.rl.env.TerrainEnv`
-with the broadcast actor (one torch thread) and returns its samples as arrays.
+"""Rollout worker processes: each steps ``envs_per_worker`` :class:`~fly_g1_policy.rl.env.TerrainEnv` together
+(:class:`~fly_g1_policy.rl.env.TerrainEnvs`) with the broadcast actor (one forward per call for all envs, one
+torch thread) and returns its samples as arrays.
 
 Protocol over a pipe: ("rollout", job) -> ("ok", samples) | ("error", traceback); ("close",) ends it.
 Episodes run on across iterations (an episode cut by the iteration end continues in the next one).
@@ -23,7 +24,7 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
     import torch
 
     from fly_g1_policy.height_scan import HeightScan
-    from fly_g1_policy.rl.env import TerrainEnv
+    from fly_g1_policy.rl.env import TerrainEnv, TerrainEnvs
     from fly_g1_policy.rl.networks import WalkerActor
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
@@ -37,6 +38,8 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
         TerrainEnv(cfg, np.random.default_rng([seed, worker_id, i]), models, params)
         for i, params in enumerate(physics)
     ]
+    batch = TerrainEnvs(envs)
+    obs: tuple[np.ndarray, np.ndarray] | None = None  # the inputs of the envs' current states
     noise_rng = np.random.default_rng([seed, worker_id, 10_000])
     actor = WalkerActor(HeightScan().size)
     idx = joints.POLICY_SDK_INDEX
@@ -60,43 +63,43 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
             ]
 
             if not started:
-                for i, e in enumerate(
-                    envs
-                ):  # first episodes of random length: the batch does not reset in step
+                # first episodes of random length: the batch does not reset in step
+                for i, e in enumerate(envs):
                     e.reset(terrains, weights, env_levels[i], difficulty,
                             max_calls=int(noise_rng.integers(e.calls // 8, e.calls + 1)))  # fmt: skip
                 started = True
             steps = int(job["steps"])
             std = np.asarray(job["noise_std"], dtype=np.float64)
-            first = envs[0].observe()
-            a_obs = np.zeros((steps, n, first[0].size), np.float32)
-            c_obs = np.zeros((steps, n, first[1].size), np.float32)
-            trunc_obs = np.zeros((steps, n, first[1].size), np.float32)
+            if obs is None:
+                obs = batch.observe()
+            a_obs = np.zeros((steps, n, obs[0].shape[1]), np.float32)
+            c_obs = np.zeros((steps, n, obs[1].shape[1]), np.float32)
+            trunc_obs = np.zeros((steps, n, obs[1].shape[1]), np.float32)
             acts = np.zeros((steps, n, len(idx)), np.float32)
             rew = np.zeros((steps, n), np.float32)
             term = np.zeros((steps, n), np.float32)
             trunc = np.zeros((steps, n), np.float32)
             outcomes = []
             for t in range(steps):
-                for i, e in enumerate(envs):
-                    a_obs[t, i], c_obs[t, i] = e.observe()
+                a_obs[t], c_obs[t] = obs
                 with torch.no_grad():
                     mu = actor(torch.from_numpy(a_obs[t])).numpy().astype(np.float64)
                 a15 = mu[:, idx] + std * noise_rng.standard_normal((n, len(idx)))
                 acts[t] = a15
                 raw = mu.copy()
                 raw[:, idx] = a15
-                for i, e in enumerate(envs):
-                    r, te, tr, out = e.step(raw[i])
-                    rew[t, i], term[t, i], trunc[t, i] = r, te, tr
-                    if tr:
-                        trunc_obs[t, i] = e.observe()[1]
-                    if out is not None:
-                        outcomes.append({**asdict(out), "worker": worker_id, "env": i})
-                        e.reset(terrains, weights, env_levels[i], difficulty)
-            final = [e.observe() for e in envs]
-            last_a = np.stack([f[0] for f in final]).astype(np.float32)
-            last = np.stack([f[1] for f in final]).astype(np.float32)
+                r, te, tr, outs, nxt = batch.step(raw)
+                rew[t], term[t], trunc[t] = r, te, tr
+                trunc_obs[t, tr] = nxt[1][tr]
+                done = np.flatnonzero(te | tr)
+                for i in done:
+                    outcomes.append({**asdict(outs[i]), "worker": worker_id, "env": int(i)})
+                    envs[i].reset(terrains, weights, env_levels[i], difficulty)
+                if done.size:
+                    fresh = batch.observe(done)
+                    nxt[0][done], nxt[1][done] = fresh
+                obs = nxt
+            last_a, last = obs
             conn.send(("ok", {
                 "actor_obs": a_obs, "critic_obs": c_obs, "actions": acts, "rewards": rew, "terminated": term,
                 "truncated": trunc, "trunc_obs": trunc_obs, "last_critic_obs": last, "last_actor_obs": last_a,
