@@ -21,14 +21,13 @@ curriculum:
     discrete_steps: 0.15
 rewards:
   feet_stumble: -2.0             # sides whose foot touches a vertical face
-  swing_clearance: -10.0         # m, swing-weighted shortfall below feet.swing_target (terrain-relative)
+  swing_clearance: -2.0          # m, swing-weighted shortfall below feet.swing_target (terrain-relative)
 feet:
-  lookahead: 0.2                 # m along the heading: a riser within two thirds of a tread counts
-  swing_target: 0.05             # m above the highest ground under the foot or `lookahead` ahead of its toe
+  swing_target: 0.04             # m above the highest ground under the foot or `lookahead` ahead of its toe
   swing_phase_offset: 2.0        # rad: swing weight max(0, sin(phase + offset)), 1 at mid-swing
 ppo:
   min_noise_std_joints:          # exploration floor on the sagittal leg joints (raw action units)
-    hip_pitch: 0.2
-    knee: 0.2
-    ankle_pitch: 0.15
+    hip_pitch: 0.12
+    knee: 0.12
+    ankle_pitch: 0.12
   value_warmup: 20               # the critic refits to the new rewards before the actor moves

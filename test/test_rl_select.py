@@ -121,3 +121,12 @@ def test_evaluate_runs_a_student_checkpoint(tmp_path: Path, monkeypatch, capsys)
     blob = json.loads(out.read_text())
     assert blob["controller"] == "t_graph" and len(blob["rows"]) == 1
     assert blob["rows"][0]["terrain"] == "flat" and blob["rows"][0]["steps"] > 0
+
+
+def test_the_stairs_suite_is_the_validation_suite_narrowed_to_the_stairs() -> None:
+    from fly_g1_policy.rl.select import validation_conditions
+    from fly_g1_sim.config import load_config
+
+    full = validation_conditions(load_config("validation"))
+    stairs = validation_conditions(load_config("validation_stairs"), "validation_stairs")
+    assert stairs == [c for c in full if c[0] in ("upstairs", "downstairs")] and len(stairs) == 24

@@ -24,7 +24,8 @@ from fly_g1_sim.config import ConfigError, load_config
 
 def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") -> list[Condition]:
     """(terrain, seed or None = fixed geometry, speed, yaw) of every validation episode of ``cfg`` (the
-    mapping of ``config/<config_name>.yaml``, named in errors).
+    mapping of ``config/<config_name>.yaml``, named in errors; ``terrains``, if given, narrows the suite to
+    those terrains).
 
     Raises :class:`ConfigError` if a yaw offset is one of the protocol's or a seed is an evaluation,
     training or default unseen seed."""
@@ -44,7 +45,11 @@ def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") 
     if clash:
         raise ConfigError(f"{config_name}.yaml: yaw offsets {clash} are the evaluation's")
     lo, hi = load_config("rl")["episode"]["terrain_seeds"]
-    instances = {n: make_terrain(n) for n in terrain_names()}
+    names = list(cfg.get("terrains") or terrain_names())
+    unknown = sorted(set(names) - set(terrain_names()))
+    if unknown:
+        raise ConfigError(f"{config_name}.yaml: unknown terrains {unknown} (known: {list(terrain_names())})")
+    instances = {n: make_terrain(n) for n in names}
     unseen = range(FIRST_UNSEEN_SEED, FIRST_UNSEEN_SEED + UNSEEN)
     forbidden = {t.seed for t in instances.values()} | set(unseen)
     bad = sorted(s for s in seeds if s in forbidden or lo <= s <= hi)
