@@ -19,3 +19,4 @@ sim_node:
                               #  (the action map reaches offset +-20*0.25 = +-5 rad)
     frame_id: pelvis          # frame of /imu
     error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs
+    publish_tf: true          # /tf every call; latched /tf_static, /robot_description, /fly_g1/terrain (MarkerArray)

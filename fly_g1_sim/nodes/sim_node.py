@@ -22,6 +22,9 @@ issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
 previous ones and count a missed deadline) and realtime (50 Hz against the wall clock; logs achieved rate,
 period-error p50/p99 and missed deadlines).
+Visualisation (publish_tf, fly_g1_sim.nodes.scene_publisher): /tf every call after the observation
+(tf2_msgs/TFMessage, world -> pelvis and every link), latched /tf_static, /robot_description (the URDF) and
+/fly_g1/terrain (visualization_msgs/MarkerArray); docs/visualisation.md.
 """
 
 from __future__ import annotations
@@ -80,6 +83,7 @@ PARAM_HELP = {
     "target_margin": "[rad] accepted excess of targets beyond the joint range",
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
+    "publish_tf": "publish /tf, /tf_static, /robot_description and /fly_g1/terrain markers",
 }
 
 
@@ -135,6 +139,7 @@ def make_node():
                 StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
             )
             self._msgs = (JointState, Imu, Clock, Odometry, EpisodeEvent, Twist)
+            self._init_scene()
 
             self._lock = threading.Lock()
             self._cond = threading.Condition(self._lock)
@@ -198,6 +203,7 @@ def make_node():
             self.pub_cmd.publish(cmd)
             self._event(0, f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}")
             self._publish_observation()
+            self._publish_scene_terrain()
 
         def _publish_observation(self) -> None:
             JointState, Imu, Clock, Odometry = self._msgs[:4]
@@ -232,6 +238,7 @@ def make_node():
                 self.pub_odom.publish(odom)
             self.pub_imu.publish(imu)
             self.pub_js.publish(js)
+            self._publish_scene_tf(js.header.stamp)
 
         # ------------------------------------------------------------------ callbacks
         def _on_targets(self, msg) -> None:
@@ -364,6 +371,22 @@ def make_node():
                     return False
                 self._cond.wait(0.05)
             return True
+
+        # ------------------------------------------------------------------ visualisation
+        def _init_scene(self) -> None:
+            """/tf, /tf_static, /robot_description, terrain markers (fly_g1_sim.nodes.scene_publisher)."""
+            from fly_g1_sim.nodes.scene_publisher import ScenePublisher
+
+            self.scene = ScenePublisher(self) if self.cfg["publish_tf"] else None
+
+        def _publish_scene_terrain(self) -> None:
+            if self.scene is not None:
+                self.scene.publish_terrain(self.sim.terrain)
+
+        def _publish_scene_tf(self, stamp) -> None:
+            """After the observation, so the policy's answer is never delayed by it."""
+            if self.scene is not None:
+                self.scene.publish_tf(self.sim.data.qpos, stamp)
 
         # ------------------------------------------------------------------ loop
         def _loop(self) -> None:

@@ -1,0 +1,106 @@
+"""sim_node's visualisation topics, recorded: a bag of a short lockstep run holds /tf, /tf_static,
+/robot_description and the terrain markers, readable with the standard ROS 2 Jazzy types (rosbags), and the
+URDF it carries parses and names every frame /tf carries."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+STEPS = 25
+TERRAIN = "upstairs"
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A bag (rosbags messages by topic) of a 25-call lockstep episode on upstairs, answered by the
+    in-test Responder."""
+    from test_bag_writer import anyreader_messages
+
+    from test_support.processes import ProcessGroup
+    from test_support.rosclient import Responder, RosClient
+    from test_support.rosenv import make_ros_env
+
+    env = make_ros_env()
+    bag = tmp_path_factory.mktemp("scene") / "bag"
+    procs = ProcessGroup()
+    try:
+        rec = procs.start(["ros2", "bag", "record", "-a", "-o", str(bag)], env)
+        assert rec.wait_for_output("recording to", 30), rec.output()
+        sim = procs.start_node(
+            "sim_node",
+            env,
+            "sim_node ready",
+            mode="lockstep",
+            terrain=TERRAIN,
+            max_steps=STEPS,
+            wait_for_policy=90.0,
+        )
+        for topic in ("/tf ", "/tf_static", "/robot_description", "/fly_g1/terrain", "/fly_g1/odom"):
+            assert rec.wait_for_output(f"subscribed to {topic}", 40), (topic, rec.output())
+        with RosClient(env) as ros:
+            responder = Responder(ros)
+            assert ros.wait_until(lambda: responder.answered >= STEPS, timeout=90), sim.output()
+            assert sim.wait_for_output("episode over", 30), sim.output()
+        procs.stop(sim)
+        assert procs.stop(rec) == 0, rec.output()
+    finally:
+        procs.stop_all()
+    return anyreader_messages(bag)
+
+
+@functools.cache
+def _urdf(xml: str):
+    from urdf_parser_py.urdf import URDF
+
+    return URDF.from_xml_string(xml)
+
+
+def test_bag_has_tf_every_call(recorded):
+    tf = recorded.get("/tf", [])
+    assert len(tf) >= STEPS, sorted(recorded)
+    assert all(len(msg.transforms) == 30 for _, msg in tf)
+
+
+def test_bag_has_latched_description_static_tf_and_terrain(recorded):
+    from fly_g1_sim.scene import terrain_markers
+    from fly_g1_sim.terrain import make_terrain
+
+    assert len(recorded.get("/robot_description", [])) == 1, sorted(recorded)
+    assert len(recorded.get("/tf_static", [])) == 1
+    markers = recorded["/fly_g1/terrain"][-1][1].markers
+    assert len(markers) == 1 + len(terrain_markers(make_terrain(TERRAIN)))  # DELETEALL + one per spec
+
+
+def test_urdf_from_the_bag_parses_and_names_every_tf_frame(recorded):
+    urdf = _urdf(recorded["/robot_description"][0][1].data)
+    links = {link.name for link in urdf.links}
+    moving = {t.child_frame_id for t in recorded["/tf"][-1][1].transforms}
+    static = {t.child_frame_id for t in recorded["/tf_static"][0][1].transforms}
+    parents = {t.header.frame_id for t in recorded["/tf"][-1][1].transforms} - {"world"}
+    assert moving | static | parents <= links
+    assert urdf.get_root() == "pelvis"
+
+
+def test_tf_pelvis_matches_odometry_at_each_stamp(recorded):
+    def stamp(h):
+        return (h.stamp.sec, h.stamp.nanosec)
+
+    odom = {stamp(m.header): m.pose.pose for _, m in recorded["/fly_g1/odom"]}
+    pelvis = {}
+    for _, msg in recorded["/tf"]:
+        t = msg.transforms[0]
+        assert (t.header.frame_id, t.child_frame_id) == ("world", "pelvis")
+        pelvis[stamp(t.header)] = t.transform
+    common = sorted(set(odom) & set(pelvis))
+    assert len(common) >= STEPS
+    for k in common:
+        p, tr = odom[k], pelvis[k]
+        np.testing.assert_array_equal(
+            [tr.translation.x, tr.translation.y, tr.translation.z, tr.rotation.w, tr.rotation.z],
+            [p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.z],
+        )
