@@ -20,3 +20,4 @@ sim_node:
     frame_id: pelvis          # frame of /imu
     error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs
     publish_tf: true          # /tf every call; latched /tf_static, /robot_description, /fly_g1/terrain (MarkerArray)
+    viewer: false             # open MuJoCo's passive viewer on the live simulation (needs a display)

@@ -20,8 +20,17 @@ def _episode(args) -> int:
     from fly_g1_sim.runner import run_episode
 
     controller = make_controller(args.controller, args.checkpoint, reset_state_every_call=args.reset_h)
+    viewer, simulator = _open_episode_viewer(args.terrain) if args.viewer else (None, None)
+    if viewer is not None:
+        from fly_g1_sim.viewer import ViewedController
+
+        controller = ViewedController(controller, simulator, viewer)
     start = time.perf_counter()
-    record = run_episode(controller, args.terrain, args.speed, args.yaw)
+    try:
+        record = run_episode(controller, args.terrain, args.speed, args.yaw, simulator=simulator)
+    finally:
+        if viewer is not None:
+            viewer.close()
     wall = time.perf_counter() - start
     m = record.metrics
     result = {
@@ -105,6 +114,18 @@ def _replay_check(args) -> int:
     return 0 if result.ok else 3
 
 
+def _open_episode_viewer(terrain_name: str):
+    """(viewer, simulator) for ``fly-g1 episode --viewer``; (None, None) without a display (on stderr)."""
+    from fly_g1_sim.runner import Simulator
+    from fly_g1_sim.terrain import make_terrain
+    from fly_g1_sim.viewer import open_viewer
+
+    terrain = make_terrain(terrain_name)
+    viewer, message = open_viewer(terrain)
+    print(message, file=sys.stderr)
+    return (viewer, Simulator(terrain)) if viewer is not None else (None, None)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from fly_g1_policy.controllers import CONTROLLERS
     from fly_g1_sim.terrain import terrain_names
@@ -121,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     ep.add_argument("--yaw", type=float, default=0.0, help="initial yaw offset [rad]")
     ep.add_argument("--reset-h", action="store_true", help="motor-state reset: h = 0 before every call")
     ep.add_argument("--json", action="store_true", help="print the outcome as one JSON line")
+    ep.add_argument("--viewer", action="store_true", help="watch it in MuJoCo's viewer, at realtime")
     ep.set_defaults(func=_episode)
     cp = sub.add_parser("components", help="component counts read from a checkpoint")
     cp.add_argument("--checkpoint", default="")

@@ -84,6 +84,7 @@ PARAM_HELP = {
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
     "publish_tf": "publish /tf, /tf_static, /robot_description and /fly_g1/terrain markers",
+    "viewer": "open MuJoCo's viewer on the live simulation (logs and runs on without a display)",
 }
 
 
@@ -374,19 +375,30 @@ def make_node():
 
         # ------------------------------------------------------------------ visualisation
         def _init_scene(self) -> None:
-            """/tf, /tf_static, /robot_description, terrain markers (fly_g1_sim.nodes.scene_publisher)."""
+            """/tf, /tf_static, /robot_description, terrain markers (fly_g1_sim.nodes.scene_publisher) and
+            MuJoCo's viewer (fly_g1_sim.viewer)."""
             from fly_g1_sim.nodes.scene_publisher import ScenePublisher
+            from fly_g1_sim.viewer import ViewerSlot
 
             self.scene = ScenePublisher(self) if self.cfg["publish_tf"] else None
+            self.viewer = ViewerSlot(self.get_logger().info) if self.cfg["viewer"] else None
 
         def _publish_scene_terrain(self) -> None:
             if self.scene is not None:
                 self.scene.publish_terrain(self.sim.terrain)
+            if self.viewer is not None:
+                self.viewer.use_terrain(self.sim.terrain)
 
         def _publish_scene_tf(self, stamp) -> None:
             """After the observation, so the policy's answer is never delayed by it."""
             if self.scene is not None:
                 self.scene.publish_tf(self.sim.data.qpos, stamp)
+            if self.viewer is not None:
+                self.viewer.show(self.sim.data.qpos, self.sim.time)
+
+        def _close_scene(self) -> None:
+            if getattr(self, "viewer", None) is not None:
+                self.viewer.close()
 
         # ------------------------------------------------------------------ loop
         def _loop(self) -> None:
@@ -507,6 +519,7 @@ def make_node():
             if getattr(self, "_thread", None) is not None and self._thread is not threading.current_thread():
                 self._thread.join(timeout=2.0)
             self.step_node.destroy_node()
+            self._close_scene()
             super().destroy_node()
 
     return SimNode()
