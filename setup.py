@@ -15,6 +15,7 @@ NODES = {
     "intervention_node": "fly_g1_policy.nodes.intervention_node:main",
     "recorder_node": "fly_g1_sim.nodes.recorder_node:main",
     "replay_node": "fly_g1_sim.nodes.replay_node:main",
+    "foxglove_bridge": "fly_g1_sim.nodes.foxglove_bridge:main",
     "fly-g1": "fly_g1_sim.cli.main:main",
 }
 
