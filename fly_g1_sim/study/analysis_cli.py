@@ -3,6 +3,7 @@
 fly-g1 analyze <study dir | bag ...> [--out DIR] [--no-images]
 fly-g1 report [<study dir | bag ...>] [--out DIR] [--no-images]       (default: results/study)
 fly-g1 render <bag | study dir> [--run RUN_ID] [--time T ...] [--out frame.png] [--video out.mp4|out.gif]
+fly-g1 render <study dir> --atlas [--out atlas.png]
 """
 
 from __future__ import annotations
@@ -73,6 +74,8 @@ def _render(args: argparse.Namespace) -> int:
     from fly_g1_sim.study.render import episode_source, render_times, render_video
 
     data = load([Path(args.source)])
+    if args.atlas:
+        return _render_atlas(data, Path(args.out or "atlas.png"))
     run_id = args.run or data.rows[0]["run_id"]
     row, arrays = episode_source(data, run_id)
     terrain, speed, seed = row["terrain"], float(row["speed"]), row.get("terrain_seed")
@@ -91,6 +94,18 @@ def _render(args: argparse.Namespace) -> int:
             path = base if len(frames) == 1 else base.with_name(f"{base.stem}_{fr.time:.2f}s{base.suffix}")
             Image.fromarray(fr.image).save(path)
             print(f"{run_id}: {path} ({fr.caption})")
+    return 0
+
+
+def _render_atlas(data: Any, out: Path) -> int:
+    from fly_g1_sim.study.atlas import render_atlas
+
+    path, frames, missing = render_atlas(data, out.with_suffix(".png"))
+    for fr in frames:
+        print(f"atlas: {fr.caption}")
+    if missing:
+        print(f"atlas: no recorded episode for {', '.join(missing)}")
+    print(f"atlas: {path}")
     return 0
 
 
@@ -113,5 +128,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("--out", default="", help="PNG path of the frame(s) (default: <run_id>.png)")
     rd.add_argument(
         "--video", default="", help="write the whole episode as .mp4 (needs ffmpeg writer) or .gif"
+    )
+    rd.add_argument(
+        "--atlas",
+        action="store_true",
+        help="the terrain atlas of a study directory (one picture per terrain)",
     )
     rd.set_defaults(func=_render)
