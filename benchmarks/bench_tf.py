@@ -1,6 +1,6 @@
 """Cost of sim_node's /tf per policy call: ScenePublisher.publish_tf on a real rclpy node (loopback DDS
 profile from env.sh), with no subscriber and with one subscriber in the same process. Prints ms per call
-(mean and p99) for the kinematics + message fill alone and for the whole publish."""
+(mean and p99) for the kinematics + CDR encoding alone and for the whole publish."""
 
 from __future__ import annotations
 
@@ -33,9 +33,9 @@ def main(calls: int = 2000) -> None:
         fill = []
         for _ in range(calls):
             t0 = time.perf_counter()
-            scene.core.fill(sim.data.qpos, stamp)
+            scene.encoder.encode(sim.data.qpos, stamp.sec, stamp.nanosec)
             fill.append(time.perf_counter() - t0)
-        print(f"tf fill (kinematics + message, {len(scene.tree.children)} frames): {_stats(fill)}")
+        print(f"tf encode (kinematics + CDR, {len(scene.tree.children)} frames): {_stats(fill)}")
         for label, subscribe in (("no subscriber", False), ("one subscriber", True)):
             if subscribe:
                 node.create_subscription(TFMessage, "/tf", lambda _m: None, 10)

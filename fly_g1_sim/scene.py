@@ -335,6 +335,66 @@ class TfPublisherCore:
         return self.msg
 
 
+class TfCdrEncoder:
+    """The /tf message of the moving frames as serialized CDR bytes, written straight into a template.
+
+    The frame names never change, so the CDR layout (byte offsets of every stamp and float64) is fixed:
+    it is found once by serializing a message whose fields hold unique sentinel values, and each call then
+    copies the template and scatters the new numbers into it (no message objects, no Python-side
+    conversion). ``encode`` returns what ``serialize_message`` of :meth:`TfPublisherCore.fill`'s message
+    returns; rclpy publishers accept the bytes as they are.
+    """
+
+    _FIELDS = 7  # translation x, y, z, rotation x, y, z, w (the order of geometry_msgs/Transform)
+
+    def __init__(self, tree: FrameTree, tf_message_cls: Any, transform_stamped_cls: Any) -> None:
+        from rclpy.serialization import serialize_message
+
+        self.tree = tree
+        n = len(tree.children)
+        probe = TfPublisherCore(tree, tf_message_cls, transform_stamped_cls)
+        values = 1.0e6 + 0.123456789 + np.arange(n * self._FIELDS, dtype=np.float64).reshape(n, self._FIELDS)
+        for k, (ts, v) in enumerate(zip(probe.msg.transforms, values, strict=True)):
+            ts.header.stamp.sec, ts.header.stamp.nanosec = 0x5EC0_0000 + k, 0x0A50_0000 + k
+            tr, rot = ts.transform.translation, ts.transform.rotation
+            tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = (float(a) for a in v)
+        raw = bytes(serialize_message(probe.msg))
+        if raw[:2] != b"\x00\x01":
+            raise RuntimeError("expected little-endian CDR (encapsulation 0x0001)")
+
+        def offset(token: bytes) -> int:
+            at = raw.find(token)
+            if at < 0 or raw.find(token, at + 1) >= 0:
+                raise RuntimeError("CDR template: a sentinel is missing or not unique")
+            return at
+
+        f_off = np.array([[offset(np.float64(v).tobytes()) for v in row] for row in values])
+        sec_off = np.array([offset(np.int32(0x5EC0_0000 + k).tobytes()) for k in range(n)])
+        ns_off = np.array([offset(np.uint32(0x0A50_0000 + k).tobytes()) for k in range(n)])
+        self._template = np.frombuffer(raw, dtype=np.uint8).copy()
+        self._float_idx = (f_off[:, :, None] + np.arange(8)).reshape(-1)
+        self._stamp_idx = np.concatenate(
+            [(sec_off[:, None] + np.arange(4)), (ns_off[:, None] + np.arange(4))], 1
+        )
+        self._stamp_idx = self._stamp_idx.reshape(-1)
+        self._values = np.empty((n, self._FIELDS))
+        self._stamp = np.empty(2, dtype=np.uint32)
+
+    def encode(self, qpos: np.ndarray, sec: int, nanosec: int) -> bytes:
+        """CDR bytes of the tf2_msgs/TFMessage of state ``qpos`` (nq,) stamped ``sec``, ``nanosec``."""
+        trans, quat = self.tree.transforms(qpos)
+        v = self._values
+        v[:, :3] = trans
+        v[:, 3:6] = quat[:, 1:]
+        v[:, 6] = quat[:, 0]
+        out = self._template.copy()
+        out[self._float_idx] = v.view(np.uint8).reshape(-1)
+        self._stamp[0] = np.int32(sec).view(np.uint32)
+        self._stamp[1] = nanosec
+        out[self._stamp_idx] = np.tile(self._stamp.view(np.uint8), len(trans))
+        return out.tobytes()
+
+
 def static_tf_message(tree: FrameTree, tf_message_cls: Any, transform_stamped_cls: Any, stamp: Any) -> Any:
     """A tf2_msgs/TFMessage of the tree's fixed frames, stamped ``stamp``."""
     msg = tf_message_cls()

@@ -222,3 +222,24 @@ def test_marker_array_clears_then_adds_unique_markers():
     assert all(m.header.frame_id == WORLD_FRAME for m in msg.markers)
     tris = [m for m in added if m.type == Marker.TRIANGLE_LIST]
     assert len(tris) == 1 and len(tris[0].points) % 3 == 0 and len(tris[0].points) > 0
+
+
+def test_cdr_encoder_equals_serializing_the_filled_message():
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    from tf2_msgs.msg import TFMessage
+
+    from fly_g1_sim.scene import TfCdrEncoder
+
+    sim = _walked_sim()
+    tree = _tree()
+    encoder = TfCdrEncoder(tree, TFMessage, TransformStamped)
+    want = TfPublisherCore(tree, TFMessage, TransformStamped).fill(
+        sim.data.qpos, Time(sec=7, nanosec=123456789)
+    )
+    got = encoder.encode(sim.data.qpos, 7, 123456789)
+    assert got == bytes(serialize_message(want))
+    assert deserialize_message(got, TFMessage) == want
+    other = encoder.encode(sim.data.qpos, 8, 1)  # a second call: only the stamp changes
+    assert deserialize_message(other, TFMessage).transforms[5].header.stamp.sec == 8

@@ -22,7 +22,7 @@ import numpy as np
 from fly_g1_sim.robot import build_model
 from fly_g1_sim.scene import (
     FrameTree,
-    TfPublisherCore,
+    TfCdrEncoder,
     marker_array_message,
     robot_description,
     static_tf_message,
@@ -60,7 +60,7 @@ class ScenePublisher:
         model, _ = build_model(None)  # robot only: same bodies and qpos layout as every terrain's model
         description = robot_description()
         self.tree = FrameTree(model, description)
-        self.core = TfPublisherCore(self.tree, TFMessage, TransformStamped)
+        self.encoder = TfCdrEncoder(self.tree, TFMessage, TransformStamped)
         self.pub_tf = node.create_publisher(TFMessage, TOPIC_TF, 10)
         self.pub_static = node.create_publisher(TFMessage, TOPIC_TF_STATIC, latched_qos())
         self.pub_description = node.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, latched_qos())
@@ -88,7 +88,7 @@ class ScenePublisher:
     def publish_tf(self, qpos: np.ndarray, stamp: Any) -> None:
         """Publish /tf for the state ``qpos`` (nq,) stamped ``stamp`` (builtin_interfaces/Time)."""
         t0 = time.perf_counter()
-        self.pub_tf.publish(self.core.fill(qpos, stamp))
+        self.pub_tf.publish(self.encoder.encode(qpos, stamp.sec, stamp.nanosec))
         self.seconds += time.perf_counter() - t0
         self.calls += 1
 
