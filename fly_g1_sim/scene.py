@@ -341,8 +341,9 @@ class TfCdrEncoder:
     The frame names never change, so the CDR layout (byte offsets of every stamp and float64) is fixed:
     it is found once by serializing a message whose fields hold unique sentinel values, and each call then
     copies the template and scatters the new numbers into it (no message objects, no Python-side
-    conversion). ``encode`` returns what ``serialize_message`` of :meth:`TfPublisherCore.fill`'s message
-    returns; rclpy publishers accept the bytes as they are.
+    conversion). ``encode`` returns bytes of the same layout as ``serialize_message`` of
+    :meth:`TfPublisherCore.fill`'s message that deserialize to that message (alignment padding is whatever
+    the template held: CDR leaves it undefined); rclpy publishers accept the bytes as they are.
     """
 
     _FIELDS = 7  # translation x, y, z, rotation x, y, z, w (the order of geometry_msgs/Transform)
