@@ -19,3 +19,5 @@ sim_node:
     policy_lost_periods: 25   # realtime: warn after this many policy periods (0.5 s) without joint targets (0 = never)
     frame_id: pelvis          # frame of /imu
     error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs
+    publish_tf: true          # /tf every call; latched /tf_static, /robot_description, /fly_g1/terrain (MarkerArray)
+    viewer: false             # open MuJoCo's passive viewer on the live simulation (needs a display)
