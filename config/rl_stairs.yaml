@@ -6,11 +6,7 @@ physics:
   per_terrain:                   # stairs at 2.5 ms x 8: MuJoCo keeps the contract's 5 ms contact time
     upstairs: {timestep: 0.0025, substeps: 8}      # constant there (it raises it to 2 x timestep = 10 ms
     downstairs: {timestep: 0.0025, substeps: 8}    # at 5 ms); contract_envs keep 1 ms x 20
-curriculum:
-  mode: distance                 # a level per env, moved by the distance walked (rl.curriculum.EnvLevels)
-  distance:
-    promote_distance: 2.4        # m (8 treads): up one level after this much world-x progress ...
-    demote_fraction: 0.5         # ... down one below this fraction of the commanded v T
+curriculum:                      # the base's success-rate levels per terrain type (mode: success)
   weights:                       # fixed terrain sampling weights: half of the episodes on stairs
     flat: 0.1
     rough: 0.1

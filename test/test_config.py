@@ -21,7 +21,8 @@ def test_the_stairs_variant_changes_only_what_it_lists() -> None:
     assert "base" not in stairs
     assert stairs["episode"] == rl["episode"] and stairs["ppo"]["gamma"] == rl["ppo"]["gamma"]
     assert stairs["rewards"]["tracking_lin_vel_start"] == rl["rewards"]["tracking_lin_vel_start"]
-    assert stairs["curriculum"]["mode"] == "distance" and "mode" not in rl["curriculum"]
+    assert stairs["curriculum"]["window"] == rl["curriculum"]["window"]
+    assert "weights" in stairs["curriculum"] and "weights" not in rl["curriculum"]
 
 
 def _dir(tmp_path: Path, files: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
