@@ -18,6 +18,18 @@ def ros_env() -> dict[str, str]:
 
 
 @pytest.fixture
+def ros(ros_env):
+    """A DDS client (:class:`test_support.rosclient.RosClient`) on ``ros_env``, closed at teardown."""
+    from test_support.rosclient import RosClient
+
+    client = RosClient(ros_env)
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+@pytest.fixture
 def procs():
     """Start processes with ``procs.start(cmd, env)``; every one is stopped at teardown, also on failure."""
     from test_support.processes import ProcessGroup

@@ -12,17 +12,6 @@ import pytest
 pytestmark = pytest.mark.ros
 
 
-@pytest.fixture
-def ros(ros_env):
-    from test_support.rosclient import RosClient
-
-    client = RosClient(ros_env)
-    try:
-        yield client
-    finally:
-        client.close()
-
-
 def ros2(env, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     return subprocess.run(["ros2", *args], env=env, capture_output=True, text=True, timeout=timeout)
 

@@ -25,17 +25,6 @@ def start_sim(procs, env, **params):
     return procs.start_node("sim_node", env, "sim_node ready", timeout=30, **params)
 
 
-@pytest.fixture
-def ros(ros_env):
-    from test_support.rosclient import RosClient
-
-    client = RosClient(ros_env)
-    try:
-        yield client
-    finally:
-        client.close()
-
-
 def t_of(msg) -> float:
     from test_support.rosclient import stamp_sec
 
