@@ -11,6 +11,7 @@ import pytest
 
 from fly_g1_sim.study import analysis, records, summary
 from test_support import study_fixture as sf
+from test_support.rosenv import require_ros
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +142,7 @@ def test_missing_episode_file_is_named(tmp_path):
 
 def _write_episode_bag(path, record, hz=50.0):
     """A bag of one headless episode as the ROS graph records it (states, targets, events)."""
-    pytest.importorskip("fly_g1_msgs.msg", reason="bags need the ROS environment (source env.sh)")
+    require_ros()
     from fly_g1_msgs.msg import EpisodeEvent, JointTargets
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message

@@ -7,7 +7,16 @@ from types import SimpleNamespace
 import pytest
 
 from fly_g1_sim.bag import BagError
-from fly_g1_sim.bag.episode_events import ENDINGS, RESET, TERMINATION, episode_bounds, stamp_step
+from fly_g1_sim.bag.episode_events import (
+    ENDINGS,
+    INTERVENTION_END,
+    INTERVENTION_START,
+    RESET,
+    TERMINATION,
+    episode_bounds,
+    stamp_step,
+)
+from test_support.rosenv import require_ros
 
 
 def _ev(kind: int, step: int = 0) -> SimpleNamespace:
@@ -34,14 +43,19 @@ def test_stamps_round_to_the_nearest_policy_step() -> None:
 
 
 def test_the_kinds_are_the_message_constants() -> None:
-    msg = pytest.importorskip("fly_g1_msgs.msg", reason="the messages need the ROS environment (env.sh)")
+    require_ros()
+    import fly_g1_msgs.msg as msg
+
     ev = msg.EpisodeEvent
     assert (RESET, TERMINATION) == (ev.RESET, ev.TERMINATION)
     assert set(ENDINGS) == {ev.TERMINATION, ev.SUCCESS, ev.INSUFFICIENT_PROGRESS}
+    assert (INTERVENTION_START, INTERVENTION_END) == (ev.INTERVENTION_START, ev.INTERVENTION_END)
 
 
 def test_an_event_built_by_the_nodes_helper_reads_back_at_its_step() -> None:
-    msg = pytest.importorskip("fly_g1_msgs.msg", reason="the messages need the ROS environment (env.sh)")
+    require_ros()
+    import fly_g1_msgs.msg as msg
+
     from fly_g1_sim.bridge import episode_event
 
     ev = msg.EpisodeEvent

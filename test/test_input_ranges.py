@@ -18,6 +18,7 @@ from fly_g1_sim.input_ranges import (
     check_substitute_calls,
     input_ranges,
 )
+from test_support.rosenv import require_ros
 
 R = input_ranges()
 
@@ -83,7 +84,7 @@ def _limits():
 
 @pytest.mark.parametrize(("label", "value"), [("kp", 1e12), ("kp", 1.7e308), ("kp", 0.0), ("kd", 0.0)])
 def test_gain_out_of_range_rejected(label: str, value: float) -> None:
-    pytest.importorskip("fly_g1_msgs.msg")
+    require_ros()
     from fly_g1_sim.bridge import targets_from_msg
 
     gains = {"kp": [50.0] * 29, "kd": [2.0] * 29}
@@ -94,7 +95,7 @@ def test_gain_out_of_range_rejected(label: str, value: float) -> None:
 
 
 def test_gains_in_range_accepted() -> None:
-    pytest.importorskip("fly_g1_msgs.msg")
+    require_ros()
     from fly_g1_sim.bridge import targets_from_msg
 
     _, kp, kd = targets_from_msg(_targets([50.0] * 29, [2.0] * 29), _limits())
@@ -117,7 +118,7 @@ def test_gains_in_range_accepted() -> None:
     ],
 )
 def test_observation_out_of_range_rejected(spoil, needle: str) -> None:
-    pytest.importorskip("sensor_msgs.msg")
+    require_ros()
     from fly_g1_sim.bridge import reading_from_msgs
     from test_support.rosenv import observation
 
@@ -141,7 +142,7 @@ def test_counters_count_received_rejected_and_lost() -> None:
 
 # ------------------------------------------------------------------------------------------- verbs' YAML
 def _set(cls_path: str, values: dict):
-    pytest.importorskip("fly_g1_msgs.srv")
+    require_ros()
     from fly_g1_sim.rosmsg import resolve_type, set_fields
 
     cls = resolve_type(cls_path, kind="srv")
@@ -163,7 +164,7 @@ def _set(cls_path: str, values: dict):
     ],
 )
 def test_yaml_value_of_wrong_type_is_an_interface_error(srv: str, values: dict, needle: str) -> None:
-    pytest.importorskip("fly_g1_msgs.srv")
+    require_ros()
     from fly_g1_sim.rosmsg import InterfaceError
 
     with pytest.raises(InterfaceError) as err:
@@ -177,7 +178,7 @@ def test_float_field_takes_ints_and_float_strings() -> None:
 
 
 def test_fixed_array_length_checked() -> None:
-    pytest.importorskip("sensor_msgs.msg")
+    require_ros()
     from sensor_msgs.msg import Imu
 
     from fly_g1_sim.rosmsg import InterfaceError, set_fields

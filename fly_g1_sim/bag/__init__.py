@@ -19,3 +19,6 @@ STORAGE_ID = "mcap"
 SERIALIZATION = "cdr"
 SCHEMA_ENCODING = "ros2msg"
 MCAP_PROFILE = "ros2"
+CUSTOM_DATA_RECORD = "fly_g1_custom_data"
+"""Name of the MCAP Metadata record, written first in every file, that holds the bag's ``custom_data``
+(also in metadata.yaml): a lone or truncated .mcap file still says what it recorded (e.g. the controller)."""

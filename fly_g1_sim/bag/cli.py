@@ -5,7 +5,7 @@
                     [--custom-data KEY=VALUE ...] [-s mcap]
     ros2 bag play BAG [-r RATE] [--topics TOPIC ...] [-l] [--delay S]   (-r 0: as fast as possible)
     ros2 bag info BAG
-    ros2 bag reindex BAG      (finish a bag whose recorder was killed)
+    ros2 bag reindex BAG      (finish a bag whose recorder was killed; BAG: directory or .mcap file)
 
 ``record`` and ``play`` run recorder_node / replay_node in this process. Options of rosbag2 that are not
 implemented are refused with a message naming them.
@@ -145,7 +145,7 @@ def reindex(argv: list[str]) -> int:
     from fly_g1_sim.bag.recover import reindex as do_reindex
 
     p = _Parser(prog="ros2 bag reindex", description="finish a bag whose recorder was killed")
-    p.add_argument("bag")
+    p.add_argument("bag", help="bag directory, or one .mcap file (of a bag directory, or a lone file)")
     p.add_argument("-s", "--storage", default="mcap")
     args = p.parse_args(argv)
     for line in do_reindex(args.bag):

@@ -7,6 +7,10 @@ every step on /joint_states (step = round(stamp x 50 Hz)), the base pose on /fly
 event (termination, success or insufficient progress, with its step). The condition is re-run headless
 with :func:`fly_g1_sim.runner.run_episode` for the recorded number of steps; the lockstep graph is
 bit-identical to it, so every comparison is exact equality (no tolerance).
+
+A bag that ends before its episode (no final event: truncated, reindexed, stopped early) is an incomplete
+episode: it is re-run for the steps the bag holds in full and compared on those; the ending is not compared
+(the bag does not say it), and the check says the episode is incomplete.
 """
 
 from __future__ import annotations
@@ -17,7 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from fly_g1_sim.bag import BagError
-from fly_g1_sim.bag.episode_events import TERMINATION, episode_bounds, stamp_step
+from fly_g1_sim.bag.episode_events import (
+    TERMINATION,
+    episode_span,
+    incomplete_reason,
+    recorded_steps,
+    stamp_step,
+)
 from fly_g1_sim.bag.reader import open_bag
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM
 
@@ -35,12 +45,18 @@ class RecordedEpisode:
     seed: int
     steps: int
     ending: int
-    """Final event kind (1 termination, 2 success, 3 insufficient progress)."""
+    """Final event kind (1 termination, 2 success, 3 insufficient progress; 0 for an incomplete episode)."""
     reason: str
     q: dict[int, np.ndarray]
     """Step -> (29,) joint positions [rad], SDK order."""
     base_pos: dict[int, np.ndarray] = field(default_factory=dict)
     """Step -> (3,) world base position [m] (from /fly_g1/odom, if recorded)."""
+    incomplete: str = ""
+    """Why the episode is incomplete ('' when the bag holds its final event)."""
+
+    @property
+    def complete(self) -> bool:
+        return not self.incomplete
 
 
 @dataclass
@@ -72,7 +88,8 @@ def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
             "'ros2 bag record ... --custom-data controller=<t_graph|reference|hold>')"
         )
     events, q, base = [], {}, {}
-    for msg in bag.messages({TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM}):
+    scans: list = []
+    for msg in bag.messages({TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM}, scans):
         if msg.topic == TOPIC_EVENTS:
             events.append(deserialize_message(msg.data, EpisodeEvent))
         elif msg.topic == TOPIC_JOINT_STATES:
@@ -82,9 +99,13 @@ def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
             od = deserialize_message(msg.data, Odometry)
             p = od.pose.pose.position
             base[stamp_step(od.header.stamp, hz)] = np.array([p.x, p.y, p.z])
-    r, end = episode_bounds(events, bag.path)
+    r, end = episode_span(events, bag.path)
     if not q:
         raise BagError(f"bag '{bag.path}': no {TOPIC_JOINT_STATES} messages")
+    incomplete = ""
+    if end is None:
+        steps = recorded_steps(q)
+        incomplete = incomplete_reason(steps, (f"{s.path.name}: {s.problem}" for s in scans if s.problem))
     return RecordedEpisode(
         controller=custom["controller"],
         checkpoint=custom.get("checkpoint", ""),
@@ -93,11 +114,12 @@ def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
         speed=float(r.speed),
         yaw_offset=float(r.yaw_offset),
         seed=int(r.seed),
-        steps=int(end.step),
-        ending=int(end.kind),
-        reason=end.reason,
+        steps=int(end.step) if end is not None else steps,
+        ending=int(end.kind) if end is not None else 0,
+        reason=end.reason if end is not None else "",
         q=q,
         base_pos=base,
+        incomplete=incomplete,
     )
 
 
@@ -115,9 +137,9 @@ def check_replay(path: str | Path) -> ReplayCheck:
     if record.steps != ep.steps:
         bad.append(f"step count: bag {ep.steps}, replay {record.steps}")
     terminated = ep.ending == TERMINATION
-    if terminated != record.metrics.terminated:
+    if ep.complete and terminated != record.metrics.terminated:  # an incomplete bag holds no ending
         bad.append(f"termination flag: bag {terminated}, replay {record.metrics.terminated}")
-    elif terminated and ep.reason != record.metrics.termination_type:
+    elif ep.complete and terminated and ep.reason != record.metrics.termination_type:
         bad.append(f"termination type: bag '{ep.reason}', replay '{record.metrics.termination_type}'")
     n = min(record.steps, ep.steps)
     missing = [k for k in range(n + 1) if k not in ep.q]

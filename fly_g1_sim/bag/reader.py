@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from fly_g1_sim.bag import MCAP_PROFILE, METADATA_FILE, SERIALIZATION, BagError, metadata
+from fly_g1_sim.bag import CUSTOM_DATA_RECORD, MCAP_PROFILE, METADATA_FILE, SERIALIZATION, BagError, metadata
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -52,10 +52,31 @@ class FileScan:
     types: dict[str, str] = field(default_factory=dict)
     schemas: dict[str, str] = field(default_factory=dict)
     qos: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    """MCAP Metadata records read (name -> string map), e.g. ``rosbag2`` and the custom data record."""
 
     @property
     def count(self) -> int:
         return sum(self.counts.values())
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """The bag's ``custom_data`` as this file states it ({} when it does not)."""
+        if CUSTOM_DATA_RECORD in self.metadata:
+            return dict(self.metadata[CUSTOM_DATA_RECORD])
+        return _rosbag2_custom_data(self.metadata.get("rosbag2", {}))
+
+
+def _rosbag2_custom_data(record: dict[str, str]) -> dict[str, str]:
+    """``custom_data`` of a rosbag2 ``serialized_metadata`` record ({} if absent or unreadable)."""
+    import yaml
+
+    try:
+        info = yaml.safe_load(record.get("serialized_metadata") or "") or {}
+    except yaml.YAMLError:
+        return {}
+    custom = info.get("custom_data") if isinstance(info, dict) else None
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
 def _check_magic(path: Path) -> None:
@@ -125,6 +146,8 @@ def iter_file(path: Path, scan: FileScan | None = None) -> Iterator[RawMessage]:
             scan.schemas[sch.name] = sch.data.decode("utf-8", "replace")
             scan.qos[record.topic] = record.metadata.get("offered_qos_profiles", "")
             scan.counts.setdefault(record.topic, 0)
+        elif isinstance(record, Metadata):
+            scan.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Message):
             if record.channel_id not in channels:
                 raise BagError(f"'{path}': message on unknown channel {record.channel_id}")
@@ -134,6 +157,18 @@ def iter_file(path: Path, scan: FileScan | None = None) -> Iterator[RawMessage]:
             scan.start_ns = t if scan.count == 1 else min(scan.start_ns, t)
             scan.end_ns = max(scan.end_ns, t)
             yield RawMessage(topic, type_str, t, bytes(record.data))
+
+
+def file_custom_data(path: Path) -> dict[str, str]:
+    """The ``custom_data`` that the MCAP file at ``path`` states, read up to its first chunk (where the
+    recorder writes it) or, failing that, from the whole file (rosbag2's closing record)."""
+    scan = FileScan(path)
+    for record in _records(path, scan):
+        if isinstance(record, Metadata) and record.name == CUSTOM_DATA_RECORD:
+            return dict(record.metadata)
+        if isinstance(record, Message):
+            break
+    return scan_file(path).custom_data
 
 
 def scan_file(path: Path) -> FileScan:
@@ -153,7 +188,10 @@ class Bag:
 
     @property
     def custom_data(self) -> dict[str, str]:
-        return dict((self.info or {}).get("custom_data") or {})
+        """metadata.yaml's ``custom_data``; for a lone .mcap file, what its Metadata records state."""
+        if self.info is not None:
+            return dict(self.info.get("custom_data") or {})
+        return file_custom_data(self.files[0])
 
     def metadata_counts(self) -> dict[str, int]:
         """Per-topic message counts that metadata.yaml claims."""
@@ -162,10 +200,16 @@ class Bag:
             out[item["topic_metadata"]["name"]] = int(item["message_count"])
         return out
 
-    def messages(self, topics: set[str] | None = None) -> Iterator[RawMessage]:
-        """Every readable message (files in order, each in file order), optionally only ``topics``."""
+    def messages(
+        self, topics: set[str] | None = None, scans: list[FileScan] | None = None
+    ) -> Iterator[RawMessage]:
+        """Every readable message (files in order, each in file order), optionally only ``topics``;
+        each file's :class:`FileScan` (completeness, problem) is appended to ``scans`` when given."""
         for path in self.files:
-            for msg in iter_file(path):
+            scan = FileScan(path)
+            if scans is not None:
+                scans.append(scan)
+            for msg in iter_file(path, scan):
                 if topics is None or msg.topic in topics:
                     yield msg
 

@@ -10,6 +10,8 @@ at most the chunk in progress, and the bag's metadata matches its complete chunk
 :class:`BagError` naming the bag, at open or at the write that failed.
 Splitting: a new file ``<bag>_<i>.mcap`` starts when the current one exceeds ``max_bag_size`` bytes or
 ``max_bag_duration`` seconds of log time (0 = never), as ``ros2 bag record -b/-d`` do.
+Custom data: every MCAP file starts with a Metadata record ``fly_g1_custom_data`` holding ``custom_data``
+(also in metadata.yaml), so a lone or truncated file still names its controller.
 Memory: bounded over any recording length. Per message, nothing outlives its chunk; the MCAP chunk indexes
 wait on disk (an anonymous spill file) for the summary; what stays is O(topics + files).
 """
@@ -22,7 +24,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.bag import MCAP_PROFILE, SCHEMA_ENCODING, SERIALIZATION, BagError, metadata, schema
+from fly_g1_sim.bag import (
+    CUSTOM_DATA_RECORD,
+    MCAP_PROFILE,
+    SCHEMA_ENCODING,
+    SERIALIZATION,
+    BagError,
+    metadata,
+    schema,
+)
 from fly_g1_sim.bag.mcap_file import McapFileWriter
 from fly_g1_sim.bag.metadata import FileInfo, TopicInfo
 from fly_g1_sim.bag.qos import normalize, profiles_yaml
@@ -109,6 +119,7 @@ class BagWriter:
                 profile=MCAP_PROFILE,
                 library="fly_g1 recorder",
             )
+            self._writer.add_metadata(CUSTOM_DATA_RECORD, self.custom_data)
         except OSError as exc:
             raise BagError(f"bag '{self.path}': cannot write {name}: {exc.strerror or exc}") from None
         self.files.append(FileInfo(name))

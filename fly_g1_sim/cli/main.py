@@ -104,11 +104,14 @@ def _replay_check(args) -> int:
     except BagError as exc:
         raise ValueError(str(exc)) from None
     ep = result.episode
+    ending = f"{ENDINGS[ep.ending]} at step {ep.steps}" if ep.complete else f"INCOMPLETE at step {ep.steps}"
     print(
         f"{args.bag}: {ep.controller} on {ep.terrain} at {ep.speed} m/s, yaw {ep.yaw_offset:+.2f} rad: "
-        f"{ENDINGS[ep.ending]} at step {ep.steps}; replayed {result.steps_replayed} steps, "
+        f"{ending}; replayed {result.steps_replayed} steps, "
         f"compared {result.compared_states} states: {'EXACT' if result.ok else 'MISMATCH'}"
     )
+    if not ep.complete:
+        print(f"  incomplete episode: {ep.incomplete}; compared up to step {ep.steps}, ending not checked")
     for line in result.mismatches:
         print(f"  {line}")
     return 0 if result.ok else 3

@@ -29,7 +29,10 @@ from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_d
 
 __all__ = ["action_smoothness", "cost_of_transport", "yaw_drift"]  # re-exported from .metrics
 EXTRA_FIELDS = ("cost_of_transport", "action_smoothness", "yaw_drift")
-CSV_FIELDS = (*records.ROW_FIELDS, "z_max_abs", "z_zero_fraction")
+BAG_FIELDS = ("complete", "incomplete", "interventions")
+"""Row fields of bag episodes (:mod:`.bag_episode`): whether the bag holds the episode's end, why not, and
+the interventions it recorded (``name@start-end``); absent from headless rows (complete, as planned)."""
+CSV_FIELDS = (*records.ROW_FIELDS, "z_max_abs", "z_zero_fraction", *BAG_FIELDS)
 
 
 class AnalysisError(RuntimeError):
@@ -75,6 +78,11 @@ class StudyData:
             if ok:
                 out.append(row)
         return out
+
+    def finished(self, **match: Any) -> list[dict[str, Any]]:
+        """:meth:`select` without the incomplete episodes (bag rows with ``complete`` False): what the
+        success counts and their denominators are made of."""
+        return [r for r in self.select(**match) if r.get("complete", True)]
 
     def find(self, **match: Any) -> dict[str, Any] | None:
         rows = self.select(**match)
@@ -228,9 +236,9 @@ def condition_table(data: StudyData) -> list[dict[str, Any]]:
     out = []
     for terrain in terrain_names():
         for v in speeds:
-            g = data.select(controller="t_graph", intervention="intact", terrain=terrain, speed=v)
-            ref = data.select(controller="reference", terrain=terrain, speed=v)
-            rst = data.select(controller="t_graph", intervention="reset", terrain=terrain, speed=v)
+            g = data.finished(controller="t_graph", intervention="intact", terrain=terrain, speed=v)
+            ref = data.finished(controller="reference", terrain=terrain, speed=v)
+            rst = data.finished(controller="t_graph", intervention="reset", terrain=terrain, speed=v)
             if not (g or ref or rst):
                 continue
             out.append(
@@ -276,6 +284,8 @@ def _csv_value(v: Any) -> Any:
         return ""
     if isinstance(v, float):
         return "" if not np.isfinite(v) else f"{v:.6g}"
+    if isinstance(v, list):
+        return " ".join(str(x) for x in v)
     return v
 
 

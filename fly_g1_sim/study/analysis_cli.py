@@ -36,6 +36,25 @@ def _print_headline(summary: dict[str, Any]) -> None:
     )
 
 
+def run_notes(rows: list[dict[str, Any]]) -> list[str]:
+    """One line per run that is incomplete (the bag ends before its episode) or saw interventions."""
+    lines = []
+    for r in rows:
+        where = f"{r['run_id']} ({r['bag']})" if r.get("bag") else r["run_id"]
+        if not r.get("complete", True):
+            lines.append(f"INCOMPLETE episode {where}: analysed {r['steps']} steps; {r['incomplete']}")
+        if r.get("interventions"):
+            lines.append(
+                f"intervention {r['intervention']} in {where}: {', '.join(r['interventions'])} (calls)"
+            )
+    return lines
+
+
+def _print_run_notes(rows: list[dict[str, Any]]) -> None:
+    for line in run_notes(rows):
+        print(line)
+
+
 def _print_figures(figures: dict[str, Any]) -> None:
     for name, item in figures.items():
         print(f"  {name:<16} {item}")
@@ -49,6 +68,7 @@ def _analyze(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     result = analyze(paths, out, images=not args.no_images)
     print(f"{len(result.data.rows)} runs, {len(result.data.probes)} probe states from {result.data.source}")
+    _print_run_notes(result.data.rows)
     _print_headline(result.summary)
     print("tables: " + ", ".join(str(p) for p in result.tables))
     print("figures:")

@@ -20,7 +20,15 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim import joints
-from fly_g1_sim.bag.episode_events import TERMINATION, episode_bounds, stamp_step
+from fly_g1_sim.bag.episode_events import (
+    TERMINATION,
+    episode_span,
+    incomplete_reason,
+    intervention_label,
+    intervention_periods,
+    recorded_steps,
+    stamp_step,
+)
 from fly_g1_sim.bridge import TOPIC_CORE_STATE, TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS
 from fly_g1_sim.episode import episode_metrics, heading_frame_velocity, load_protocol
 from fly_g1_sim.study import records
@@ -60,7 +68,8 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
         custom = bag.custom_data
         events, js, od, tg, cs = [], {}, {}, {}, {}
         topics = {TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS, TOPIC_CORE_STATE}
-        for msg in bag.messages(topics):
+        scans: list = []
+        for msg in bag.messages(topics, scans):
             if msg.topic == TOPIC_EVENTS:
                 events.append(deserialize_message(msg.data, EpisodeEvent))
             elif msg.topic == TOPIC_JOINT_STATES:
@@ -75,10 +84,17 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
             else:
                 m = deserialize_message(msg.data, CoreState)
                 cs[int(m.step)] = m
-        reset, end = episode_bounds(events, path)
+        reset, end = episode_span(events, path)
     except BagError as exc:
         raise records.RecordError(str(exc)) from exc
-    steps = int(end.step)
+    if end is not None:
+        steps, incomplete = int(end.step), ""
+    else:
+        per_call = (tg, cs) if cs else (tg,)
+        steps = recorded_steps(set(js) & set(od), *per_call)
+        incomplete = incomplete_reason(steps, (f"{s.path.name}: {s.problem}" for s in scans if s.problem))
+        if steps < 1:
+            raise records.RecordError(f"bag {path}: holds no complete policy call ({incomplete})")
     n = steps + 1
     q = _dense({k: m.position for k, m in js.items()}, n, joints.NUM_JOINTS, TOPIC_JOINT_STATES, path)
     qd = _dense({k: m.velocity for k, m in js.items()}, n, joints.NUM_JOINTS, TOPIC_JOINT_STATES, path)
@@ -134,21 +150,32 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
         arrays["z_norm"] = np.array([float(cs[k].z_norm) for k in range(steps)])
     else:
         arrays["raw_action"] = np.full((steps, joints.NUM_JOINTS), np.nan)
-    row = _row(path, controller, custom, reset, end, arrays, hz)
+    periods = intervention_periods(events, steps)
+    intervention = intervention_label(
+        periods, custom.get("reset_h", "false").lower() == "true", custom.get("intervention", "")
+    )
+    row = _row(path, controller, intervention, reset, end, arrays, steps, incomplete)
+    row["interventions"] = [str(p) for p in periods]
     return row, arrays
 
 
 def _row(
-    path: Path, controller: str, custom: dict[str, str], reset: Any, end: Any, arrays: dict, hz: float
+    path: Path,
+    controller: str,
+    intervention: str,
+    reset: Any,
+    end: Any | None,
+    arrays: dict,
+    steps: int,
+    incomplete: str,
 ) -> dict:
+    """The study row of a bag's episode of ``steps`` calls (``end`` None: incomplete, see ``incomplete``)."""
     protocol = load_protocol()
-    steps = int(end.step)
-    term = end.reason if end.kind == TERMINATION else None
+    term = end.reason if end is not None and end.kind == TERMINATION else None
     term_time = float(end.time) if term else None
     yaw = quat_yaw(arrays["base_quat"][1:])
     planar = heading_frame_velocity(arrays["base_lin_vel"][1:], yaw)
     m = episode_metrics(arrays["base_pos"], planar, term, term_time, steps, float(reset.speed), protocol)
-    intervention = "reset" if custom.get("reset_h", "false").lower() == "true" else "intact"
     return {
         "run_id": records.run_id(
             controller, intervention, reset.terrain, float(reset.speed), float(reset.yaw_offset)
@@ -159,7 +186,7 @@ def _row(
         "terrain_seed": int(reset.seed),
         "speed": float(reset.speed),
         "yaw_offset": float(reset.yaw_offset),
-        "success": bool(m.success),
+        "success": bool(m.success) and not incomplete,
         "terminated": bool(m.terminated),
         "termination_type": term or "",
         "termination_time": term_time,
@@ -171,4 +198,6 @@ def _row(
         "backend": "ros",
         "wall_s": None,
         "bag": str(path),
+        "complete": not incomplete,
+        "incomplete": incomplete,
     }

@@ -1,6 +1,7 @@
 """Headline numbers of a study, named after the paper's macros, and their comparison with the paper.
 
-Definitions (intact = intervention "intact"):
+Definitions (intact = intervention "intact"; only complete runs count: a bag that ends before its episode,
+``complete`` False, is in no success count nor denominator):
     GraphSuccess         successes of intact t_graph runs (paper: / 63)
     TeacherSuccess       successes of reference runs (/ 63)
     ResetSuccess         successes of t_graph reset runs (/ 21)
@@ -44,9 +45,9 @@ def _stat(values: np.ndarray, fn: Any) -> float:
 
 def headline(data: StudyData) -> dict[str, float | int]:
     """The macros of :data:`MACROS` computed from ``data`` (NaN where there is nothing to compute)."""
-    graph = data.select(controller="t_graph", intervention="intact")
-    reset = data.select(controller="t_graph", intervention="reset")
-    ref = data.select(controller="reference")
+    graph = data.finished(controller="t_graph", intervention="intact")
+    reset = data.finished(controller="t_graph", intervention="reset")
+    ref = data.finished(controller="reference")
     nominal = [r for r in graph if abs(float(r["yaw_offset"])) < 1e-9]
     falls = reset_fall_times(data)
     hv = probe_deltas(data, "zero_motor_state")
@@ -70,11 +71,11 @@ def headline(data: StudyData) -> dict[str, float | int]:
 
 def run_counts(data: StudyData) -> dict[str, int]:
     """Number of finished runs per group (denominators of the success counts)."""
-    graph = data.select(controller="t_graph", intervention="intact")
+    graph = data.finished(controller="t_graph", intervention="intact")
     return {
         "GraphSuccess": len(graph),
-        "TeacherSuccess": len(data.select(controller="reference")),
-        "ResetSuccess": len(data.select(controller="t_graph", intervention="reset")),
+        "TeacherSuccess": len(data.finished(controller="reference")),
+        "ResetSuccess": len(data.finished(controller="t_graph", intervention="reset")),
         "GraphNominalSuccess": sum(abs(float(r["yaw_offset"])) < 1e-9 for r in graph),
     }
 

@@ -23,11 +23,25 @@ def ros_available() -> bool:
     return shutil.which("ros2") is not None
 
 
+def in_ci() -> bool:
+    """Whether the tests run in CI (``CI=true``, as CI services set it)."""
+    return os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
+
+
+def require_ros() -> None:
+    """Skip the calling test when the ROS environment (rclpy, the project's messages, ``ros2``) is
+    missing; under ``CI=true`` fail it instead (CI must run every ROS test)."""
+    if ros_available():
+        return
+    if in_ci():
+        pytest.fail(f"{NOT_SET_UP} (CI=true: a ROS test without its environment fails)", pytrace=False)
+    pytest.skip(NOT_SET_UP)
+
+
 def make_ros_env() -> dict[str, str]:
     """Environment for DDS processes: a random ROS_DOMAIN_ID and the project's loopback-only profile
-    (skips the test when the ROS environment is missing)."""
-    if not ros_available():
-        pytest.skip(NOT_SET_UP)
+    (:func:`require_ros` first: skipped, or failed under CI, when the ROS environment is missing)."""
+    require_ros()
     env = os.environ.copy()
     env["ROS_DOMAIN_ID"] = str(random.randint(1, 101))
     env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ROOT / "ros" / "fastdds_loopback.xml")
