@@ -2,17 +2,30 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+
 import pytest
+
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES
+from test_support.bagwait import wait_for_bag
+from test_support.episode_bag import truncate_half
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STEPS = 100
 
 
-def record_lockstep_episode(procs, env, bag, controller: str, steps: int) -> None:
-    """Record sim_node + policy_node running one lockstep episode of ``steps`` calls into ``bag``."""
+def record_lockstep_episode(
+    procs, env, bag, controller: str, steps: int, recorder_params: tuple[str, ...] = ()
+) -> None:
+    """Record sim_node + policy_node running one lockstep episode of ``steps`` calls into ``bag``
+    (``recorder_params``: ``name:=value`` parameters of the recorder)."""
+    extra = ["--ros-args", *[x for p in recorder_params for x in ("-p", p)]] if recorder_params else []
     rec = procs.start(
-        ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", f"controller={controller}"], env
+        ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", f"controller={controller}", *extra],
+        env,
     )
     sim_args = ["mode:=lockstep", f"max_steps:={steps}", "lockstep_timeout:=5.0", "wait_for_policy:=60.0"]
     sim = procs.start(
@@ -25,9 +38,10 @@ def record_lockstep_episode(procs, env, bag, controller: str, steps: int) -> Non
         ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", f"controller:={controller}"], env
     )
     assert sim.wait_for_output("episode over", 120), sim.output() + policy.output()
-    import time
-
-    time.sleep(1.5)  # the recorder receives the final messages
+    counts = wait_for_bag(
+        bag, lambda c: c.get(TOPIC_EVENTS, 0) >= 2 and c.get(TOPIC_JOINT_STATES, 0) > steps, 60
+    )
+    assert counts.get(TOPIC_EVENTS, 0) >= 2, counts  # the RESET and the final event are on disk
     procs.stop(rec)
     assert "closed" in rec.output(), rec.output()
 
@@ -57,3 +71,43 @@ def test_replay_check_detects_a_wrong_controller(ros_env, procs, tmp_path):
     result = check_replay(bag)
     assert not result.ok
     assert any("joint positions differ" in m for m in result.mismatches), result.mismatches
+
+
+def fly_g1(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "fly_g1_sim.cli.main", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def ros2(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "fly_g1_sim.cli.ros2", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_a_recorded_episode_cut_in_half_is_checked_and_analysed_up_to_where_it_ends(ros_env, procs, tmp_path):
+    """`ros2 bag info` of the cut file names the reindex to run; that reindex works; replay-check and
+    analyze, on the cut bag and on the reindexed one, take the steps it holds and say it is incomplete."""
+    bag = tmp_path / "episode"
+    # chunks of 64 KiB: the first half of the file holds complete chunks of the episode on any machine
+    record_lockstep_episode(procs, ros_env, bag, "reference", STEPS, ("chunk_size:=65536",))
+    mcap = bag / "episode_0.mcap"
+    cut = tmp_path / "cut"
+    shutil.copytree(bag, cut)
+    truncate_half(cut / mcap.name)
+    reindexed = tmp_path / "reindexed"
+    shutil.copytree(cut, reindexed)
+    info = ros2("bag", "info", str(reindexed / mcap.name))
+    assert f"run 'ros2 bag reindex {reindexed / mcap.name}'" in info.stderr, info.stderr
+    res = ros2("bag", "reindex", str(reindexed / mcap.name))
+    assert res.returncode == 0 and "reindexed that directory" in res.stdout, res.stdout + res.stderr
+    for target in (cut, reindexed):
+        check = fly_g1("replay-check", str(target))
+        assert check.returncode == 0, check.stdout + check.stderr
+        assert "INCOMPLETE at step" in check.stdout and "EXACT" in check.stdout, check.stdout
+        assert "incomplete episode: no final event" in check.stdout, check.stdout
+        out = tmp_path / f"analysis_{target.name}"
+        an = fly_g1("analyze", str(target), "--out", str(out), "--no-images")
+        assert an.returncode == 0, an.stdout + an.stderr
+        assert "INCOMPLETE episode reference-intact-" in an.stdout, an.stdout
+        assert f"({target}): analysed " in an.stdout, an.stdout
