@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+from test_support.bagwait import wait_for_bag
+
 pytestmark = pytest.mark.ros
 
 
@@ -31,12 +33,13 @@ def test_records_the_live_sim_with_latched_topics(ros_env, procs, tmp_path):
     rec = start_recorder(procs, ros_env, bag)
     sim = start_sim(procs, ros_env)  # starts after the recorder: its topics are discovered at run time
     assert rec.wait_for_output("subscribed to /joint_states", 20), rec.output()
-    time.sleep(3.0)
+    wanted = ("/joint_states", "/imu", "/clock", "/fly_g1/odom", "/fly_g1/events", "/cmd_vel")
+    wait_for_bag(bag, lambda c: all(c.get(t) for t in wanted) and c["/joint_states"] >= 100, 60)
     procs.stop(sim)
     assert procs.stop(rec) == 0, rec.output()
     assert "dropped 0" in rec.output(), rec.output()
     msgs = anyreader_messages(bag)
-    for topic in ("/joint_states", "/imu", "/clock", "/fly_g1/odom", "/fly_g1/events", "/cmd_vel"):
+    for topic in wanted:
         assert topic in msgs, (topic, sorted(msgs))
     assert len(msgs["/joint_states"]) >= 100  # >= 2 s of 50 Hz
     assert msgs["/fly_g1/events"][0][1].kind == 0  # the RESET event, latched
@@ -61,7 +64,7 @@ def test_sigkill_keeps_the_bag_readable(ros_env, procs, tmp_path):
     sim = start_sim(procs, ros_env)
     rec = start_recorder(procs, ros_env, bag)
     assert rec.wait_for_output("subscribed to /joint_states", 20), rec.output()
-    time.sleep(4.0)
+    before = wait_for_bag(bag, lambda c: c.get("/joint_states", 0) >= 150, 60)
     os.killpg(rec.proc.pid, signal.SIGKILL)
     rec.proc.wait(timeout=5)
     procs.stop(sim)
@@ -69,7 +72,7 @@ def test_sigkill_keeps_the_bag_readable(ros_env, procs, tmp_path):
     claimed = opened.metadata_counts()
     scans = opened.scan()
     got = scans[0].counts
-    assert got["/joint_states"] >= 150, got  # 4 s at 50 Hz, minus at most one flush period (1 s)
+    assert got["/joint_states"] >= max(150, before.get("/joint_states", 0)), (before, got)  # flushed = kept
     # metadata.yaml is rewritten after each chunk: it matches the file, or is one chunk behind if the kill
     # fell between the two writes
     assert all(claimed.get(t, 0) <= n for t, n in got.items()), (claimed, got)
@@ -102,7 +105,7 @@ def test_topics_that_appear_later_are_recorded(ros_env, procs, tmp_path):
         for i in range(20):
             pub.publish(String(data=f"m{i}"))
             time.sleep(0.02)
-        time.sleep(1.0)
+        wait_for_bag(bag, lambda c: c.get("/late/topic", 0) >= 20, 30)
     assert procs.stop(rec) == 0
     msgs = anyreader_messages(bag)
     assert [m.data for _, m in msgs["/late/topic"]] == [f"m{i}" for i in range(20)]
@@ -116,7 +119,7 @@ def test_explicit_topics_only(ros_env, procs, tmp_path):
     rec = start_recorder(procs, ros_env, bag, "/clock", "/fly_g1/events")
     sim = start_sim(procs, ros_env)
     assert rec.wait_for_output("subscribed to /clock", 20), rec.output()
-    time.sleep(1.5)
+    wait_for_bag(bag, lambda c: c.get("/clock", 0) >= 1 and c.get("/fly_g1/events", 0) >= 1, 30)
     procs.stop(sim)
     assert procs.stop(rec) == 0
     assert set(anyreader_messages(bag)) == {"/clock", "/fly_g1/events"}
