@@ -97,7 +97,6 @@ def test_topics_that_appear_later_are_recorded(ros_env, procs, tmp_path):
 
     bag = tmp_path / "bag"
     rec = start_recorder(procs, ros_env, bag, "-a", "-x", "^/rosout$")
-    time.sleep(1.0)
     with RosClient(ros_env) as client:
         pub = client.publisher("/late/topic", String)
         assert rec.wait_for_output("subscribed to /late/topic", 15), rec.output()

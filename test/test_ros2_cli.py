@@ -115,7 +115,14 @@ def test_topic_hz_measures_publisher_rate(ros_env, procs):
     )
     hz = procs.start(["ros2", "topic", "hz", "/fly_g1_test_rate", "--window", "40"], ros_env)
     assert hz.wait_for_output("average rate", timeout=25), hz.output()
-    time.sleep(3.0)
+
+    def reports() -> int:
+        return sum(line.startswith("average rate") for line in hz.output().splitlines())
+
+    end = time.monotonic() + 30
+    while reports() < 4 and time.monotonic() < end:  # one report per second; the later ones span 40 msgs
+        time.sleep(0.1)
+    assert reports() >= 4, hz.output()
     rates = [
         float(line.split(":")[1]) for line in hz.output().splitlines() if line.startswith("average rate")
     ]

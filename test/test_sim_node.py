@@ -10,10 +10,11 @@ import math
 import re
 import signal
 import threading
-import time
 
 import numpy as np
 import pytest
+
+from test_support.rosclient import wait_quiet
 
 pytestmark = pytest.mark.ros
 
@@ -76,16 +77,19 @@ def test_realtime_publishes_all_topics_at_50hz(ros_env, procs, ros):
 
     from fly_g1_sim.joints import SDK_JOINT_NAMES
 
-    sim = start_sim(procs, ros_env, mode="realtime")
+    # the episode does not end at the fall (~1.4 s): sim time keeps advancing, one state per period
+    sim = start_sim(procs, ros_env, mode="realtime", end_on_termination=False)
     states = ros.collect("/joint_states", JointState)
     others = {t: ros.collect(t, m) for t, m in (("/imu", Imu), ("/clock", Clock), ("/fly_g1/odom", Odometry))}
     connect(ros, sim, "/joint_states", *others)
-    assert ros.wait_until(lambda: len(states) > 0, timeout=10), sim.output()
-    time.sleep(2.5)
+    assert ros.wait_until(lambda: len(states) >= 126, timeout=60), f"{len(states)} states\n{sim.output()}"
     items = states.items
-    span = items[-1][0] - items[0][0]
-    rate = (len(items) - 1) / span
-    assert span >= 2.0 and 45.0 <= rate <= 55.0, f"{rate:.1f} Hz over {span:.2f} s"
+    stamps = np.array([t_of(m) for _, m in items])
+    steps = np.round(np.diff(stamps) / PERIOD)
+    assert np.all(steps >= 1) and np.mean(steps == 1) >= 0.95, steps  # one state per period, in order
+    sim_rate = (len(items) - 1) / (stamps[-1] - stamps[0])  # states per second of sim time
+    realtime = (stamps[-1] - stamps[0]) / (items[-1][0] - items[0][0])  # sim seconds per wall second
+    assert 45.0 <= sim_rate <= 55.0 and 0.9 <= realtime <= 1.1, f"{sim_rate:.1f} Hz, x{realtime:.3f}"
     msg = items[-1][1]
     assert tuple(msg.name) == SDK_JOINT_NAMES
     assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 29
@@ -170,13 +174,13 @@ def test_set_pause_stops_sim_time(ros_env, procs, ros):
     assert ros.wait_until(lambda: len(clock) >= 10, timeout=10), sim.output()
     res = ros.call(SetBool, f"{NODE}/set_pause", SetBool.Request(data=True), timeout=10)
     assert res.success and res.message == "paused"
-    time.sleep(0.3)  # messages already in flight
-    n, t_paused = len(clock), clock.last().clock
-    time.sleep(1.0)
-    assert len(clock) == n and clock.last().clock == t_paused
+    assert wait_quiet(clock, 1.0, timeout=20), "/clock kept coming while paused"
+    n, t_paused = len(clock), t_of_clock(clock.last())
     res = ros.call(SetBool, f"{NODE}/set_pause", SetBool.Request(data=False), timeout=10)
     assert res.success and res.message == "running"
-    assert ros.wait_until(lambda: len(clock) >= n + 5, timeout=5), "time did not resume"
+    assert ros.wait_until(lambda: len(clock) >= n + 5, timeout=10), "time did not resume"
+    resumed = t_of_clock(clock.messages[n])
+    assert 0 < resumed - t_paused <= 2 * PERIOD + 1e-9, (t_paused, resumed)  # no sim time passed paused
 
 
 def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
@@ -188,17 +192,16 @@ def test_step_simulation_advances_exactly_n_periods(ros_env, procs, ros):
     connect(ros, sim, "/joint_states")
     client = ros.node.create_client(StepSimulation, f"{NODE}/step_simulation")
     assert client.wait_for_service(timeout_sec=15), sim.output()
-    time.sleep(0.5)
-    assert len(states) == 0  # paused from the start: nothing advances, nothing is published
+    assert wait_quiet(states, 0.5, timeout=5) and len(states) == 0  # paused from the start: nothing at all
     answered = threading.Event()
     future = client.call_async(StepSimulation.Request(steps=5))
     future.add_done_callback(lambda _f: answered.set())
-    assert ros.wait_until(lambda: len(states) >= 5, timeout=5), f"{len(states)} joint_states"
-    time.sleep(0.5)
+    assert ros.wait_until(lambda: len(states) >= 5, timeout=20), f"{len(states)} joint_states"
+    assert answered.wait(20.0), "~/step_simulation advanced 5 periods but did not answer within 20 s"
+    assert wait_quiet(states, 0.5, timeout=10)
     stamps = [t_of(m) for m in states.messages]
     assert len(stamps) == 5, stamps
     np.testing.assert_allclose(stamps, PERIOD * np.arange(1, 6), atol=1e-9)  # t: 0 -> 0.1 s
-    assert answered.wait(3.0), "~/step_simulation advanced 5 periods but did not answer within 3 s"
     res = future.result()
     assert res.success and res.message == "advanced 5 of 5 steps, at step 5", res
 
@@ -222,7 +225,7 @@ def test_step_simulation_zero_waits_for_the_answer_without_stepping(ros_env, pro
     assert res.success and res.message == "advanced 3 of 3 steps, at step 3", res
     res = ros.call(StepSimulation, srv, StepSimulation.Request(steps=0), timeout=20)
     assert res.success and res.message == "at step 3, answered", res
-    time.sleep(0.3)
+    assert wait_quiet(responder.observations, 0.5, timeout=10)
     steps = [round(t_of(m) / PERIOD) for m in responder.observations.messages]
     assert steps[-3:] == [1, 2, 3] and set(steps[:-3]) == {0}, steps  # paused at 3, observed once each
     assert responder.steps[-3:] == [1, 2, 3]
@@ -341,7 +344,7 @@ def test_bad_reset_is_refused_and_changes_nothing(ros_env, procs, ros):
         clock.clear()
         res = ros.call(Reset, f"{NODE}/reset", reset_request(*args), timeout=10)
         assert not res.success and needle in res.message, (args, res.message)
-        time.sleep(0.3)
+        assert ros.wait_until(lambda: len(clock) >= 5, timeout=10), args  # the sim ran on after it
         assert resets(events) == n_events, args
         assert len(cmd) == n_cmd, args
         times = [t_of_clock(m) for m in clock.messages]
@@ -359,7 +362,7 @@ def test_lockstep_advances_only_when_answered(ros_env, procs, ros):
     obs = responder.observations
     ros.wait_until(lambda: responder.answered >= 100, timeout=10)
     responder.enabled = False
-    time.sleep(0.5)  # the node now waits (30 s) for the answer to its last observation
+    assert wait_quiet(obs, 0.5, timeout=10)  # the node now waits (30 s) for the answer to its last one
     items = obs.items
     seen = sorted({round(t_of(m) / PERIOD) for _, m in items})
     answered = sorted(set(responder.steps))
@@ -448,7 +451,8 @@ def test_max_steps_ends_episode_when_termination_does_not(ros_env, procs, ros):
 # ---------------------------------------------------------------------------------------------- shutdown
 def test_sigint_shuts_down_cleanly(ros_env, procs):
     sim = start_sim(procs, ros_env, mode="realtime")
-    time.sleep(2.0)  # past the orientation termination (~1.4 s): the loop keeps publishing the held state
+    # past the orientation termination (~1.4 s): the loop keeps publishing the held state
+    assert sim.wait_for_output("episode over", 60), sim.output()
     sim.proc.send_signal(signal.SIGINT)
     assert sim.proc.wait(timeout=10) == 0, sim.output()
     assert "Traceback" not in sim.output(), sim.output()

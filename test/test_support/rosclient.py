@@ -133,6 +133,19 @@ class RosClient(GraphClient):
             time.sleep(interval)
 
 
+def wait_quiet(box: Collected, quiet: float, timeout: float) -> bool:
+    """Wait until ``box`` receives nothing during ``quiet`` [s] (what was in flight has arrived), at most
+    ``timeout`` [s]; False if messages kept coming."""
+    end = time.monotonic() + timeout
+    while True:
+        n = len(box)
+        time.sleep(quiet)
+        if len(box) == n:
+            return True
+        if time.monotonic() >= end:
+            return False
+
+
 def hold_targets() -> np.ndarray:
     """The spawn/hold targets (29,) rad, SDK order: the action map of a zero action."""
     from fly_g1_sim.interface import targets_from_action15
