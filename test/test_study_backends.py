@@ -17,9 +17,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 INIT = "models/t_graph_init.onnx"  # falls in ~1.3 s: a short probed episode that ends inside a block
 # Both back ends run the same ONNX Runtime TGraph on bit-identical inputs (trajectories are compared
-# exactly below), so the probe Deltas should agree exactly; the bound is the checkpoint's float64-vs-ORT
-# tolerance (config/core.yaml numerical_check, 1e-5; measured error 3.1e-6), far below the Deltas (~1e-2).
-DELTA_TOL = 1e-5
+# exactly below), so the probe Deltas at the same call must be equal, bit for bit.
 EXACT = ("success", "terminated", "termination_type", "steps", "forward_displacement", "lateral_displacement")
 
 
@@ -64,7 +62,10 @@ def test_headless_and_ros_backends_write_the_same_record(
     assert [(p["run_id"], p["step"], p["kinds"]) for p in pr] == [
         (p["run_id"], p["step"], p["kinds"]) for p in ph
     ]
-    np.testing.assert_allclose([p["delta"] for p in pr], [p["delta"] for p in ph], rtol=0, atol=DELTA_TOL)
+    headless = {(p["step"], tuple(p["kinds"])): p["delta"] for p in ph}
+    for p in pr:  # the ROS probe against the headless probe of the same call
+        assert p["delta"] == headless[(p["step"], tuple(p["kinds"]))], (p["step"], p["delta"])
+    assert all(max(p["delta"]) > 0 for p in ph), ph  # an intervention moved the action at every probe
     assert r["probe_s"] > 0
 
 
