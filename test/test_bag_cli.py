@@ -12,6 +12,12 @@ from test_bag_writer import write_bag
 from fly_g1_sim.bag.writer import BagWriter, WriterOptions
 
 
+def matched(*topics: str) -> list[str]:
+    """`ros2 bag play` options: play once the test's subscriptions of ``topics`` are matched (messages
+    sent before matching are lost), instead of a fixed discovery delay."""
+    return ["--delay", "0", "--ros-args", "-p", f"wait_for_topics:=[{','.join(repr(t) for t in topics)}]"]
+
+
 def ros2(*args: str, env=None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "fly_g1_sim.cli.ros2", *args],
@@ -118,7 +124,10 @@ def test_play_publishes_clock_and_joint_states_at_the_recorded_rate(ros_env, pro
     with RosClient(ros_env) as client:
         states = client.collect("/joint_states", JointState, 200)
         clocks = client.collect("/clock", Clock, 200)
-        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "2", "--delay", "4"], ros_env)
+        play = procs.start(
+            ["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "2", *matched("/joint_states", "/clock")],
+            ros_env,
+        )
         assert client.wait_until(lambda: len(states) >= 100, 30), play.output()
         assert play.proc.wait(timeout=20) == 0, play.output()
     times = [t for t, _ in states.items]
@@ -137,8 +146,9 @@ def test_play_as_fast_as_possible(ros_env, procs, tmp_path):
     write_bag(tmp_path / "bag", 100)
     with RosClient(ros_env) as client:
         states = client.collect("/joint_states", JointState, 500)
-        # a discovery delay that also holds on a loaded machine: messages sent before matching are lost
-        play = procs.start(["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "0", "--delay", "5"], ros_env)
+        play = procs.start(
+            ["ros2", "bag", "play", str(tmp_path / "bag"), "-r", "0", *matched("/joint_states")], ros_env
+        )
         assert client.wait_until(lambda: len(states) >= 100, 30), play.output()
     times = [t for t, _ in states.items]
     assert times[-1] - times[0] < 0.5

@@ -22,6 +22,8 @@ PARAM_HELP = {
     "rate": "playback rate factor (0 = as fast as possible)",
     "topics": "only these topics (empty = all)",
     "start_delay": "[s] wait for discovery before playing",
+    "wait_for_topics": "before playing, wait until these topics' publishers have matched a subscription",
+    "wait_timeout": "[s] longest wait for wait_for_topics (then play anyway, with a warning)",
     "clock_hz": "[Hz] synthesized /clock rate if the bag has none (0 = off)",
     "qos_depth": "[messages] publisher history depth",
     "loop": "play again and again",
@@ -85,8 +87,29 @@ def make_node():
             msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
             self.clock_pub.publish(msg)
 
+        def _wait_for_subscribers(self, topics: list[str]) -> None:
+            """Block until the publisher of each of ``topics`` has matched a subscription, at most
+            ``wait_timeout`` seconds (then play anyway, with a warning)."""
+            pubs = {**self.pubs, **({"/clock": self.clock_pub} if self.clock_pub is not None else {})}
+            unknown = [t for t in topics if t not in pubs]
+            if unknown:
+                self.get_logger().warning(f"wait_for_topics: not played, not waited for: {unknown}")
+            waiting = [pubs[t] for t in topics if t in pubs]
+            end = time.monotonic() + float(self.cfg["wait_timeout"])
+            while not self._stop:
+                short = [p.topic_name for p in waiting if p.get_subscription_count() < 1]
+                if not short:
+                    return
+                if time.monotonic() >= end:
+                    self.get_logger().warning(f"playing although no subscription matched on {short}")
+                    return
+                time.sleep(0.05)
+
         def _play(self) -> None:
             time.sleep(float(self.cfg["start_delay"]))
+            topics = [t for t in self.cfg["wait_for_topics"] if t]
+            if topics:
+                self._wait_for_subscribers(topics)
             clock_period = 1e9 / float(self.cfg["clock_hz"]) if self.synth_clock else 0.0
             try:
                 while not self._stop:
