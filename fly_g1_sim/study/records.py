@@ -18,7 +18,7 @@ import numpy as np
 ROW_FIELDS = (
     "run_id",  # e.g. "t_graph-intact-flat-0.5-+0.00"
     "controller",  # t_graph | reference
-    "intervention",  # intact | reset
+    "intervention",  # intact | reset (bags also: live_reset | substitution, see bag_episode)
     "terrain",
     "terrain_seed",
     "speed",  # m/s
