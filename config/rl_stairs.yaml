@@ -15,12 +15,6 @@ curriculum:                      # the base's success-rate levels per terrain ty
     upstairs: 0.3
     downstairs: 0.2
     discrete_steps: 0.15
-rewards:
-  feet_stumble: -2.0             # sides whose foot touches a vertical face
-  swing_clearance: -2.0          # m, swing-weighted shortfall below feet.swing_target (terrain-relative)
-feet:
-  swing_target: 0.04             # m above the highest ground under the foot or `lookahead` ahead of its toe
-  swing_phase_offset: 2.0        # rad: swing weight max(0, sin(phase + offset)), 1 at mid-swing
 ppo:
   min_noise_std_joints:          # exploration floor on the sagittal leg joints (raw action units)
     hip_pitch: 0.12
