@@ -20,4 +20,5 @@ ppo:
     hip_pitch: 0.12
     knee: 0.12
     ankle_pitch: 0.12
-  value_warmup: 20               # the critic refits to the new rewards before the actor moves
+  value_warmup: 150              # iterations: an --init-from run starts a new critic; the actor waits
+                                 # until it fits (a short warm-up lets a poor critic's advantages move it)
