@@ -14,7 +14,8 @@ figure is then measured for it too, in the same run, by this same script run wit
 * compile: seconds to compile the robot on one terrain.
 * training: samples per second of ``python -m fly_g1_policy.rl`` (config ``rl``, ``--init-from
   models/r1.onnx``, its 2 worker processes and learner) over ``--iterations`` PPO iterations after the
-  first, on the trainer's clock (rollout + learning).
+  first, on the trainer's clock (rollout + learning), and the reward per call of each iteration (the same
+  config and seed in both checkouts: the same curve within noise).
 """
 
 from __future__ import annotations
@@ -129,7 +130,8 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
         rows = list(csv.DictReader(open(Path(out) / "log.csv")))[-(iterations + 1) :]
     samples = float(rows[-1]["samples"]) - float(rows[0]["samples"])
     wall = float(rows[-1]["wall_s"]) - float(rows[0]["wall_s"])
-    return {"samples_per_s": samples / wall, "iterations": iterations, "wall_s": wall}
+    curve = [float(r["reward_per_call"]) for r in rows]
+    return {"samples_per_s": samples / wall, "iterations": iterations, "wall_s": wall, "reward": curve}
 
 
 def _in_tree(tree: Path, part: str, calls: int, n_envs: int) -> dict:
@@ -188,6 +190,8 @@ def main() -> int:
         res = {k: train_part(t, args.iterations) for k, t in trees.items()}
         for k, r in res.items():
             print(f"  {k:9s} {r['samples_per_s']:8.0f} samples/s ({r['wall_s']:.1f} s)")
+        for k, r in res.items():  # same config and seed: the same curve within noise
+            print(f"  {k:9s} reward per call by iteration: " + " ".join(f"{v:.3f}" for v in r["reward"]))
         if "baseline" in res:
             print(f"  ratio     {res['this']['samples_per_s'] / res['baseline']['samples_per_s']:8.2f}x")
     return 0
