@@ -29,6 +29,7 @@ PARAM_HELP = {
     "discovery_period": "[s] graph polling period",
     "include_hidden": "also bridge hidden topics",
     "qos_depth": "[messages] history depth of each ROS subscription",
+    "message_backlog": "[messages] per-client send queue (foxglove-sdk; oldest message dropped when full)",
 }
 
 
@@ -58,13 +59,20 @@ class FoxgloveBridge(Node):
         port = int(self.cfg["port"])
         if not 0 <= port <= 65535:
             raise ValueError(f"parameter port must be in [0, 65535], got {port}")
+        backlog = int(self.cfg["message_backlog"])
+        if backlog < 1:
+            raise ValueError(f"parameter message_backlog must be >= 1, got {backlog}")
         hidden = bool(self.cfg["include_hidden"])
         self.core = BridgeCore(exclude=(lambda t: False) if hidden else _hidden)
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._channels: dict[str, foxglove.Channel] = {}
         self._subs: dict[str, Any] = {}
         self.server = foxglove.start_server(
-            name="fly_g1", host=HOST, port=port, server_listener=_Listener(self._events)
+            name="fly_g1",
+            host=HOST,
+            port=port,
+            server_listener=_Listener(self._events),
+            message_backlog_size=backlog,
         )
         self._discover()
         self.create_timer(float(self.cfg["discovery_period"]), self._discover)
