@@ -1,7 +1,7 @@
 """ROS loop throughput and timing of sim_node: lockstep with a trivial responder, and realtime jitter.
 
-Usage: ``source env.sh && python benchmarks/bench_ros.py [--steps 600] [--realtime-s 10]``. Prints the
-machine, then
+Usage: ``source env.sh && python benchmarks/bench_ros.py [--steps 600] [--realtime-s 10]
+[--publish-tf true|false|both] [--repeat N]``. Prints the machine, then
 
 (a) lockstep: sim_node (``mode:=lockstep``) answered by the trivial responder policy (hold targets, one
     JointTargets per /joint_states, test_support.rosclient.Responder) running in a separate process:
@@ -11,6 +11,11 @@ machine, then
     and missed deadlines from sim_node's own log line (wall time of each loop tick, the number that
     matters for the deadline; target p99 < 2 ms), and the inter-arrival period error of /joint_states
     at a subscriber in this process (includes DDS delivery and the subscriber's executor).
+
+``--publish-tf`` sets sim_node's ``publish_tf`` (default true, sim_node's own default: /tf every call and
+the latched /tf_static, /robot_description and terrain markers); ``both`` runs (a) and (b) with false and
+true alternately, ``--repeat`` times each, and prints every run and the change of the medians from false to
+true (the cost of the visualisation topics).
 
 Both runs use ``end_on_termination:=false`` so physics runs every period (the hold targets tip the robot
 over at ~1.4 s). Every process runs on a random ROS_DOMAIN_ID with the loopback-only Fast DDS profile,
@@ -118,9 +123,19 @@ def run_responder(steps: int, timeout: float) -> int:
 
 
 # ---------------------------------------------------------------------------------------------- benchmarks
-def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None:
+def bench_lockstep(
+    group: ProcessGroup, env: dict[str, str], steps: int, publish_tf: bool
+) -> dict[str, float]:
+    """Prints (a); returns its figures (empty when it failed)."""
     sim = group.start(
-        sim_cmd(mode="lockstep", lockstep_timeout=1.0, end_on_termination=False, stats_period=1.0), env
+        sim_cmd(
+            mode="lockstep",
+            lockstep_timeout=1.0,
+            end_on_termination=False,
+            stats_period=1.0,
+            publish_tf=publish_tf,
+        ),
+        env,
     )
     if not sim.wait_for_output("sim_node ready", timeout=60):
         raise RuntimeError("sim_node did not start:\n" + sim.output())
@@ -132,10 +147,11 @@ def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None
     res = json.loads(line[len("RESULT ") :])
     group.stop(sim)
     s = last_stats(sim.output())
-    print(f"(a) lockstep, trivial responder in a separate process, {steps} policy periods:")
+    print(f"(a) lockstep, publish_tf {str(publish_tf).lower()}, trivial responder in a separate process, "
+          f"{steps} policy periods:")  # fmt: skip
     if not res.get("ok") or "wall_s" not in res:
         print(f"    FAILED: {res}; sim_node's last timing line: {s}")
-        return
+        return {}
     wall = res["wall_s"]
     rate = steps / wall
     rtf = steps * PERIOD / wall
@@ -153,14 +169,20 @@ def bench_lockstep(group: ProcessGroup, env: dict[str, str], steps: int) -> None
             f"    sim_node's own log: loop rate {s['rate_hz']:.1f} Hz, missed deadlines {s['missed']} "
             f"of {s['ticks']}"
         )
+    return {"lockstep periods/s": rate, "lockstep real-time factor": rtf}
 
 
-def bench_realtime(group: ProcessGroup, env: dict[str, str], seconds: float) -> None:
+def bench_realtime(
+    group: ProcessGroup, env: dict[str, str], seconds: float, publish_tf: bool
+) -> dict[str, float]:
+    """Prints (b); returns its figures (empty when it failed)."""
     from sensor_msgs.msg import JointState
 
     from test_support.rosclient import RosClient
 
-    sim = group.start(sim_cmd(mode="realtime", end_on_termination=False, stats_period=seconds), env)
+    sim = group.start(
+        sim_cmd(mode="realtime", end_on_termination=False, stats_period=seconds, publish_tf=publish_tf), env
+    )
     if not sim.wait_for_output("sim_node ready", timeout=60):
         raise RuntimeError("sim_node did not start:\n" + sim.output())
     with RosClient(env) as ros:
@@ -171,16 +193,22 @@ def bench_realtime(group: ProcessGroup, env: dict[str, str], seconds: float) -> 
         arrivals = np.array([t for t, _ in states.items])
     group.stop(sim)
     s = last_stats(sim.output())
-    print(f"(b) realtime, {seconds:.0f} s:")
+    print(f"(b) realtime, publish_tf {str(publish_tf).lower()}, {seconds:.0f} s:")
     if s is None:
         print("    FAILED: no timing line in sim_node's log\n" + sim.output())
-        return
+        return {}
     verdict = "meets" if s["p99_ms"] < 2.0 else "MISSES"
     print(
         f"    sim_node's own log (loop tick wall times, {s['ticks']} ticks since start): rate "
         f"{s['rate_hz']:.2f} Hz, period error p50 {s['p50_ms']:.3f} ms p99 {s['p99_ms']:.3f} ms "
         f"max {s['max_ms']:.3f} ms ({verdict} the p99 < 2 ms target), missed deadlines {s['missed']}"
     )
+    out = {
+        "realtime rate Hz": s["rate_hz"],
+        "realtime period error p50 ms": s["p50_ms"],
+        "realtime period error p99 ms": s["p99_ms"],
+        "realtime missed deadlines": float(s["missed"]),
+    }
     if arrivals.size > 2:
         periods = np.diff(arrivals)
         err = np.abs(periods - PERIOD) * 1e3
@@ -189,12 +217,33 @@ def bench_realtime(group: ProcessGroup, env: dict[str, str], seconds: float) -> 
             f"{1.0 / periods.mean():.2f} Hz, period error p50 {np.percentile(err, 50):.3f} ms "
             f"p99 {np.percentile(err, 99):.3f} ms max {err.max():.3f} ms"
         )
+        out["subscriber rate Hz"] = 1.0 / periods.mean()
+        out["subscriber period error p99 ms"] = float(np.percentile(err, 99))
+    return out
+
+
+def compare(runs: dict[bool, list[dict[str, float]]]) -> None:
+    """The medians over the runs with publish_tf false and true, and the change from false to true."""
+    print(f"publish_tf false -> true, medians of {len(runs[False])} and {len(runs[True])} runs:")
+    for key in runs[False][0] if runs[False] else []:
+        off = [r[key] for r in runs[False] if key in r]
+        on = [r[key] for r in runs[True] if key in r]
+        if not off or not on:
+            continue
+        a, b = float(np.median(off)), float(np.median(on))
+        change = f"{(b - a) / a * 100.0:+.1f} %" if a else "n/a"
+        listed = " ".join(f"{v:.3f}" for v in off) + " | " + " ".join(f"{v:.3f}" for v in on)
+        print(f"    {key}: {a:.3f} -> {b:.3f} ({change}); runs off | on: {listed}")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=600, help="lockstep policy periods (default 600)")
     parser.add_argument("--realtime-s", type=float, default=10.0, help="realtime run length (default 10 s)")
+    parser.add_argument(
+        "--publish-tf", choices=("true", "false", "both"), default="true", help="sim_node's publish_tf"
+    )
+    parser.add_argument("--repeat", type=int, default=1, help="runs per publish_tf value (default 1)")
     parser.add_argument("--responder", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.responder:
@@ -204,12 +253,19 @@ def main() -> int:
     print(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, profile {env['FASTRTPS_DEFAULT_PROFILES_FILE']}")
     for var in ("ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
         os.environ[var] = env[var]  # this process's own participant (b) joins the same domain
+    values = {"true": [True], "false": [False], "both": [False, True]}[args.publish_tf]
+    runs: dict[bool, list[dict[str, float]]] = {False: [], True: []}
     group = ProcessGroup()
     try:
-        bench_lockstep(group, env, args.steps)
-        bench_realtime(group, env, args.realtime_s)
+        for _ in range(args.repeat):
+            for publish_tf in values:  # alternating, so a change of the machine's load hits both alike
+                figures = bench_lockstep(group, env, args.steps, publish_tf)
+                figures.update(bench_realtime(group, env, args.realtime_s, publish_tf))
+                runs[publish_tf].append(figures)
     finally:
         group.stop_all()
+    if args.publish_tf == "both":
+        compare(runs)
     return 0
 
 
