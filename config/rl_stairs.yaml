@@ -2,10 +2,6 @@
 # A variant of rl.yaml (base) that changes only what is listed here.
 base: rl
 iterations: 20000                # PPO iterations in all (the run counter continues the checkpoint's)
-physics:
-  per_terrain:                   # stairs at 2.5 ms x 8: MuJoCo keeps the contract's 5 ms contact time
-    upstairs: {timestep: 0.0025, substeps: 8}      # constant there (it raises it to 2 x timestep = 10 ms
-    downstairs: {timestep: 0.0025, substeps: 8}    # at 5 ms); contract_envs keep 1 ms x 20
 curriculum:                      # the base's success-rate levels per terrain type (mode: success)
   weights:                       # fixed terrain sampling weights: half of the episodes on stairs
     flat: 0.1
