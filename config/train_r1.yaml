@@ -2,8 +2,7 @@
 # (zero depth, no height samples; the study's 82-dim observation) learns R1's actions on all seven terrains.
 # R1 keeps the walker's gait clock, so its clock is re-synchronised to the body at every touchdown (phase
 # sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-student-r1
-# (this stage, then train_r1_focus.yaml). The stage-1 run behind stage 2 (session 7) was labelled by
-# run 13's R1 at iteration 6773, shipped then; stage 2 by the one at 7410.
+# (this stage, then train_r1_focus.yaml). The stages and their teachers: docs/training.md.
 seed: 5
 teacher: r1
 connectome: {}
@@ -14,7 +13,7 @@ lineage:
   - runs/t_graph_takeover/state.pt
   - runs/t_graph_refine/state.pt
   - runs/t_graph_phase/state.pt
-iterations: 34                     # stage 1 ran these (session 7), then stage 2: train_r1_focus.yaml
+iterations: 34                     # then stage 2: train_r1_focus.yaml
 max_wall_hours: 1.5
 workers: 2
 rollout:

@@ -25,35 +25,10 @@ def node():
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
     """The MCAP file of a 25-call lockstep episode on upstairs, answered by the in-test Responder."""
-    from test_support.processes import ProcessGroup
-    from test_support.rosclient import Responder, RosClient
-    from test_support.rosenv import make_ros_env
+    from test_support.lockstep_bag import record_lockstep_episode
 
-    env = make_ros_env()
     out = tmp_path_factory.mktemp("foxglove_decoders") / "bag"
-    procs = ProcessGroup()
-    try:
-        rec = procs.start(["ros2", "bag", "record", *TOPICS, "-o", str(out)], env)
-        assert rec.wait_for_output("recording to", 30), rec.output()
-        sim = procs.start_node(
-            "sim_node",
-            env,
-            "sim_node ready",
-            mode="lockstep",
-            terrain=TERRAIN,
-            max_steps=STEPS,
-            wait_for_policy=90.0,
-        )
-        for topic in ("/tf ", "/tf_static", "/robot_description", "/fly_g1/terrain"):
-            assert rec.wait_for_output(f"subscribed to {topic}", 40), (topic, rec.output())
-        with RosClient(env) as ros:
-            responder = Responder(ros)
-            assert ros.wait_until(lambda: responder.answered >= STEPS, timeout=90), sim.output()
-            assert sim.wait_for_output("episode over", 30), sim.output()
-        procs.stop(sim)
-        assert procs.stop(rec) == 0, rec.output()
-    finally:
-        procs.stop_all()
+    record_lockstep_episode(out, TERRAIN, STEPS, list(TOPICS))
     (mcap,) = sorted(out.glob("*.mcap"))
     return mcap
 

@@ -21,35 +21,10 @@ def recorded(tmp_path_factory):
     in-test Responder."""
     from test_bag_writer import anyreader_messages
 
-    from test_support.processes import ProcessGroup
-    from test_support.rosclient import Responder, RosClient
-    from test_support.rosenv import make_ros_env
+    from test_support.lockstep_bag import SCENE_TOPICS, record_lockstep_episode
 
-    env = make_ros_env()
     bag = tmp_path_factory.mktemp("scene") / "bag"
-    procs = ProcessGroup()
-    try:
-        rec = procs.start(["ros2", "bag", "record", "-a", "-o", str(bag)], env)
-        assert rec.wait_for_output("recording to", 30), rec.output()
-        sim = procs.start_node(
-            "sim_node",
-            env,
-            "sim_node ready",
-            mode="lockstep",
-            terrain=TERRAIN,
-            max_steps=STEPS,
-            wait_for_policy=90.0,
-        )
-        for topic in ("/tf ", "/tf_static", "/robot_description", "/fly_g1/terrain", "/fly_g1/odom"):
-            assert rec.wait_for_output(f"subscribed to {topic}", 40), (topic, rec.output())
-        with RosClient(env) as ros:
-            responder = Responder(ros)
-            assert ros.wait_until(lambda: responder.answered >= STEPS, timeout=90), sim.output()
-            assert sim.wait_for_output("episode over", 30), sim.output()
-        procs.stop(sim)
-        assert procs.stop(rec) == 0, rec.output()
-    finally:
-        procs.stop_all()
+    record_lockstep_episode(bag, TERRAIN, STEPS, ["-a"], (*SCENE_TOPICS, "/fly_g1/odom"))
     return anyreader_messages(bag)
 
 

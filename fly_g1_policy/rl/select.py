@@ -1,7 +1,7 @@
 """Pick an R1 or student checkpoint on a validation suite: ``python -m fly_g1_policy.rl.select A.onnx ...``.
 
-The trainer's own pick (highest curriculum score) predicts the study poorly: in session 7 run 13's best
-by score evaluated 29/63 where an earlier actor of the same run had 34. Choosing among candidates by the
+The trainer's own pick (highest curriculum score) predicts the study poorly (run 13's best by score
+evaluated 29/63 where an earlier actor of the same run had 34, docs/r1.md). Choosing among candidates by the
 study's own 63 conditions would select on the test set, so this runs every candidate on the validation
 conditions of ``config/validation.yaml`` (the study's terrains and speeds at other yaw offsets, random
 terrains at other seeds) with the contract's 1 ms x 20 physics and ranks them by successes, ties broken by
