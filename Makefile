@@ -11,7 +11,7 @@ help:
 	@echo "make test       set up, then ruff + the whole test suite (what CI runs)"
 	@echo "make test-fast  tests without the slow ones"
 	@echo "make fuzz       the input fuzzing soak against live nodes (FUZZ_MINUTES=30), prints its figures"
-	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop, recorder, whole study)"
+	@echo "make bench      benchmarks (headless loop, policy latency, ROS loop, recorder, whole study, RL rollout)"
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
 	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
@@ -45,7 +45,7 @@ format: setup
 
 bench: setup
 	@$(ENV) python benchmarks/bench_headless.py && python benchmarks/bench_policy.py && python benchmarks/bench_ros.py \
-	&& python benchmarks/bench_recorder.py && python benchmarks/bench_study.py
+	&& python benchmarks/bench_recorder.py && python benchmarks/bench_study.py && python benchmarks/bench_rl.py
 
 study: setup
 	@$(ENV) fly-g1 study && fly-g1 report results/study
