@@ -3,8 +3,9 @@
 ``<out>/state.pt`` (actor, critic, log std, optimiser, learning rate, curriculum, counters, log) is written
 atomically every ``save_every`` iterations and when the run is stopped (Ctrl-C / SIGTERM); the same command
 resumes it (the episodes in flight at the stop are restarted). ``log.csv`` and ``curves.png`` are rewritten
-with the state. Export: the current actor as ONNX + ``<stem>.provenance.json`` + ``<stem>.log.csv``;
-``--init-from`` continues a run from such an export (how a run moves between machines).
+with the state. Export: the current actor as ONNX + ``<stem>.provenance.json`` + ``<stem>.log.csv`` +
+``<stem>.critic.pt``; ``--init-from`` continues a run from such an export (how a run moves between
+machines), with its critic when the file is there.
 """
 
 from __future__ import annotations
@@ -199,6 +200,11 @@ class RLTrainer:
             self.ppo.log_std.copy_(torch.tensor(prov["log_std"]))
         self.ppo.lr = float(prov["learning_rate"])
         self.ppo.apply_noise_floor()
+        critic = critic_file(path)
+        if critic.is_file():  # the critic the run had at the export, so the continuation does not start anew
+            blob = torch.load(critic, map_location="cpu", weights_only=True)
+            self.critic.load_state_dict(blob["critic"])
+            self.lineage[-1]["critic_iteration"] = int(blob["iteration"])
         self.curriculum.load(prov["curriculum"])
         if self.env_levels is not None:  # each env starts at a level drawn below the checkpoint's
             self.env_levels = EnvLevels(
@@ -405,11 +411,18 @@ class RLTrainer:
         meta = {"fly_g1_kind": "r1", "inputs": json.dumps({"walker": 100, "height_scan": self.scan_size}),
                 "provenance": json.dumps(prov, sort_keys=True)}  # fmt: skip
         export_onnx(actor, path, meta, (r1["input"], r1["output"]))
+        torch.save({"critic": self.critic.state_dict(), "iteration": self.iteration}, critic_file(path))
         path.with_name(path.stem + ".provenance.json").write_text(
             json.dumps(prov, indent=1, sort_keys=True) + "\n"
         )
         write_csv(path.with_name(path.stem + ".log.csv"), self.log)
         return path
+
+
+def critic_file(checkpoint: Path) -> Path:
+    """``<stem>.critic.pt`` beside an exported R1: the critic's weights at the export (``--init-from``
+    loads them when present; without it a continuation trains a new critic from scratch)."""
+    return checkpoint.with_name(checkpoint.stem + ".critic.pt")
 
 
 def _read_log(path: Path) -> list[dict[str, Any]]:
