@@ -281,7 +281,7 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     assert retuned.iteration == 2
     assert retuned.lineage == [
         {"checkpoint": str(onnx), "iteration": 2, "actor_iteration": 2, "config_digest": first.digest,
-         "changed": ["ppo.lr_bounds"]}
+         "changed": ["ppo.lr_bounds"], "critic_iteration": 2}
     ]  # fmt: skip
     assert retuned.provenance()["lineage"] == retuned.lineage
     import json
