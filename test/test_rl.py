@@ -269,6 +269,8 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     for key, value in first.actor.state_dict().items():
         assert torch.allclose(value, cont.actor.state_dict()[key]), key
     assert torch.allclose(cont.ppo.log_std, first.ppo.log_std)
+    for key, value in first.critic.state_dict().items():  # the exported critic comes along
+        assert torch.equal(value, cont.critic.state_dict()[key]), key
     assert cont.warmup_until == 2 + load_config("rl_smoke")["ppo"]["value_warmup"]
     with pytest.raises(RLError, match="another config in what its state means"):
         RLTrainer("rl", tmp_path / "c", init_from=onnx)
@@ -291,6 +293,12 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     assert prov["exported"]["which"] == "best" and prov["exported"]["iteration"] <= first.iteration
     from_best = RLTrainer("rl_smoke", tmp_path / "e", init_from=best)
     assert from_best.lineage[-1]["actor_iteration"] == prov["exported"]["iteration"]
+    from fly_g1_policy.rl.run import critic_file
+
+    critic_file(onnx).unlink()  # without the file a continuation fits a new critic
+    anew = RLTrainer("rl_smoke", tmp_path / "f", init_from=onnx)
+    assert "critic_iteration" not in anew.lineage[-1]
+    assert not torch.equal(first.critic.net[0].weight, anew.critic.net[0].weight)
 
 
 def _ppo(separate: bool, lr: float = 1e-3):

@@ -173,20 +173,3 @@ def test_envs_stepped_together_give_what_each_gives_alone() -> None:
     assert ends_b == ends_a and len(ends_b) >= 3  # episodes of 20 calls end and reset inside the run
     np.testing.assert_allclose(obs_b, obs_a, rtol=0, atol=1e-6)
     np.testing.assert_allclose(rew_b, rew_a, rtol=0, atol=1e-9)
-
-
-@pytest.mark.slow
-def test_a_continuation_carries_the_exported_critic(tmp_path: Path) -> None:
-    from fly_g1_policy.rl.run import RLTrainer, critic_file
-
-    first = RLTrainer("rl_smoke", tmp_path / "a", iterations=1)
-    first.train(progress=False)
-    onnx = first.export(tmp_path / "r1.onnx")
-    cont = RLTrainer("rl_smoke", tmp_path / "b", init_from=onnx)
-    for k, v in first.critic.state_dict().items():
-        assert torch.equal(v, cont.critic.state_dict()[k]), k
-    assert cont.lineage[-1]["critic_iteration"] == 1
-    critic_file(onnx).unlink()
-    fresh = RLTrainer("rl_smoke", tmp_path / "c", init_from=onnx)
-    assert "critic_iteration" not in fresh.lineage[-1]
-    assert not torch.equal(first.critic.net[0].weight, fresh.critic.net[0].weight)
