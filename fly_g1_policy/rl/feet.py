@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from fly_g1_sim.robot import ModelIndex
+from fly_g1_sim.robot import ModelIndex, foot_capsule_ends, foot_contact_sides
 from fly_g1_sim.terrain import TerrainInstance
 
 
@@ -37,8 +37,8 @@ class FootState:
 
 class Feet:
     """Reads :class:`FootState` from one simulator's model/data (rebuilt when the model changes); the foot
-    capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`, resolved once here (the
-    same arithmetic as :func:`fly_g1_sim.robot.foot_capsule_ends` / ``lowest_foot_points``)."""
+    capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`, read with
+    :func:`fly_g1_sim.robot.foot_contact_sides` and :func:`~fly_g1_sim.robot.foot_capsule_ends`."""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex) -> None:
         self.model = model
@@ -48,12 +48,9 @@ class Feet:
         if len(rows[0]) == 0 or len(rows[0]) != len(rows[1]) or len(rows[0]) + len(rows[1]) != len(side):
             raise ValueError(f"foot capsules must be as many on the left as on the right, got {side}")
         self._k = len(rows[0])
-        self._geoms = np.asarray(index.foot_geoms, dtype=np.intp)[np.concatenate(rows)]  # left, then right
-        self._side_of = np.full(model.ngeom, -1, dtype=np.intp)
-        self._side_of[index.foot_geoms] = side
-        self._half_length = model.geom_size[self._geoms, 1][:, None]
-        self._radius = model.geom_size[self._geoms, 0]
-        self._n = np.arange(len(self._geoms))
+        self._order = np.concatenate(rows)  # the capsules of index.foot_geoms, left side first
+        self._radius = model.geom_size[np.asarray(index.foot_geoms, dtype=np.intp)[self._order], 0]
+        self._n = np.arange(len(self._order))
         self._lr = np.arange(2)
 
     def read(
@@ -68,20 +65,15 @@ class Feet:
 
     def contacts(self, data: mujoco.MjData, max_normal_z: float) -> tuple[np.ndarray, np.ndarray]:
         """((2,) touching anything, (2,) touching a face with |n_z| < ``max_normal_z``) per side."""
-        n = data.ncon
-        con = data.contact
-        side = self._side_of[np.concatenate([con.geom1[:n], con.geom2[:n]])] + 1  # 0: not a foot geom
-        steep = np.abs(con.frame[:n, 2]) < max_normal_z  # frame[0:3] is the normal
+        side = foot_contact_sides(data, self.index).T.ravel() + 1  # geom1 then geom2; 0: not a foot geom
+        steep = np.abs(data.contact.frame[: data.ncon, 2]) < max_normal_z  # frame[0:3] is the normal
         contact = np.bincount(side, minlength=3)[1:] > 0
         stumble = np.bincount(side[np.concatenate([steep, steep])], minlength=3)[1:] > 0
         return contact, stumble
 
     def ends(self, data: mujoco.MjData) -> np.ndarray:
         """(n_capsules, 2, 3) world centres of both end spheres of each foot capsule, left side first."""
-        g = self._geoms
-        axis = data.geom_xmat[g][:, 2::3] * self._half_length  # capsule axis (z column) x half length
-        centre = data.geom_xpos[g]
-        return np.stack([centre + axis, centre - axis], axis=1)
+        return foot_capsule_ends(self.model, data, self.index)[self._order]
 
     def points(self, ends: np.ndarray, yaw: np.ndarray, lookahead: float) -> tuple[np.ndarray, np.ndarray]:
         """For N bodies' capsule ends (N, n_capsules, 2, 3) and headings (N,) rad: the lowest foot point
