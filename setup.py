@@ -16,13 +16,22 @@ NODES = {
     "recorder_node": "fly_g1_sim.nodes.recorder_node:main",
     "replay_node": "fly_g1_sim.nodes.replay_node:main",
     "foxglove_bridge": "fly_g1_sim.nodes.foxglove_bridge:main",
-    "fly-g1": "fly_g1_sim.cli.main:main",
+    "fly-g1": "fly_g1_study.main:main",
 }
 
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(include=["fly_g1_sim", "fly_g1_sim.*", "fly_g1_policy", "fly_g1_policy.*"]),
+    packages=find_packages(
+        include=[
+            "fly_g1_sim",
+            "fly_g1_sim.*",
+            "fly_g1_policy",
+            "fly_g1_policy.*",
+            "fly_g1_study",
+            "fly_g1_study.*",
+        ]
+    ),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -28,8 +28,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fly_g1_sim.runner import Simulator
-from fly_g1_sim.study.records import load_episode, read_jsonl
 from fly_g1_sim.terrain import make_terrain
+from fly_g1_study.records import load_episode, read_jsonl
 
 
 def physics_floor(out: Path, rows: list[dict]) -> float:
@@ -48,7 +48,7 @@ def physics_floor(out: Path, rows: list[dict]) -> float:
 
 def timed_study(out: Path, checkpoint: str, *extra: str) -> float:
     """Run ``fly-g1 study --out out [extra]`` (no progress bar) and return its wall time (s)."""
-    cmd = [sys.executable, "-m", "fly_g1_sim.cli.main", "study", "--out", str(out), *extra]
+    cmd = [sys.executable, "-m", "fly_g1_study.main", "study", "--out", str(out), *extra]
     if checkpoint:
         cmd += ["--checkpoint", checkpoint]
     start = time.perf_counter()
@@ -59,7 +59,7 @@ def timed_study(out: Path, checkpoint: str, *extra: str) -> float:
 def ros_study(args: argparse.Namespace) -> int:
     """Run (or, with ``--existing``, read) the ROS-graph study and print its figures."""
     from fly_g1_sim.config import repo_root
-    from fly_g1_sim.study.compare import compare_dirs, successes, timing
+    from fly_g1_study.compare import compare_dirs, successes, timing
 
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="fly_g1_study_ros_"))
     before = len(read_jsonl(out / "results.jsonl"))

@@ -8,6 +8,7 @@ path feeds the observation builder bit-identical inputs to the headless runner's
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,47 @@ TOPIC_CORE_STATE = "/fly_g1/core_state"
 TOPIC_EVENTS = "/fly_g1/events"
 TOPIC_ODOM = "/fly_g1/odom"
 TOPIC_INTERVENTION = "/fly_g1/intervention/state"
+
+
+_RECORDED_TYPES = {
+    "EpisodeEvent": ("fly_g1_msgs.msg", "EpisodeEvent"),
+    "JointTargets": ("fly_g1_msgs.msg", "JointTargets"),
+    "CoreState": ("fly_g1_msgs.msg", "CoreState"),
+    "JointState": ("sensor_msgs.msg", "JointState"),
+    "Odometry": ("nav_msgs.msg", "Odometry"),
+}
+
+
+class MessageDecoder:
+    """CDR bytes of a recorded message -> the ROS message, for the types the study reads back from bags
+    (:data:`_RECORDED_TYPES`, by their message name).
+
+    Raises ImportError (naming ``source env.sh``) if the ROS message packages are not importable."""
+
+    def __init__(self) -> None:
+        import importlib
+
+        try:
+            from rclpy.serialization import deserialize_message
+
+            self._classes = {
+                name: getattr(importlib.import_module(module), cls)
+                for name, (module, cls) in _RECORDED_TYPES.items()
+            }
+        except ImportError as exc:
+            raise ImportError(f"reading bags needs the ROS environment (source env.sh): {exc}") from exc
+        self._deserialize = deserialize_message
+
+    def __call__(self, type_name: str, data: bytes) -> Any:
+        """The message of type ``type_name`` (e.g. ``JointState``) serialized in ``data``."""
+        return self._deserialize(data, self._classes[type_name])
+
+
+def serialize(msg: Any) -> bytes:
+    """A ROS message's CDR bytes (what a publisher sends and a bag stores)."""
+    from rclpy.serialization import serialize_message
+
+    return bytes(serialize_message(msg))
 
 
 def stamp_to_sec(stamp) -> float:

@@ -349,7 +349,7 @@ class TfCdrEncoder:
     _FIELDS = 7  # translation x, y, z, rotation x, y, z, w (the order of geometry_msgs/Transform)
 
     def __init__(self, tree: FrameTree, tf_message_cls: Any, transform_stamped_cls: Any) -> None:
-        from rclpy.serialization import serialize_message
+        from fly_g1_sim.bridge import serialize
 
         self.tree = tree
         n = len(tree.children)
@@ -359,7 +359,7 @@ class TfCdrEncoder:
             ts.header.stamp.sec, ts.header.stamp.nanosec = 0x5EC0_0000 + k, 0x0A50_0000 + k
             tr, rot = ts.transform.translation, ts.transform.rotation
             tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = (float(a) for a in v)
-        raw = bytes(serialize_message(probe.msg))
+        raw = serialize(probe.msg)
         if raw[:2] != b"\x00\x01":
             raise RuntimeError("expected little-endian CDR (encapsulation 0x0001)")
 

@@ -358,11 +358,6 @@ def make_terrain(
     )
 
 
-def make_all_terrains(config_name: str = "terrains") -> dict[str, TerrainInstance]:
-    """All configured instances with their evaluation seeds."""
-    return {n: make_terrain(n, config_name=config_name) for n in terrain_names(config_name)}
-
-
 def terrain_only_model(terrain: TerrainInstance) -> mujoco.MjModel:
     """A model holding only ``terrain``'s geoms (for ray casts and inspection)."""
     spec = mujoco.MjSpec()

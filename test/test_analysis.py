@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fly_g1_sim.study import analysis, records, summary
+from fly_g1_study import analysis, records, summary
 from test_support import study_fixture as sf
 from test_support.rosenv import require_ros
 

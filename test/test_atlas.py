@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fly_g1_sim.study import analysis
+from fly_g1_study import analysis
 from test_support import study_fixture as sf
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -18,8 +18,8 @@ def study(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def rendered(study):
-    from fly_g1_sim.study import render
-    from fly_g1_sim.study.atlas import atlas_frames
+    from fly_g1_study import render
+    from fly_g1_study.atlas import atlas_frames
 
     try:
         render.ensure_gl()
@@ -29,7 +29,7 @@ def rendered(study):
 
 
 def test_atlas_settings_are_the_studys():
-    from fly_g1_sim.study.atlas import atlas_settings
+    from fly_g1_study.atlas import atlas_settings
 
     assert atlas_settings() == (0.5, 4.0)
 
@@ -45,7 +45,7 @@ def test_one_frame_per_recorded_terrain_in_config_order(rendered):
 
 
 def analysis_display(terrain: str) -> str:
-    from fly_g1_sim.study.figures import _display
+    from fly_g1_study.figures import _display
 
     return _display(terrain)
 
@@ -61,7 +61,7 @@ def test_frames_show_the_recorded_state_at_4_s(rendered):
 
 
 def test_render_atlas_cli_writes_a_png(study, tmp_path, rendered):
-    from fly_g1_sim.cli.main import main
+    from fly_g1_study.main import main
 
     out = tmp_path / "atlas.png"
     assert main(["render", str(study), "--atlas", "--out", str(out)]) == 0

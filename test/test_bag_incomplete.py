@@ -26,7 +26,7 @@ STEPS = 60
 
 
 def run(*cmd: str) -> subprocess.CompletedProcess:
-    """``python -m cmd...`` in this environment (fly_g1_sim.cli.ros2 = ros2, fly_g1_sim.cli.main = fly-g1)."""
+    """``python -m cmd...`` in this environment (fly_g1_sim.cli.ros2 = ros2, fly_g1_study.main = fly-g1)."""
     return subprocess.run([sys.executable, "-m", *cmd], capture_output=True, text=True, timeout=300)
 
 
@@ -72,7 +72,7 @@ def test_reindex_of_a_lone_cut_file_finishes_it_in_place_and_keeps_its_custom_da
 @pytest.mark.parametrize("how", ["cut", "cut_then_reindexed", "lone_file"])
 def test_a_cut_bag_is_analysed_up_to_where_it_ends_and_marked_incomplete(half: Path, how: str) -> None:
     from fly_g1_sim.bag.recover import reindex
-    from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_study.bag_episode import read_bag_episode
 
     states = held_states(half)
     target: Path = half.parent
@@ -89,7 +89,7 @@ def test_a_cut_bag_is_analysed_up_to_where_it_ends_and_marked_incomplete(half: P
 
 
 def test_the_reason_of_a_cut_file_names_the_truncation(half: Path) -> None:
-    from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_study.bag_episode import read_bag_episode
 
     row, _ = read_bag_episode(half.parent)
     assert "truncated after byte" in row["incomplete"], row["incomplete"]
@@ -97,7 +97,7 @@ def test_the_reason_of_a_cut_file_names_the_truncation(half: Path) -> None:
 
 def test_a_whole_bag_is_complete(tmp_path: Path) -> None:
     require_ros()
-    from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_study.bag_episode import read_bag_episode
 
     write_episode_bag(tmp_path / "ep", STEPS)
     row, _ = read_bag_episode(tmp_path / "ep")
@@ -105,8 +105,8 @@ def test_a_whole_bag_is_complete(tmp_path: Path) -> None:
 
 
 def test_an_incomplete_episode_is_in_no_success_denominator(tmp_path: Path, half: Path) -> None:
-    from fly_g1_sim.study.analysis import load
-    from fly_g1_sim.study.summary import run_counts
+    from fly_g1_study.analysis import load
+    from fly_g1_study.summary import run_counts
 
     write_episode_bag(tmp_path / "whole", STEPS)
     data = load([tmp_path / "whole", half.parent])
@@ -125,7 +125,7 @@ def test_an_incomplete_episode_is_in_no_success_denominator(tmp_path: Path, half
 )
 def test_a_bag_is_classified_by_its_recorded_intervention(tmp_path: Path, marks, label: str) -> None:
     require_ros()
-    from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_study.bag_episode import read_bag_episode
 
     write_episode_bag(tmp_path / "ep", STEPS, interventions=marks)
     row, _ = read_bag_episode(tmp_path / "ep")
@@ -134,8 +134,8 @@ def test_a_bag_is_classified_by_its_recorded_intervention(tmp_path: Path, marks,
 
 def test_a_live_reset_bag_is_not_among_the_intact_runs(tmp_path: Path) -> None:
     require_ros()
-    from fly_g1_sim.study.analysis import load
-    from fly_g1_sim.study.summary import run_counts
+    from fly_g1_study.analysis import load
+    from fly_g1_study.summary import run_counts
 
     write_episode_bag(tmp_path / "intact", STEPS)
     write_episode_bag(
@@ -152,7 +152,7 @@ def test_analyze_prints_the_incomplete_episode_and_the_intervention(tmp_path: Pa
     )
     out = tmp_path / "an"
     bags = [str(half.parent), str(tmp_path / "live")]
-    res = run("fly_g1_sim.cli.main", "analyze", *bags, "--out", str(out), "--no-images")
+    res = run("fly_g1_study.main", "analyze", *bags, "--out", str(out), "--no-images")
     assert res.returncode == 0, res.stderr
     assert f"INCOMPLETE episode t_graph-intact-flat-0.5-+0.00 ({half.parent})" in res.stdout, res.stdout
     assert "intervention live_reset in" in res.stdout and "motor_state_reset@20-" in res.stdout

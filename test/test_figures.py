@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fly_g1_sim.study import analysis, figures
+from fly_g1_study import analysis, figures
 from test_support import study_fixture as sf
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -61,7 +61,7 @@ def test_all_figures_reports_skips_instead_of_failing(tmp_path):
 
 
 def _render():
-    from fly_g1_sim.study import render
+    from fly_g1_study import render
 
     try:
         render.ensure_gl()
@@ -94,7 +94,7 @@ def test_gif_video_has_one_frame_per_sample(tmp_path):
 
 
 def test_unavailable_video_format_is_a_clear_error(tmp_path):
-    from fly_g1_sim.study import render
+    from fly_g1_study import render
 
     with pytest.raises(render.RenderUnavailableError, match="unknown video format"):
         render.video_writer(tmp_path / "x.avi")

@@ -47,7 +47,7 @@ def record_lockstep_episode(
 
 
 def test_recorded_lockstep_episode_replays_exactly(ros_env, procs, tmp_path):
-    from fly_g1_sim.bag.exact import check_replay
+    from fly_g1_study.exact import check_replay
 
     bag = tmp_path / "episode"
     record_lockstep_episode(procs, ros_env, bag, "reference", STEPS)
@@ -60,7 +60,7 @@ def test_replay_check_detects_a_wrong_controller(ros_env, procs, tmp_path):
     """The same bag claimed to come from another controller must not pass (the check can fail)."""
     import yaml
 
-    from fly_g1_sim.bag.exact import check_replay
+    from fly_g1_study.exact import check_replay
 
     bag = tmp_path / "episode"
     record_lockstep_episode(procs, ros_env, bag, "reference", 30)
@@ -75,7 +75,7 @@ def test_replay_check_detects_a_wrong_controller(ros_env, procs, tmp_path):
 
 def fly_g1(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "fly_g1_sim.cli.main", *args], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "fly_g1_study.main", *args], capture_output=True, text=True, timeout=300
     )
 
 

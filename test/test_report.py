@@ -7,8 +7,8 @@ import shutil
 
 import pytest
 
-from fly_g1_sim.cli.main import main
-from fly_g1_sim.study import pipeline, summary
+from fly_g1_study import pipeline, summary
+from fly_g1_study.main import main
 from test_support import study_fixture as sf
 
 
@@ -107,8 +107,8 @@ def test_report_in_headless_browser(built, tmp_path):
 
 
 def test_the_report_names_no_absolute_path(tmp_path) -> None:
-    from fly_g1_sim.study.report import _shown_path
-    from fly_g1_sim.study.summary import paper_values
+    from fly_g1_study.report import _shown_path
+    from fly_g1_study.summary import paper_values
 
     assert not paper_values()["source"].startswith("/")
     assert _shown_path(tmp_path / "study") == "study"

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from fly_g1_sim.config import ConfigError
-from fly_g1_sim.study.headless import run_headless
-from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
-from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
-from fly_g1_sim.study.records import ARRAY_FIELDS, CORE_FIELDS, ROW_FIELDS, load_episode, read_jsonl
+from fly_g1_study.headless import run_headless
+from fly_g1_study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+from fly_g1_study.records import ARRAY_FIELDS, CORE_FIELDS, ROW_FIELDS, load_episode, read_jsonl
 
 INIT = "models/t_graph_init.onnx"  # falls in ~1.3 s: short, fast episodes
 
@@ -131,7 +131,7 @@ def test_rows_split_their_time(small_study) -> None:
 
 
 def test_a_redone_runs_partial_probe_lines_are_dropped(tmp_path: Path) -> None:
-    from fly_g1_sim.study.records import append_jsonl, drop_partial_probes
+    from fly_g1_study.records import append_jsonl, drop_partial_probes
 
     lines = [
         {"run_id": rid, "step": s, "kinds": ["k"], "delta": [0.1]} for rid in ("a", "b") for s in (0, 50)
@@ -144,7 +144,7 @@ def test_a_redone_runs_partial_probe_lines_are_dropped(tmp_path: Path) -> None:
 
 
 def test_probe_blocks_of_the_ros_back_end_probe_the_headless_calls() -> None:
-    from fly_g1_sim.study.ros_client import probe_blocks
+    from fly_g1_study.ros_client import probe_blocks
 
     blocks = probe_blocks(50, 600)
     assert [t for t, _ in blocks] == list(range(0, 600, 50)) and sum(n for _, n in blocks) == 600
@@ -154,7 +154,7 @@ def test_probe_blocks_of_the_ros_back_end_probe_the_headless_calls() -> None:
 
 
 def test_compare_two_study_directories_rows_probes_and_timing() -> None:
-    from fly_g1_sim.study.compare import compare_probes, compare_rows, successes, timing
+    from fly_g1_study.compare import compare_probes, compare_rows, successes, timing
 
     row = {
         "run_id": "a",

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fly_g1_sim.study.headless import run_headless
-from fly_g1_sim.study.protocol import load_study_config, plan_runs
-from fly_g1_sim.study.records import load_episode, read_jsonl
+from fly_g1_study.headless import run_headless
+from fly_g1_study.protocol import load_study_config, plan_runs
+from fly_g1_study.records import load_episode, read_jsonl
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -25,7 +25,7 @@ EXACT = ("success", "terminated", "termination_type", "steps", "forward_displace
 def test_headless_and_ros_backends_write_the_same_record(
     ros_env, tmp_path: Path, monkeypatch, run_id: str
 ) -> None:
-    from fly_g1_sim.study.ros_backend import run_ros
+    from fly_g1_study.ros_backend import run_ros
 
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)

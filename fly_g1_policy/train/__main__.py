@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from fly_g1_sim.cli.signals import interrupt_on_signals
+    from fly_g1_sim.signals import interrupt_on_signals
 
     interrupt_on_signals()  # the state is saved on SIGINT/SIGTERM; the same command resumes
     from fly_g1_policy.train.run import Trainer, TrainError, copy_export

@@ -5,8 +5,8 @@ A bag that holds the RESET but no final event (recorder killed, file cut short, 
 is an *incomplete* episode: :func:`episode_span` returns ``end = None`` and the readers analyse the steps
 the bag holds (:func:`recorded_steps`), saying why it is incomplete (:func:`incomplete_reason`).
 
-Shared by the exact replay (:mod:`fly_g1_sim.bag.exact`) and the study's bag reader
-(:mod:`fly_g1_sim.study.bag_episode`). Event kinds are ``fly_g1_msgs/msg/EpisodeEvent``'s constants.
+Shared by the exact replay (:mod:`fly_g1_study.exact`) and the study's bag reader
+(:mod:`fly_g1_study.bag_episode`). Event kinds are ``fly_g1_msgs/msg/EpisodeEvent``'s constants.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from fly_g1_sim.study.ros_client import GraphClient
+from fly_g1_study.ros_client import GraphClient
 
 POLICY_HZ = 50.0
 _counter = itertools.count()
@@ -82,7 +82,7 @@ class Collected:
 
 class RosClient(GraphClient):
     """One rclpy node in its own Context on ``env['ROS_DOMAIN_ID']``, spun in a background thread (the
-    study's :class:`~fly_g1_sim.study.ros_client.GraphClient`, as a visible node, plus test helpers)."""
+    study's :class:`~fly_g1_study.ros_client.GraphClient`, as a visible node, plus test helpers)."""
 
     def __init__(self, env: dict[str, str], name: str | None = None) -> None:
         for var in _PROCESS_VARS:

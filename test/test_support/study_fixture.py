@@ -14,7 +14,7 @@ import numpy as np
 
 from fly_g1_sim import joints
 from fly_g1_sim.robot import robot_params
-from fly_g1_sim.study import records
+from fly_g1_study import records
 
 TERRAINS = ("flat", "rough", "upstairs")
 SPEEDS = (0.5, 0.8)

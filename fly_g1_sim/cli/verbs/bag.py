@@ -15,6 +15,6 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
-    from fly_g1_sim.bag import cli
+    from fly_g1_sim.cli.verbs import bag_commands as cli
 
     return int(cli.main([args.bag_verb, *args.rest]) or 0)

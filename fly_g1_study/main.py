@@ -83,7 +83,7 @@ def _terrains(args) -> int:
 
 
 def _study(args) -> int:
-    from fly_g1_sim.study.cli import run
+    from fly_g1_study.cli import run
 
     return run(args)
 
@@ -97,7 +97,7 @@ def _train(args) -> int:
 def _replay_check(args) -> int:
     from fly_g1_sim.bag import BagError
     from fly_g1_sim.bag.episode_events import ENDINGS
-    from fly_g1_sim.bag.exact import check_replay
+    from fly_g1_study.exact import check_replay
 
     try:
         result = check_replay(args.bag)
@@ -156,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("bag", help="bag directory of one episode (ros2 bag record --custom-data controller=...)")
     rc.set_defaults(func=_replay_check)
     st = sub.add_parser("study", help="run the study's planned runs (headless or ROS graph)")
-    from fly_g1_sim.study.cli import add_arguments as study_arguments
+    from fly_g1_study.cli import add_arguments as study_arguments
 
     study_arguments(st)
     st.set_defaults(func=_study)
@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
         "rest", nargs=argparse.REMAINDER, help="arguments of the trainer (see fly-g1 train --help)"
     )
     tr.set_defaults(func=_train)
-    from fly_g1_sim.study.analysis_cli import add_commands as analysis_commands
+    from fly_g1_study.analysis_cli import add_commands as analysis_commands
 
     analysis_commands(sub)  # analyze, report, render
     return parser

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim.runner import ControllerOutput, Observation
-from fly_g1_sim.study.metrics import extra_measures
-from fly_g1_sim.study.protocol import PlannedRun
-from fly_g1_sim.study.records import append_jsonl, drop_partial_probes, read_jsonl, save_episode
+from fly_g1_study.metrics import extra_measures
+from fly_g1_study.protocol import PlannedRun
+from fly_g1_study.records import append_jsonl, drop_partial_probes, read_jsonl, save_episode
 
 _WORKER: dict[str, Any] = {}
 

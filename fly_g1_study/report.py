@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from fly_g1_sim.config import repo_root
-from fly_g1_sim.study.analysis import StudyData, condition_table
-from fly_g1_sim.study.summary import paper_values
+from fly_g1_study.analysis import StudyData, condition_table
+from fly_g1_study.summary import paper_values
 
 FIGURE_TITLES = {
     "outcomes": "All planned condition outcomes",
@@ -103,7 +103,7 @@ def _fmt(v: Any, digits: int = 3) -> str:
 
 def _tables(data: StudyData, summary: dict[str, Any]) -> dict[str, tuple[list[str], list[list[str]]]]:
     """Header + rows of each report table (shared by HTML and Markdown)."""
-    from fly_g1_sim.study.figures import _display
+    from fly_g1_study.figures import _display
 
     paper = paper_values()
     prow = {(c[0], float(c[1])): c for c in paper["conditions"]}

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm
 
-from fly_g1_sim.study.analysis import StudyData, analysis_config, probe_deltas, reset_fall_times
+from fly_g1_study.analysis import StudyData, analysis_config, probe_deltas, reset_fall_times
 
 DPI = 120
 CLASS_COLOURS = {"DN": "#1f77b4", "IN": "#2ca02c", "MN": "#d62728"}
@@ -369,7 +369,7 @@ def frame_grid(frames: Sequence[Any], out_dir: Path, name: str, title: str, ncol
 
 def rendered_figures(data: StudyData, out_dir: Path) -> dict[str, Path | str]:
     """Atlas, rough sequence, intact-vs-reset frames, slope and stair sequences (PNG path or skip note)."""
-    from fly_g1_sim.study import render
+    from fly_g1_study import render
 
     cfg = analysis_config()["frames"]
     out: dict[str, Path | str] = {}

@@ -25,10 +25,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fly_g1_sim.cli.signals import interrupt_on_signals
-    from fly_g1_sim.study.headless import run_headless
-    from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
-    from fly_g1_sim.study.records import read_jsonl
+    from fly_g1_sim.signals import interrupt_on_signals
+    from fly_g1_study.headless import run_headless
+    from fly_g1_study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+    from fly_g1_study.records import read_jsonl
 
     cfg = load_study_config(args.config)
     if args.checkpoint:
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
                 not args.no_progress,
             )
         else:
-            from fly_g1_sim.study.ros_backend import run_ros
+            from fly_g1_study.ros_backend import run_ros
 
             run_ros(runs, out, cfg, progress=not args.no_progress)
     except KeyboardInterrupt:

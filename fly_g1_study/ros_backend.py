@@ -4,7 +4,7 @@ Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_d
 (lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's controller;
 the motor-state reset on from the first call for reset runs; substitution depth = the study's probe depth)
 and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has subscribed to every
-topic of the graph, the study's own client (:mod:`fly_g1_sim.study.ros_client`, no ``ros2`` CLI per call) has
+topic of the graph, the study's own client (:mod:`fly_g1_study.ros_client`, no ``ros2`` CLI per call) has
 the paused sim send observation 0 once the recorder's subscriptions are matched (sim_node
 ``wait_for_subscriber``), waits for call 0 and advances the sim, never un-paused, with ``~/step_simulation``:
 all calls in one block, or for a probed run in blocks of ``probe_every`` calls, calling
@@ -12,7 +12,7 @@ all calls in one block, or for a probed run in blocks of ``probe_every`` calls, 
 headless probe at step t). policy_node starts with the run's command (``command_vx``), so no call depends on
 when the latched /cmd_vel arrives. When the sim exits, the policy, intervention node and recorder are stopped
 with SIGINT (every started process is stopped, also on failure); the bag is converted into the study's row and
-episode arrays (:mod:`fly_g1_sim.study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and
+episode arrays (:mod:`fly_g1_study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and
 then the row to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs
 without a row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
 ``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits, the settle time before
@@ -34,9 +34,9 @@ from typing import Any
 from fly_g1_sim.bridge import TOPIC_CORE_STATE, TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
-from fly_g1_sim.study.metrics import extra_measures, robot_mass
-from fly_g1_sim.study.protocol import PlannedRun, checkpoint_identity
-from fly_g1_sim.study.records import RecordError, append_jsonl, drop_partial_probes, read_jsonl, save_episode
+from fly_g1_study.metrics import extra_measures, robot_mass
+from fly_g1_study.protocol import PlannedRun, checkpoint_identity
+from fly_g1_study.records import RecordError, append_jsonl, drop_partial_probes, read_jsonl, save_episode
 
 REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
 
@@ -106,8 +106,8 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     Returns:
         The run's row and its probe lines (``{"run_id", "step", "kinds", "delta"}``, step order).
     """
-    from fly_g1_sim.study.bag_episode import read_bag_episode
-    from fly_g1_sim.study.ros_client import GraphClient, drive_episode
+    from fly_g1_study.bag_episode import read_bag_episode
+    from fly_g1_study.ros_client import GraphClient, drive_episode
 
     env = _ros_env()
     limits = cfg["ros"]

@@ -1,12 +1,12 @@
 """Post-hoc analysis of a study: one table of runs, probes and per-episode arrays (on demand).
 
-Sources: a study directory (:mod:`fly_g1_sim.study.records` format) or bag directories / ``.mcap`` files
-of single episodes (:mod:`fly_g1_sim.study.bag_episode`). Either way the result is a :class:`StudyData`:
+Sources: a study directory (:mod:`fly_g1_study.records` format) or bag directories / ``.mcap`` files
+of single episodes (:mod:`fly_g1_study.bag_episode`). Either way the result is a :class:`StudyData`:
 ``rows`` (dicts with :data:`records.ROW_FIELDS`), ``probes`` (dicts ``run_id, step, kinds, delta``) and
 ``episode(run_id)`` returning the episode's arrays.
 
 Per-episode extras, used when a row lacks them (formulas, dt = 1 / policy_hz):
-    computed with :func:`fly_g1_sim.study.metrics.extra_measures` (the runner's formulas: cost of
+    computed with :func:`fly_g1_study.metrics.extra_measures` (the runner's formulas: cost of
     transport sum |tau qdot| dt / (m g dx), action smoothness = mean squared per-call change of the 15
     policy-joint targets, yaw drift = final minus spawn yaw, wrapped).
 """
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim.config import load_config
-from fly_g1_sim.study import metrics, records
-from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_study import metrics, records
+from fly_g1_study.metrics import action_smoothness, cost_of_transport, yaw_drift
 
 __all__ = ["action_smoothness", "cost_of_transport", "yaw_drift"]  # re-exported from .metrics
 EXTRA_FIELDS = ("cost_of_transport", "action_smoothness", "yaw_drift")
@@ -98,13 +98,6 @@ def analysis_config() -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------ per episode
 
 
-def quat_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(N,) yaw (rad) of (N, 4) or (4,) quaternions w x y z."""
-    q = np.atleast_2d(np.asarray(quat_wxyz, dtype=np.float64))
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 @functools.cache
 def robot_mass() -> float:
     """Mass (kg) of the contract robot (:func:`.metrics.robot_mass`, compiled once per process)."""
@@ -171,7 +164,7 @@ def load_study_dir(root: Path) -> StudyData:
 
 def load_bags(paths: Iterable[Path]) -> StudyData:
     """Bags of single episodes (one per path), converted to rows and arrays."""
-    from fly_g1_sim.study.bag_episode import read_bag_episode
+    from fly_g1_study.bag_episode import read_bag_episode
 
     rows, arrays = [], {}
     paths = list(paths)

@@ -61,7 +61,7 @@ def _print_figures(figures: dict[str, Any]) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from fly_g1_sim.study.pipeline import analyze, default_out
+    from fly_g1_study.pipeline import analyze, default_out
 
     paths = [Path(p) for p in args.paths]
     out = Path(args.out) if args.out else default_out(paths, "analysis")
@@ -78,7 +78,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from fly_g1_sim.study.pipeline import default_out, report
+    from fly_g1_study.pipeline import default_out, report
 
     paths = [Path(p) for p in (args.paths or [DEFAULT_STUDY])]
     out = Path(args.out) if args.out else default_out(paths, "report")
@@ -90,8 +90,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from fly_g1_sim.study.analysis import load
-    from fly_g1_sim.study.render import episode_source, render_times, render_video
+    from fly_g1_study.analysis import load
+    from fly_g1_study.render import episode_source, render_times, render_video
 
     data = load([Path(args.source)])
     if args.atlas:
@@ -118,7 +118,7 @@ def _render(args: argparse.Namespace) -> int:
 
 
 def _render_atlas(data: Any, out: Path) -> int:
-    from fly_g1_sim.study.atlas import render_atlas
+    from fly_g1_study.atlas import render_atlas
 
     path, frames, missing = render_atlas(data, out.with_suffix(".png"))
     for fr in frames:

@@ -1,6 +1,6 @@
 """Per-episode measures beyond the study's: mechanical cost of transport, action smoothness, yaw drift.
 
-All are computed from the episode arrays of :mod:`fly_g1_sim.study.records` at the 50 Hz call rate:
+All are computed from the episode arrays of :mod:`fly_g1_study.records` at the 50 Hz call rate:
     cost_of_transport = sum_t sum_j |tau_tj qd_(t+1)j| dt / (m g dx)   (dimensionless; None if dx <= 0)
         tau: actuator forces at the end of call t (N m), qd: joint velocities after the call (rad/s),
         dt = 1 / policy_hz, m = robot mass (kg), g = 9.81 m/s^2, dx = forward displacement (m).
@@ -38,6 +38,13 @@ def action_smoothness(targets: np.ndarray) -> float | None:
         return None
     q = targets[:, joints.POLICY_SDK_INDEX]
     return float(np.mean(np.diff(q, axis=0) ** 2))
+
+
+def quat_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(N,) yaw (rad) of (N, 4) or (4,) quaternions w x y z."""
+    q = np.atleast_2d(np.asarray(quat_wxyz, dtype=np.float64))
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def yaw_drift(base_quat: np.ndarray) -> float:

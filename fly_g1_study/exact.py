@@ -29,7 +29,7 @@ from fly_g1_sim.bag.episode_events import (
     stamp_step,
 )
 from fly_g1_sim.bag.reader import open_bag
-from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, MessageDecoder
 
 
 @dataclass
@@ -75,11 +75,7 @@ class ReplayCheck:
 
 def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
     """The recorded episode of the bag at ``path``; BagError naming the bag if something is missing."""
-    from fly_g1_msgs.msg import EpisodeEvent
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-
+    decode = MessageDecoder()
     bag = open_bag(path)
     custom = bag.custom_data
     if not custom.get("controller"):
@@ -91,12 +87,12 @@ def read_episode(path: str | Path, hz: float = 50.0) -> RecordedEpisode:
     scans: list = []
     for msg in bag.messages({TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM}, scans):
         if msg.topic == TOPIC_EVENTS:
-            events.append(deserialize_message(msg.data, EpisodeEvent))
+            events.append(decode("EpisodeEvent", msg.data))
         elif msg.topic == TOPIC_JOINT_STATES:
-            js = deserialize_message(msg.data, JointState)
+            js = decode("JointState", msg.data)
             q[stamp_step(js.header.stamp, hz)] = np.asarray(js.position, dtype=np.float64)
         else:
-            od = deserialize_message(msg.data, Odometry)
+            od = decode("Odometry", msg.data)
             p = od.pose.pose.position
             base[stamp_step(od.header.stamp, hz)] = np.array([p.x, p.y, p.z])
     r, end = episode_span(events, bag.path)

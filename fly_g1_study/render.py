@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from fly_g1_sim.study.analysis import analysis_config
+from fly_g1_study.analysis import analysis_config
 
 
 class RenderUnavailableError(RuntimeError):

@@ -1,7 +1,7 @@
 """Two study directories of the same planned runs (e.g. the headless and the ROS-graph back end) side by
 side: timing of each, and whether their rows and probe lines agree.
 
-Pure functions of the records of :mod:`fly_g1_sim.study.records` (no ROS, no simulation).
+Pure functions of the records of :mod:`fly_g1_study.records` (no ROS, no simulation).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.study.records import read_jsonl
+from fly_g1_study.records import read_jsonl
 
 # row keys that both back ends must reproduce exactly (the lockstep graph is bit-identical to headless)
 EXACT_KEYS = (

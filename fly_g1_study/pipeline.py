@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.study.analysis import StudyData, load, write_tables
-from fly_g1_sim.study.summary import build_summary
+from fly_g1_study.analysis import StudyData, load, write_tables
+from fly_g1_study.summary import build_summary
 
 
 @dataclass
@@ -41,7 +41,7 @@ def analyze(
     data: StudyData | None = None,
 ) -> Analysis:
     """Load ``paths`` (unless ``data`` is given), write CSV/JSON tables and every figure under ``out_dir``."""
-    from fly_g1_sim.study.figures import all_figures
+    from fly_g1_study.figures import all_figures
 
     data = data if data is not None else load(paths)
     summary = build_summary(data)
@@ -56,7 +56,7 @@ def analyze(
 
 def report(paths: list[Path], out_dir: Path, images: bool = True) -> tuple[Analysis, Path, Path]:
     """Analysis plus report.html / report.md under ``out_dir``."""
-    from fly_g1_sim.study.report import checkpoint_facts, write_report
+    from fly_g1_study.report import checkpoint_facts, write_report
 
     data = load(paths)
     facts = checkpoint_facts(study_checkpoint(data))

@@ -2,7 +2,7 @@
 
 For every configured terrain present in the study (config order), the intact t_graph episode at the atlas
 speed (``config/analysis.yaml: frames.atlas``, 0.5 m/s) and zero yaw is drawn at the atlas time (4 s): the
-recorded state nearest to it, on that episode's terrain instance, by :mod:`fly_g1_sim.study.render` (no
+recorded state nearest to it, on that episode's terrain instance, by :mod:`fly_g1_study.render` (no
 re-simulation). Terrains without such a recorded episode are left out and named.
 """
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.study.analysis import StudyData, analysis_config
+from fly_g1_study.analysis import StudyData, analysis_config
 
 
 def atlas_settings() -> tuple[float, float]:
@@ -21,11 +21,11 @@ def atlas_settings() -> tuple[float, float]:
 
 
 def atlas_frames(data: StudyData) -> tuple[list[Any], list[str]]:
-    """(frames, missing): one :class:`~fly_g1_sim.study.render.Frame` per terrain with a recorded intact
+    """(frames, missing): one :class:`~fly_g1_study.render.Frame` per terrain with a recorded intact
     t_graph episode at the atlas speed and zero yaw, and the terrains that have none."""
-    from fly_g1_sim.study import render
-    from fly_g1_sim.study.figures import FigureSkippedError, _display, _nominal_run
     from fly_g1_sim.terrain import terrain_names
+    from fly_g1_study import render
+    from fly_g1_study.figures import FigureSkippedError, _display, _nominal_run
 
     speed, t = atlas_settings()
     frames, missing = [], []
@@ -43,7 +43,7 @@ def atlas_frames(data: StudyData) -> tuple[list[Any], list[str]]:
 def render_atlas(data: StudyData, out: Path) -> tuple[Path, list[Any], list[str]]:
     """Write the atlas grid to ``out`` (.png); returns (path, frames, missing terrains). ValueError when no
     terrain has a recorded episode for it."""
-    from fly_g1_sim.study.figures import frame_grid
+    from fly_g1_study.figures import frame_grid
 
     frames, missing = atlas_frames(data)
     speed, t = atlas_settings()

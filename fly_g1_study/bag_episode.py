@@ -1,4 +1,4 @@
-"""One recorded episode bag -> a study row and the episode arrays of :mod:`fly_g1_sim.study.records`.
+"""One recorded episode bag -> a study row and the episode arrays of :mod:`fly_g1_study.records`.
 
 A bag of one episode (``ros2 bag record`` of the running graph) holds: /joint_states (29 positions,
 velocities, efforts; stamp = sim time, state k at step round(stamp x 50 Hz)), /fly_g1/odom (base pose,
@@ -29,11 +29,18 @@ from fly_g1_sim.bag.episode_events import (
     recorded_steps,
     stamp_step,
 )
-from fly_g1_sim.bridge import TOPIC_CORE_STATE, TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS
+from fly_g1_sim.bridge import (
+    TOPIC_CORE_STATE,
+    TOPIC_EVENTS,
+    TOPIC_JOINT_STATES,
+    TOPIC_ODOM,
+    TOPIC_TARGETS,
+    MessageDecoder,
+)
 from fly_g1_sim.episode import episode_metrics, heading_frame_velocity, load_protocol
-from fly_g1_sim.study import records
-from fly_g1_sim.study.analysis import quat_yaw
 from fly_g1_sim.terrain import make_terrain
+from fly_g1_study import records
+from fly_g1_study.metrics import quat_yaw
 
 
 def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -53,12 +60,9 @@ def _dense(by_step: dict[int, np.ndarray], n: int, width: int, what: str, where:
 def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """(row, arrays) of the single-episode bag at ``path``; RecordError naming the bag when incomplete."""
     try:
-        from fly_g1_msgs.msg import CoreState, EpisodeEvent, JointTargets
-        from nav_msgs.msg import Odometry
-        from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
+        decode = MessageDecoder()
     except ImportError as exc:
-        raise records.RecordError(f"reading bags needs the ROS environment (source env.sh): {exc}") from exc
+        raise records.RecordError(str(exc)) from exc
     from fly_g1_sim.bag import BagError
     from fly_g1_sim.bag.reader import open_bag
 
@@ -71,18 +75,18 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
         scans: list = []
         for msg in bag.messages(topics, scans):
             if msg.topic == TOPIC_EVENTS:
-                events.append(deserialize_message(msg.data, EpisodeEvent))
+                events.append(decode("EpisodeEvent", msg.data))
             elif msg.topic == TOPIC_JOINT_STATES:
-                m = deserialize_message(msg.data, JointState)
+                m = decode("JointState", msg.data)
                 js[stamp_step(m.header.stamp, hz)] = m
             elif msg.topic == TOPIC_ODOM:
-                m = deserialize_message(msg.data, Odometry)
+                m = decode("Odometry", msg.data)
                 od[stamp_step(m.header.stamp, hz)] = m
             elif msg.topic == TOPIC_TARGETS:
-                m = deserialize_message(msg.data, JointTargets)
+                m = decode("JointTargets", msg.data)
                 tg[int(m.step)] = np.asarray(m.position)
             else:
-                m = deserialize_message(msg.data, CoreState)
+                m = decode("CoreState", msg.data)
                 cs[int(m.step)] = m
         reset, end = episode_span(events, path)
     except BagError as exc:

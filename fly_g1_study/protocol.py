@@ -12,8 +12,8 @@ from typing import Any
 
 from fly_g1_sim.config import ConfigError, git_commit, load_config
 from fly_g1_sim.episode import load_protocol
-from fly_g1_sim.study.records import run_id
 from fly_g1_sim.terrain import terrain_names
+from fly_g1_study.records import run_id
 
 
 @dataclass(frozen=True)

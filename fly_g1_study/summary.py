@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim.config import load_config
-from fly_g1_sim.study.analysis import StudyData, probe_deltas, reset_fall_times
+from fly_g1_study.analysis import StudyData, probe_deltas, reset_fall_times
 
 MACROS = (
     "GraphSuccess",
