@@ -54,10 +54,17 @@ class WalkerActor(nn.Module):
         self.body = nn.Sequential(*layers)
         self.head = nn.Linear(width, n_out)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def normalised(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 100 + n_scan) -> (B, 100 + n_scan): walker entries normalised, height scan as it is."""
         w = (x[:, :WALKER_INPUTS] - self.obs_mean) / self.obs_std
-        z = self.body(torch.cat([w, x[:, WALKER_INPUTS:]], dim=1))
-        return torch.tanh(self.head(z)) * self.action_scale + self.action_bias
+        return torch.cat([w, x[:, WALKER_INPUTS:]], dim=1)
+
+    def from_normalised(self, u: torch.Tensor) -> torch.Tensor:
+        """(B, 100 + n_scan) :meth:`normalised` inputs -> (B, 29) mean raw action."""
+        return torch.tanh(self.head(self.body(u))) * self.action_scale + self.action_bias
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.from_normalised(self.normalised(x))
 
     @classmethod
     def from_walker(cls, path: Path, n_scan: int) -> WalkerActor:
@@ -112,8 +119,10 @@ class Critic(nn.Module):
         return self.net(torch.cat([w, x[:, WALKER_INPUTS:]], dim=1)).squeeze(-1)
 
 
-def export_onnx(actor: WalkerActor, path: Path, metadata: dict[str, str], names: tuple[str, str]) -> None:
-    """Write the deterministic actor to ONNX (input ``names[0]`` [1, n], output ``names[1]`` [1, 29])."""
+def export_onnx(actor: nn.Module, path: Path, metadata: dict[str, str], names: tuple[str, str]) -> None:
+    """Write the deterministic actor (a :class:`WalkerActor` or anything with its ``n_scan`` and call, e.g.
+    :class:`fly_g1_policy.rl.residual.ResidualActor`) to ONNX (input ``names[0]`` [1, n], output
+    ``names[1]`` [1, 29])."""
     import onnx
 
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -67,16 +67,20 @@ class PPO:
     critic's gradient.
     """
 
-    def __init__(self, actor: WalkerActor, critic: Critic, cfg: dict[str, Any]) -> None:
+    def __init__(self, actor: WalkerActor | torch.nn.Module, critic: Critic, cfg: dict[str, Any]) -> None:
+        """``actor``: a :class:`WalkerActor` or a residual on a frozen one
+        (:class:`fly_g1_policy.rl.residual.ResidualActor`); only its parameters that require gradients
+        are optimised."""
         self.actor, self.critic, self.cfg = actor, critic, cfg
         self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg["init_noise_std"]))))
         self.lr = float(cfg["learning_rate"])
         critic_lr = cfg.get("critic_learning_rate")
-        actor_params = [*actor.parameters(), self.log_std]
+        trained = [p for p in actor.parameters() if p.requires_grad]
+        actor_params = [*trained, self.log_std]
         critic_params = [*critic.parameters()]
         self.critic_optimizer: torch.optim.Adam | None = None
         if critic_lr is None:  # the parameter order of runs 1-7's state.pt optimiser states
-            self.clip_groups = [[*actor.parameters(), *critic_params, self.log_std]]
+            self.clip_groups = [[*trained, *critic_params, self.log_std]]
             self.optimizer = torch.optim.Adam(self.clip_groups[0], lr=self.lr)
         else:
             self.clip_groups = [actor_params, critic_params]
