@@ -5,6 +5,8 @@ Each terrain type starts at ``start_level``; after ``window`` episodes at its le
 success rate (the study's rule: no termination and world-x progress >= 0.7 v T) is >= ``promote``, down
 when <= ``demote``. Types are sampled with weight ``weight_floor`` + failure rate at their current level,
 so the terrains that fail get more episodes, unless ``weights`` fixes the sampling weight of each type.
+``fixed_levels`` ({terrain type: level index}) holds the named types at that level in both curricula, from
+the start and over a loaded state; their outcomes still count in the success statistics.
 """
 
 from __future__ import annotations
@@ -12,6 +14,19 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
+
+def held_levels(cfg: dict[str, Any]) -> dict[str, int]:
+    """``cfg["fixed_levels"]`` checked: {terrain type of ``cfg["terrains"]``: index into ``cfg["levels"]``}
+    (empty without the key)."""
+    held = {str(t): int(k) for t, k in (cfg.get("fixed_levels") or {}).items()}
+    unknown = sorted(set(held) - set(cfg["terrains"]))
+    if unknown:
+        raise ValueError(f"rl.yaml curriculum.fixed_levels: unknown terrain types {unknown}")
+    bad = {t: k for t, k in held.items() if not 0 <= k < len(cfg["levels"])}
+    if bad:
+        raise ValueError(f"rl.yaml curriculum.fixed_levels: level indices {bad} outside the levels")
+    return held
 
 
 class Curriculum:
@@ -24,7 +39,9 @@ class Curriculum:
         self.promote = float(cfg["promote"])
         self.demote = float(cfg["demote"])
         self.floor = float(cfg["weight_floor"])
-        self.level = {t: int(cfg["start_level"]) for t in self.terrains}
+        self.held = held_levels(cfg)
+        """{terrain type: level index} held fixed (``fixed_levels``)."""
+        self.level = {t: self.held.get(t, int(cfg["start_level"])) for t in self.terrains}
         self.recent: dict[str, list[bool]] = {t: [] for t in self.terrains}
         self.episodes = {t: 0 for t in self.terrains}
         self.fixed: np.ndarray | None = None
@@ -52,7 +69,12 @@ class Curriculum:
         return w / w.sum()
 
     def report(self, terrain: str, level: int, success: bool) -> None:
-        """One finished episode; outcomes from another level than the current one are ignored."""
+        """One finished episode; outcomes from another level than the current one are ignored, and a held
+        type's level does not move."""
+        if terrain in self.held:
+            if level == self.level[terrain]:
+                self.record(terrain, success)
+            return
         self.episodes[terrain] += 1
         if level != self.level[terrain]:
             return
@@ -84,6 +106,9 @@ class Curriculum:
         self.level.update(state["level"])
         self.recent.update({k: list(v) for k, v in state["recent"].items()})
         self.episodes.update(state["episodes"])
+        for t, k in self.held.items():  # a held type's loaded outcomes from another level do not count
+            if self.level[t] != k:
+                self.level[t], self.recent[t] = k, []
 
 
 class EnvLevels:
@@ -122,6 +147,14 @@ class EnvLevels:
         hi = np.array([min(int(start.get(t, 0)), self.n_levels - 1) for t in self.terrains])
         self.table = self.rng.integers(0, hi + 1, size=(*shape, len(self.terrains)))
         """(workers, envs, terrains) level indices."""
+        self.held = {self.terrains.index(t): k for t, k in held_levels(cfg).items()}
+        """{terrain column: level index} held fixed (``fixed_levels``)."""
+        self._hold()
+
+    def _hold(self) -> None:
+        """Put every env's held terrain columns at their fixed level."""
+        for k, level in self.held.items():
+            self.table[:, :, k] = level
 
     def levels_of(self, worker: int, env: int) -> dict[str, int]:
         """The env's level index per terrain type."""
@@ -131,7 +164,7 @@ class EnvLevels:
         """One finished episode of env ``(worker, env)``; returns the move (-1, 0, +1, or the jump)."""
         k = self.terrains.index(terrain)
         now = int(self.table[worker, env, k])
-        if level != now:
+        if level != now or k in self.held:
             return 0
         commanded = speed * self.duration_s
         if progress_m >= min(self.promote_distance, self.success_factor * commanded):
@@ -160,3 +193,4 @@ class EnvLevels:
             raise ValueError(f"distance curriculum table {table.shape} does not fit {self.table.shape}")
         self.table = table
         self.rng.bit_generator.state = state["rng"]
+        self._hold()
