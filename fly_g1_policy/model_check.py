@@ -4,7 +4,8 @@
   recurrence vs ONNX Runtime float32 over a recorded rollout (config/core.yaml ``numerical_check``); max
   |error| of the hidden state h, the raw action a, beta and z.
 * R1 (``models/r1.onnx``): the exported actor's tensors loaded into the torch actor
-  (:class:`fly_g1_policy.rl.networks.WalkerActor`) run in float64, vs ONNX Runtime float32 on
+  (:class:`fly_g1_policy.rl.networks.WalkerActor`, or the residual on one that the provenance's config
+  names: :func:`fly_g1_policy.rl.residual.build_actor`) run in float64, vs ONNX Runtime float32 on
   ``R1_SAMPLES`` inputs: walker entries drawn around the checkpoint's normaliser (mean + std N(0, 1)),
   height-scan entries N(0, 0.1 m); max |error| of the 29 raw actions.
 
@@ -40,24 +41,32 @@ def t_graph_tolerance() -> float:
 
 def r1_errors(path: str | Path, samples: int = R1_SAMPLES, seed: int = R1_SEED) -> dict[str, float]:
     """Max |float32 ONNX - float64 torch| of the raw actions of the R1 checkpoint at ``path``."""
+    import json
+
     import onnx
     import torch
     from onnx import numpy_helper
 
+    from fly_g1_policy.height_scan import HeightScan
     from fly_g1_policy.reference import onnx_session
     from fly_g1_policy.rl.networks import WALKER_INPUTS, WalkerActor
+    from fly_g1_policy.rl.residual import build_actor
 
     model = onnx.load(str(path))
     arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
+    meta = {p.key: p.value for p in model.metadata_props}
+    cfg = json.loads(meta.get("provenance", "{}")).get("config", {})
     (inp,) = model.graph.input
     n_in = int(inp.type.tensor_type.shape.dim[1].dim_value)
-    actor = WalkerActor(n_in - WALKER_INPUTS)
+    base = WalkerActor(n_in - WALKER_INPUTS)
+    actor = build_actor(cfg, HeightScan(), base)
     state = actor.state_dict()
     actor.load_state_dict({k: torch.tensor(np.array(arrays[k])) for k in state})
     actor = actor.double().eval()
     rng = np.random.default_rng(seed)
-    mean = np.asarray(arrays["obs_mean"], dtype=np.float64)
-    std = np.asarray(arrays["obs_std"], dtype=np.float64)
+    prefix = "" if actor is base else "base."
+    mean = np.asarray(arrays[prefix + "obs_mean"], dtype=np.float64)
+    std = np.asarray(arrays[prefix + "obs_std"], dtype=np.float64)
     walker = mean + std * rng.normal(size=(samples, WALKER_INPUTS))
     scan = rng.normal(0.0, 0.1, size=(samples, n_in - WALKER_INPUTS))
     x = np.concatenate([walker, scan], axis=1).astype(np.float32)  # the graph's input precision

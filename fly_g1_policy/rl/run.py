@@ -5,7 +5,9 @@ atomically every ``save_every`` iterations and when the run is stopped (Ctrl-C /
 resumes it (the episodes in flight at the stop are restarted). ``log.csv`` and ``curves.png`` are rewritten
 with the state. Export: the current actor as ONNX + ``<stem>.provenance.json`` + ``<stem>.log.csv`` +
 ``<stem>.critic.pt``; ``--init-from`` continues a run from such an export (how a run moves between
-machines), with its critic when the file is there.
+machines), with its critic when the file is there. A config's ``residual`` section trains a residual
+policy on a frozen actor instead (:mod:`fly_g1_policy.rl.residual`), exported as one graph of the same
+inputs and outputs.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.env import CRITIC_EXTRAS
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
 from fly_g1_policy.rl.ppo import PPO, Batch, gae
+from fly_g1_policy.rl.residual import ResidualActor, build_actor
 from fly_g1_policy.train.curves import write_csv
 from fly_g1_policy.train.settings import config_digest
 from fly_g1_sim.config import ConfigError, load_config, resolve_base
@@ -75,7 +78,10 @@ class RLTrainer:
     ) -> None:
         """``init_from``: an exported R1 ONNX (its provenance) to continue from when ``out`` has no state:
         actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
-        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx).
+        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx). With a
+        ``residual`` section and a plain checkpoint, its actor becomes the frozen base of a new residual
+        (zero at the start) that learns at the config's ``ppo.learning_rate`` with a new critic; only the
+        noise, curriculum, counters and log come along as above.
         ``physics``: ``train`` (the config's timestep) or ``contract`` (the robot contract's 1 ms x 20,
         what evaluation uses; slower per sample)."""
         self.cfg = _load_rl_config(config)
@@ -99,10 +105,14 @@ class RLTrainer:
         self.iterations = int(iterations if iterations is not None else self.cfg["iterations"])
         self.out = out
         out.mkdir(parents=True, exist_ok=True)
-        self.scan_size = HeightScan().size
-        self.actor = WalkerActor.from_walker(reference_model_file(), self.scan_size)
+        scan = HeightScan()
+        self.scan_size = scan.size
+        base = WalkerActor.from_walker(reference_model_file(), self.scan_size)
+        self.actor = build_actor(self.cfg, scan, base)
+        """The plain actor, or with a ``residual`` section a residual on it (frozen: ``--init-from`` a plain
+        checkpoint puts that checkpoint's actor there)."""
         n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
-        self.critic = Critic(n_critic, self.actor.obs_mean, self.actor.obs_std)
+        self.critic = Critic(n_critic, base.obs_mean, base.obs_std)
         self.ppo = PPO(self.actor, self.critic, self.cfg["ppo"])
         self.ppo.apply_noise_floor()
         self.curriculum = Curriculum(self.cfg["curriculum"])
@@ -137,7 +147,11 @@ class RLTrainer:
         self.lineage: list[dict[str, Any]] = []
         """The runs this one continues (``--init-from``), oldest first, with the config keys each changed.
         ``iteration``: the run's counter (curriculum, counters, log) at export; ``actor_iteration``: where
-        the exported actor comes from (earlier than ``iteration`` for a ``best`` export)."""
+        the exported actor comes from (earlier than ``iteration`` for a ``best`` export); ``residual_base``:
+        True where that checkpoint's plain actor became this run's frozen residual base."""
+        self.residual_base: dict[str, Any] | None = None
+        """A residual run's frozen base: {"checkpoint", "iteration", "config_digest"} of the plain checkpoint
+        it was taken from (None for a plain actor, or a residual on the untrained walker)."""
         path = out / "state.pt"
         if path.exists() and not fresh:
             self._load(path)
@@ -165,6 +179,7 @@ class RLTrainer:
         self.log = list(blob["log"])
         self.best = blob.get("best")
         self.lineage = list(blob.get("lineage", []))
+        self.residual_base = blob.get("residual_base")
 
     def _init_from_onnx(self, path: Path) -> None:
         import onnx
@@ -191,17 +206,31 @@ class RLTrainer:
              "config_digest": prov.get("config_digest"), "changed": changed},
         ]  # fmt: skip
         arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
-        state = self.actor.state_dict()
+        was_residual = prov.get("config", {}).get("residual") is not None
+        if was_residual and not isinstance(self.actor, ResidualActor):
+            raise RLError(f"--init-from: {path} is a residual checkpoint; this config has no residual")
+        onto_base = isinstance(self.actor, ResidualActor) and not was_residual
+        target = self.actor.base if onto_base else self.actor
+        state = target.state_dict()
         missing = [k for k in state if k not in arrays]
         if missing:
             raise RLError(f"--init-from: {path} lacks actor tensors {missing[:3]}")
-        self.actor.load_state_dict({k: torch.tensor(np.array(arrays[k])) for k in state})
+        try:
+            target.load_state_dict({k: torch.tensor(np.array(arrays[k])) for k in state})
+        except RuntimeError as exc:  # a residual of other widths
+            raise RLError(f"--init-from: {path}'s actor does not fit this config: {exc}") from exc
         with torch.no_grad():
             self.ppo.log_std.copy_(torch.tensor(prov["log_std"]))
-        self.ppo.lr = float(prov["learning_rate"])
         self.ppo.apply_noise_floor()
+        if onto_base:  # a new residual: the config's learning rate and a new critic
+            self.lineage[-1]["residual_base"] = True
+            self.residual_base = {k: self.lineage[-1][k] for k in ("checkpoint", "config_digest")}
+            self.residual_base["iteration"] = self.lineage[-1]["actor_iteration"]
+        else:
+            self.ppo.lr = float(prov["learning_rate"])
+            self.residual_base = prov.get("residual", {}).get("base") if was_residual else None
         critic = critic_file(path)
-        if critic.is_file():  # the critic the run had at the export, so the continuation does not start anew
+        if critic.is_file() and not onto_base:  # the critic the run had at the export: no new start
             blob = torch.load(critic, map_location="cpu", weights_only=True)
             self.critic.load_state_dict(blob["critic"])
             self.lineage[-1]["critic_iteration"] = int(blob["iteration"])
@@ -240,7 +269,7 @@ class RLTrainer:
             "env_levels": None if self.env_levels is None else self.env_levels.state(),
             "warmup_until": self.warmup_until,
             "counters": self.counters, "log": self.log, "best": self.best, "torch_version": torch.__version__,
-            "lineage": self.lineage,
+            "lineage": self.lineage, "residual_base": self.residual_base,
         }  # fmt: skip
         tmp = self.out / "state.tmp"
         torch.save(blob, tmp)
@@ -382,9 +411,15 @@ class RLTrainer:
 
     # -- export --------------------------------------------------------------------------------------
     def provenance(self) -> dict[str, Any]:
+        """What the export says of itself; a residual run adds ``residual`` ({"config": the config's
+        section, "base": :attr:`residual_base`})."""
         c = self.counters
-        return {
-            "kind": "privileged reference R1 (PPO from the pretrained fastsac walker)",
+        residual = self.cfg.get("residual")
+        kind = "privileged reference R1 (PPO from the pretrained fastsac walker)"
+        if residual is not None:
+            kind = "privileged reference R1: a residual policy (PPO) on a frozen R1 actor"
+        out: dict[str, Any] = {
+            "kind": kind,
             "iteration": self.iteration, "samples": c["samples"], "episodes": c["episodes"],
             "wall_s": round(c["wall_s"], 1), "wall_rollout_s": round(c["wall_rollout_s"], 1),
             "wall_learn_s": round(c["wall_learn_s"], 1), "config_digest": self.digest, "config": self.cfg,
@@ -393,6 +428,9 @@ class RLTrainer:
             "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
             "lineage": self.lineage,
         }  # fmt: skip
+        if residual is not None:
+            out["residual"] = {"config": residual, "base": self.residual_base}
+        return out
 
     def export(self, path: Path, which: str = "last") -> Path:
         """Write the ``last`` actor or the ``best`` one (highest :meth:`score` at a save) as ONNX."""
@@ -400,7 +438,7 @@ class RLTrainer:
         prov = self.provenance()
         actor = self.actor
         if which == "best" and self.best is not None:
-            actor = WalkerActor(self.scan_size)
+            actor = build_actor(self.cfg, HeightScan())
             actor.load_state_dict(self.best["actor"])
             prov.update(log_std=self.best["log_std"].tolist(), exported={"which": "best",
                         "iteration": self.best["iteration"], "score": self.best["score"]})  # fmt: skip

@@ -25,7 +25,7 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
 
     from fly_g1_policy.height_scan import HeightScan
     from fly_g1_policy.rl.env import TerrainEnv, TerrainEnvs
-    from fly_g1_policy.rl.networks import WalkerActor
+    from fly_g1_policy.rl.residual import build_actor
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
     torch.set_num_threads(1)
@@ -41,7 +41,7 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
     batch = TerrainEnvs(envs)
     obs: tuple[np.ndarray, np.ndarray] | None = None  # the inputs of the envs' current states
     noise_rng = np.random.default_rng([seed, worker_id, 10_000])
-    actor = WalkerActor(HeightScan().size)
+    actor = build_actor(cfg, HeightScan())
     idx = joints.POLICY_SDK_INDEX
     started = False
     while True:
