@@ -247,3 +247,12 @@ def test_a_residual_smoke_run_resumes_and_exports_an_r1_controller(tmp_path: Pat
         assert torch.equal(value, cont.actor.state_dict()[key]), key
     assert cont.iteration == 3 and cont.ppo.lr == resumed.ppo.lr
     assert "residual_base" not in cont.lineage[-1]
+
+
+def test_the_shipped_residual_config_holds_the_stairs_at_the_evaluation_rise() -> None:
+    cfg = load_config("rl_stairs_residual")
+    cur = cfg["curriculum"]
+    assert {cur["levels"][k] for k in cur["fixed_levels"].values()} == {1.0}
+    assert cur["weights"]["upstairs"] + cur["weights"]["downstairs"] >= 0.5 * sum(cur["weights"].values())
+    actor = build_actor(cfg, HeightScan())
+    assert isinstance(actor, ResidualActor) and actor.gate_steps is not None
