@@ -48,7 +48,7 @@ def episode_event(
     """A ``fly_g1_msgs/EpisodeEvent`` (``msg_type``) of the episode's condition, at policy call ``step``
     and sim time ``time`` [s], stamped with that time (what sim_node and intervention_node publish)."""
     ev = msg_type(
-        kind=kind, reason=reason, terrain=terrain, speed=float(speed), yaw_offset=float(yaw_offset),
+        kind=int(kind), reason=reason, terrain=terrain, speed=float(speed), yaw_offset=float(yaw_offset),
         seed=int(seed), step=int(step), time=float(time),
     )  # fmt: skip
     sec_to_stamp(time, ev.header.stamp)

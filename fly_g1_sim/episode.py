@@ -7,7 +7,7 @@ Termination is checked on the post-step state of every policy call, in this orde
 * ``height``: ground-relative pelvis height < 0.4 m;
 * ``orientation``: |roll| > 1 rad or |pitch| > 1 rad (ZYX Euler angles of the base).
 
-Success: no termination within the 600 calls and world-x displacement >= 0.7 v T.
+Success (:func:`is_success`): no termination within the 600 calls and world-x displacement >= 0.7 v T.
 
 E_v (supplement): ``sqrt(mean_t[(v_x,t - v)^2 + v_y,t^2])`` over the non-terminated post-step states, where
 (v_x, v_y) is the base linear velocity rotated into the **yaw (heading) frame**: the world-frame velocity of
@@ -93,6 +93,13 @@ def check_termination(height_rel: float, roll: float, pitch: float, protocol: Pr
     return None
 
 
+def is_success(terminated: bool, calls: int, full_calls: int, displacement: float, required: float) -> bool:
+    """The study's success rule: no termination, at least ``full_calls`` policy calls made (``calls`` were),
+    and world-x displacement ``displacement`` [m] >= ``required`` [m] (:meth:`Protocol.required_displacement`
+    for the study's episodes)."""
+    return not terminated and calls >= full_calls and displacement >= required
+
+
 def heading_frame_velocity(lin_vel_world: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(n, 2) planar velocity (v_x, v_y) in the yaw frame from (n, 3) world velocities and (n,) yaw (rad)."""
     v = np.atleast_2d(lin_vel_world)
@@ -150,7 +157,7 @@ def episode_metrics(
     dy = float(base_pos[-1, 1] - base_pos[0, 1])
     valid = steps - (1 if termination_type is not None else 0)
     required = protocol.required_displacement(speed)
-    success = termination_type is None and steps >= protocol.policy_calls and dx >= required
+    success = is_success(termination_type is not None, steps, protocol.policy_calls, dx, required)
     return EpisodeMetrics(
         success=success,
         terminated=termination_type is not None,

@@ -32,6 +32,7 @@ from fly_g1_sim.episode import (
     load_protocol,
     roll_pitch_yaw,
 )
+from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.interface import SensorReader, SensorReading, build_observation
 from fly_g1_sim.robot import ModelIndex, RobotParams, build_model, robot_params, spawn
 from fly_g1_sim.terrain import TerrainInstance, make_terrain
@@ -241,9 +242,10 @@ class Simulator:
 
 @dataclass(frozen=True)
 class Event:
-    """An episode event: ``kind`` in {"reset", "termination", "success", "timeout"}."""
+    """An episode event: ``kind`` is RESET, TERMINATION (``detail`` = the type), SUCCESS or
+    INSUFFICIENT_PROGRESS, at policy call ``step`` and sim time ``time`` [s]."""
 
-    kind: str
+    kind: EpisodeEvent
     step: int
     time: float
     detail: str = ""
@@ -398,7 +400,8 @@ def run_episode(
         hrel[k] = base_pos[k, 2] - ground(base_pos[k, 0], base_pos[k, 1])
 
     record_state(0)
-    events = [Event("reset", 0, float(d.time), f"terrain={terrain.name} speed={speed} yaw={yaw_offset}")]
+    condition = f"terrain={terrain.name} speed={speed} yaw={yaw_offset}"
+    events = [Event(EpisodeEvent.RESET, 0, float(d.time), condition)]
     prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
     term_type: str | None = None
     term_time: float | None = None
@@ -426,7 +429,7 @@ def run_episode(
         term_type = sim.termination(protocol)
         if term_type is not None:
             term_time = float(time[t + 1])
-            events.append(Event("termination", steps, term_time, term_type))
+            events.append(Event(EpisodeEvent.TERMINATION, steps, term_time, term_type))
             break
 
     sl = slice(0, steps + 1)
@@ -434,7 +437,7 @@ def run_episode(
     planar = heading_frame_velocity(lin_vel[1 : steps + 1], yaw)
     metrics = episode_metrics(base_pos[sl], planar, term_type, term_time, steps, speed, protocol)
     if term_type is None:
-        events.append(Event("success" if metrics.success else "timeout", steps, float(time[steps])))
+        events.append(Event(EpisodeEvent.completion(metrics.success), steps, float(time[steps])))
     return EpisodeRecord(
         controller=controller.name,
         terrain=terrain.name,

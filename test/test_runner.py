@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from fly_g1_sim.controllers_basic import HoldController
+from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.runner import Simulator, run_episode
 from fly_g1_sim.terrain import make_terrain
 
@@ -36,7 +37,7 @@ def test_record_shapes(sim: Simulator) -> None:
     assert r.steps == 10 and r.base_pos.shape == (11, 3) and r.q.shape == (11, 29)
     assert r.observation.shape == (10, 82) and r.targets.shape == (10, 29) and r.raw_action.shape == (10, 15)
     assert r.actuator_force.shape == (10, 29) and r.time[1] == pytest.approx(0.02)
-    assert r.events[0].kind == "reset"
+    assert r.events[0].kind == EpisodeEvent.RESET
 
 
 def test_restore_reproduces_continuation(sim: Simulator) -> None:

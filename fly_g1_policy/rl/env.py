@@ -24,6 +24,7 @@ from fly_g1_sim import joints
 from fly_g1_sim.episode import (
     check_termination,
     heading_frame_velocity,
+    is_success,
     load_protocol,
     roll_pitch_yaw,
     wrap_angle,
@@ -375,10 +376,10 @@ class TerrainEnvs:
             if terminated[i] or truncated[i]:
                 progress = float(st.pos[i, 0]) - e.x0
                 need = self.protocol.success_factor * e.speed * e.calls / hz
+                success = is_success(bool(terminated[i]), e.t, e.limit, progress, need)
                 out = EpisodeOutcome(
-                    e.terrain_name, e.level, e.speed, e.t, progress, bool(terminated[i]),
-                    bool(truncated[i]) and progress >= need, e.ret, e.limit < e.calls, e.contract_physics,
-                    float(drift[i]),
+                    e.terrain_name, e.level, e.speed, e.t, progress, bool(terminated[i]), success, e.ret,
+                    e.limit < e.calls, e.contract_physics, float(drift[i]),
                 )  # fmt: skip
             outcomes.append(out)
         return rewards, terminated, truncated, outcomes, self._inputs(envs, st, g)

@@ -6,7 +6,7 @@ is an *incomplete* episode: :func:`episode_span` returns ``end = None`` and the 
 the bag holds (:func:`recorded_steps`), saying why it is incomplete (:func:`incomplete_reason`).
 
 Shared by the exact replay (:mod:`fly_g1_sim.bag.exact`) and the study's bag reader
-(:mod:`fly_g1_sim.study.bag_episode`). Event kinds are ``fly_g1_msgs/msg/EpisodeEvent``'s constants.
+(:mod:`fly_g1_sim.study.bag_episode`). Event kinds: :class:`fly_g1_sim.events.EpisodeEvent`.
 """
 
 from __future__ import annotations
@@ -18,15 +18,14 @@ from typing import Any
 
 from fly_g1_sim.bag import BagError
 from fly_g1_sim.bridge import TOPIC_EVENTS, stamp_to_sec
+from fly_g1_sim.events import ENDINGS as FINAL_KINDS
+from fly_g1_sim.events import EpisodeEvent
 
-RESET, TERMINATION = 0, 1
-"""EpisodeEvent.RESET (the episode's condition: terrain, speed, yaw offset, seed) and .TERMINATION."""
-INTERVENTION_START, INTERVENTION_END = 4, 5
-"""EpisodeEvent kinds of intervention_node (reason = the intervention's name, step = first / after last
-affected call)."""
+RESET, TERMINATION = EpisodeEvent.RESET, EpisodeEvent.TERMINATION
+INTERVENTION_START, INTERVENTION_END = EpisodeEvent.INTERVENTION_START, EpisodeEvent.INTERVENTION_END
 MOTOR_STATE_RESET = "motor_state_reset"
-ENDINGS = {1: "termination", 2: "success", 3: "insufficient progress"}
-"""EpisodeEvent kinds that end an episode (TERMINATION, SUCCESS, INSUFFICIENT_PROGRESS) and their words."""
+ENDINGS: dict[EpisodeEvent, str] = {kind: kind.words for kind in FINAL_KINDS}
+"""The kinds that end an episode and their words."""
 
 
 def stamp_step(stamp: Any, hz: float) -> int:

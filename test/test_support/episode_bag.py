@@ -11,9 +11,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fly_g1_sim import events
+
 HZ = 50.0
 TERRAIN, SPEED, YAW, SEED = "flat", 0.5, 0.0, 0
-INSUFFICIENT_PROGRESS = 3
+INSUFFICIENT_PROGRESS = events.EpisodeEvent.INSUFFICIENT_PROGRESS
 
 
 def write_episode_bag(
@@ -26,7 +28,7 @@ def write_episode_bag(
     custom: dict[str, str] | None = None,
     chunk_size: int = 8192,
 ) -> Path:
-    """Write the bag directory ``path``; ``interventions`` are (kind 4 start | 5 end, name, step).
+    """Write the bag directory ``path``; ``interventions`` are (kind INTERVENTION_START | _END, name, step).
     Returns the path of its MCAP file."""
     from fly_g1_msgs.msg import EpisodeEvent, JointTargets
     from nav_msgs.msg import Odometry
