@@ -50,7 +50,7 @@ def valid_kinds() -> tuple[str, ...]:
 
 def default_depth_value() -> float:
     """The substitution depth magnitude v of the study (``policy_node.substitution_depth`` in config)."""
-    from fly_g1_sim.nodes.base import node_defaults
+    from fly_g1_sim.node_config import node_defaults
 
     return float(node_defaults("policy", "policy_node")["substitution_depth"])
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fly_g1_sim.cli.signals import restore_sigint
+
 REAL_ROS2 = (
     "this is fly_g1's minimal ros2 command (PyPI has no ros2cli); for '{verb}' install the real ros2cli "
     "(ROS 2 Jazzy from apt: ros-jazzy-ros2cli) and source /opt/ros/jazzy/setup.bash before env.sh"
@@ -46,15 +48,6 @@ def build_parser() -> argparse.ArgumentParser:
     for module in (run, launch, topic, service, node, bag):
         module.add_parser(sub)
     return parser
-
-
-def restore_sigint() -> None:
-    """Take SIGINT (Ctrl-C, ``kill -INT``) even when started as a background job of a script, where the
-    shell starts it ignored (Python then keeps ignoring it, and so would every child we start)."""
-    import signal
-
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def main(argv: list[str] | None = None) -> int:

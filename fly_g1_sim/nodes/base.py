@@ -1,25 +1,20 @@
-"""What every fly_g1 node shares: parameters declared from config/<file>.yaml, `--help`, clean shutdown.
-
-Parameter defaults live in ROS parameter files (``config/<name>.yaml``, the ``ros__parameters`` mapping
-under the node's name); ``--ros-args --params-file`` or ``-p`` override them as usual.
-"""
+"""What every fly_g1 node shares: parameters declared from config/<file>.yaml
+(:func:`fly_g1_sim.node_config.node_defaults`), `--help`, clean shutdown, helper nodes and executors."""
 
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
-from fly_g1_sim.config import config_dir, load_config
+import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-
-def node_defaults(config_name: str, node_name: str) -> dict[str, Any]:
-    """The ``ros__parameters`` of ``node_name`` in ``config/<config_name>.yaml``."""
-    data = load_config(config_name)
-    try:
-        return dict(data[node_name]["ros__parameters"])
-    except (KeyError, TypeError):
-        raise KeyError(f"config/{config_name}.yaml has no '{node_name}: ros__parameters:' section") from None
+from fly_g1_sim.cli.signals import restore_sigint
+from fly_g1_sim.config import config_dir
+from fly_g1_sim.node_config import node_defaults
 
 
 def declare_parameters(node: Any, config_name: str, node_name: str) -> dict[str, Any]:
@@ -56,11 +51,6 @@ def run_node(
     spin: Callable[[Any], None] | None = None,
 ) -> int:
     """Entry point body for a node executable: `--help`, rclpy init, spin until Ctrl-C, clean shutdown."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    from fly_g1_sim.cli.ros2 import restore_sigint
-
     restore_sigint()  # before rclpy.init, which installs its handler only over a non-ignored SIGINT
     argv = list(sys.argv if argv is None else argv)
     user_args = rclpy.utilities.remove_ros_args(argv)[1:]
@@ -95,8 +85,6 @@ def create_helper_node(node: Any, suffix: str) -> Any:
     """A hidden node ``_<name>_<suffix>`` in ``node``'s context and namespace, for work that must not block
     ``node``'s executor (spin both with :func:`spin_with_helper`). Global ROS arguments are not applied, so a
     launch file's ``__node`` remap of the process does not rename it."""
-    import rclpy
-
     return rclpy.create_node(
         f"_{node.get_name()}_{suffix}",
         namespace=node.get_namespace(),
@@ -111,10 +99,6 @@ def spin_with_helper(node: Any, helper: Any, thread_name: str) -> None:
     """Spin ``node`` in this thread and its hidden ``helper`` node in a second thread, each on its own
     single-threaded executor (a blocking service of one never stalls the callbacks of the other; rclpy
     7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy issue #1452)."""
-    import threading
-
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
     main, side = SingleThreadedExecutor(context=node.context), SingleThreadedExecutor(context=node.context)
     main.add_node(node)
     side.add_node(helper)
@@ -151,7 +135,6 @@ def create_counted_subscription(
     """``node.create_subscription(...)`` whose middleware message-lost total (messages the transport
     dropped before the node could take them) is kept in ``counters`` (an InputCounters) under ``topic``;
     without that event (an RMW that does not report it) a plain subscription."""
-    from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 
     def on_lost(info: Any) -> None:
         counters.lost(topic, int(info.total_count))
