@@ -35,10 +35,15 @@ def stamp_to_sec(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """(sec, nanosec) of the builtin_interfaces/Time for time ``t`` [s] (rounded to the nanosecond)."""
+    ns = round(t * 1e9)
+    return divmod(ns, 1_000_000_000)
+
+
 def sec_to_stamp(t: float, stamp) -> None:
     """Write time ``t`` [s] into a builtin_interfaces/Time (rounded to the nanosecond)."""
-    ns = round(t * 1e9)
-    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+    stamp.sec, stamp.nanosec = stamp_parts(t)
 
 
 def episode_event(

@@ -9,6 +9,7 @@ from fly_g1_sim.episode import (
     check_termination,
     episode_metrics,
     heading_frame_velocity,
+    is_success,
     load_protocol,
     roll_pitch_yaw,
     velocity_rmse,
@@ -78,3 +79,12 @@ def test_velocity_rmse_excludes_terminal_state() -> None:
 def test_heading_frame_velocity() -> None:
     v = heading_frame_velocity(np.array([[0.0, 1.0, 0.3]]), np.array([math.pi / 2]))
     np.testing.assert_allclose(v, [[1.0, 0.0]], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "terminated, calls, dx, expected",
+    [(False, 600, 4.2, True), (True, 600, 4.2, False), (False, 599, 4.2, False), (False, 600, 4.19, False)],
+    ids=["success", "terminated", "short", "too-little-progress"],
+)
+def test_success_rule_needs_every_condition(terminated: bool, calls: int, dx: float, expected: bool) -> None:
+    assert is_success(terminated, calls, P.policy_calls, dx, P.required_displacement(0.5)) is expected
