@@ -9,7 +9,9 @@ an intervention acted on exactly the calls ``[step it was added, step it was rem
   clear / reset-off request), with step = last affected call + 1 and time = that call's time + one period.
   Nothing is reported for an intervention that was requested and withdrawn before any call got it.
 
-intervention_node diffs consecutive states with :func:`transitions` to publish START / END events.
+intervention_node feeds :class:`InterventionEvents` with the RESET events and those states; it diffs
+consecutive states (:func:`transitions`) into the INTERVENTION_END / _START events it publishes, each with
+the condition of the latest RESET.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from fly_g1_policy.intervention import Applied
+from fly_g1_sim.events import EpisodeEvent
 
 
 @dataclass(frozen=True)
@@ -66,3 +69,52 @@ def transitions(before: Applied, after: Applied) -> tuple[tuple[str, ...], tuple
     """(ended, started) intervention names between two consecutive states."""
     old, new = before.names, after.names
     return tuple(n for n in old if n not in new), tuple(n for n in new if n not in old)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """An episode's condition as its RESET event carries it (terrain name, speed [m/s], yaw offset [rad],
+    terrain seed); all empty before the first RESET."""
+
+    terrain: str = ""
+    speed: float = 0.0
+    yaw_offset: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class InterventionEvent:
+    """An INTERVENTION_START / _END event: intervention ``name`` at policy call ``step``, sim time
+    ``time`` [s], in the episode of ``condition``."""
+
+    kind: EpisodeEvent
+    name: str
+    step: int
+    time: float
+    condition: Condition
+
+
+class InterventionEvents:
+    """intervention_node's bookkeeping: the latest episode condition and the interventions in force."""
+
+    def __init__(self) -> None:
+        self.condition = Condition()
+        self.state = Applied()
+
+    def on_episode_event(self, kind: int, condition: Condition) -> None:
+        """An event on /fly_g1/events; a RESET makes ``condition`` the current one."""
+        if kind == EpisodeEvent.RESET:
+            self.condition = condition
+
+    def on_state(self, applied: Applied, step: int, time: float) -> list[InterventionEvent]:
+        """policy_node's new state, in force from call ``step`` at ``time`` [s]: the ends, then the starts."""
+        ended, started = transitions(self.state, applied)
+        self.state = applied
+        return [
+            InterventionEvent(kind, name, int(step), float(time), self.condition)
+            for kind, group in (
+                (EpisodeEvent.INTERVENTION_END, ended),
+                (EpisodeEvent.INTERVENTION_START, started),
+            )
+            for name in group
+        ]

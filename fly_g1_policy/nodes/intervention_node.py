@@ -16,7 +16,7 @@ the reply is passed back). The forwarding clients live on a hidden helper node `
 spun on its own single-threaded executor thread, so a service callback can wait for the policy's answer.
 Events: policy_node publishes every change of what it applies on /fly_g1/intervention/state
 (fly_g1_msgs/msg/InterventionState, latched, exact steps); this node turns each change into
-fly_g1_msgs/msg/EpisodeEvent INTERVENTION_START (4) / INTERVENTION_END (5) on /fly_g1/events (latched, as
+fly_g1_msgs/msg/EpisodeEvent INTERVENTION_START / INTERVENTION_END on /fly_g1/events (latched, as
 sim_node), reason = the intervention's name (motor_state_reset or the substitution kind), step / time /
 stamp = the first call it acted on (START) or the last one + 1 (END), terrain / speed / yaw / seed from the
 latest RESET event.
@@ -26,10 +26,19 @@ from __future__ import annotations
 
 import threading
 
+from fly_g1_msgs.msg import EpisodeEvent as EpisodeEventMsg
+from fly_g1_msgs.msg import InterventionState
+from fly_g1_msgs.srv import Probe, Substitute
+from rclpy.client import Client
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import SetBool, Trigger
+
 from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
-from fly_g1_policy.intervention_events import transitions
+from fly_g1_policy.intervention_events import Condition, InterventionEvent, InterventionEvents
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, episode_event, stamp_to_sec
+from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters
 from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
 
@@ -38,138 +47,131 @@ PARAM_HELP = {
     "publish_events": "publish every intervention start/end on /fly_g1/events",
     "policy_timeout": "[s] wait for policy_node's service and its answer",
 }
-INTERVENTION_START, INTERVENTION_END, RESET = 4, 5, 0
 
 
-def make_node():
-    from fly_g1_msgs.msg import EpisodeEvent, InterventionState
-    from fly_g1_msgs.srv import Probe, Substitute
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from std_srvs.srv import SetBool, Trigger
+def latched(depth: int) -> QoSProfile:
+    """Reliable, transient-local QoS keeping ``depth`` messages (as sim_node's /fly_g1/events)."""
+    return QoSProfile(
+        depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
 
-    def latched(depth: int) -> QoSProfile:
-        return QoSProfile(
-            depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+
+class InterventionNode(Node):
+    """The public intervention services, forwarded to policy_node, and their start/end events
+    (bookkeeping in :class:`~fly_g1_policy.intervention_events.InterventionEvents`)."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.cfg = declare_parameters(self, "intervention", NAME)
+        self.timeout = float(self.cfg["policy_timeout"])
+        self.events = InterventionEvents()
+        self.pub_events = self.create_publisher(EpisodeEventMsg, TOPIC_EVENTS, latched(100))
+        self.create_subscription(EpisodeEventMsg, TOPIC_EVENTS, self._on_event, latched(100))
+        self.create_subscription(InterventionState, TOPIC_INTERVENTION, self._on_state, latched(10))
+        self.client_node = create_helper_node(self, "client")
+        self._policy_clients: dict[type, Client] = {
+            SetBool: self.client_node.create_client(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET),
+            Substitute: self.client_node.create_client(Substitute, names.POLICY_SRV_SUBSTITUTE),
+            Probe: self.client_node.create_client(Probe, names.POLICY_SRV_PROBE),
+        }
+        self.create_service(SetBool, names.SRV_MOTOR_STATE_RESET, self._srv_reset)
+        self.create_service(Substitute, names.SRV_SUBSTITUTE, self._srv_substitute)
+        self.create_service(Probe, names.SRV_PROBE, self._srv_probe)
+        self.counters = InputCounters()
+        self.counters.declare("motor_state_reset", "substitute", "probe")
+        self.create_service(Trigger, "~/input_stats", self._srv_stats)
+        self.get_logger().info(f"{NAME} started with {self.cfg}")
+
+    # ------------------------------------------------------------------ forwarding
+    def _forward(self, srv_type: type, request):
+        """policy_node's answer to ``request`` on the twin service, or an error text."""
+        client = self._policy_clients[srv_type]
+        if not client.wait_for_service(timeout_sec=self.timeout):
+            return None, f"policy_node not available (service {client.srv_name} not found)"
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(self.timeout):
+            future.cancel()
+            return None, f"no answer from {client.srv_name} within {self.timeout:g} s"
+        return future.result(), ""
+
+    def _relay(self, srv_type: type, req, res):
+        """Forward ``req``; copy the policy's success/message into ``res`` (or the forwarding error)."""
+        answer, error = self._forward(srv_type, req)
+        if answer is None:
+            res.success, res.message = False, error
+        else:
+            res.success, res.message = answer.success, answer.message
+        return res
+
+    def _srv_stats(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success, res.message = True, self.counters.to_json()
+        return res
+
+    def _srv_reset(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        self.counters.received("motor_state_reset")
+        return self._relay(SetBool, req, res)
+
+    def _srv_substitute(self, req: Substitute.Request, res: Substitute.Response) -> Substitute.Response:
+        res.valid_kinds = list(valid_kinds())
+        self.counters.received("substitute")
+        try:
+            validate_request(req.kind, int(req.calls))
+        except InterventionError as exc:
+            self.counters.rejected("substitute")
+            res.success, res.message = False, f"{exc}; nothing changed"
+            return res
+        return self._relay(Substitute, req, res)
+
+    def _srv_probe(self, req: Probe.Request, res: Probe.Response) -> Probe.Response:
+        self.counters.received("probe")
+        answer, error = self._forward(Probe, req)
+        if answer is None:
+            res.success, res.message = False, error
+            return res
+        return answer
+
+    # ------------------------------------------------------------------ events
+    def _on_event(self, msg: EpisodeEventMsg) -> None:
+        condition = Condition(msg.terrain, msg.speed, msg.yaw_offset, msg.seed)
+        self.events.on_episode_event(msg.kind, condition)
+
+    def _on_state(self, msg: InterventionState) -> None:
+        applied = Applied(bool(msg.motor_state_reset), str(msg.substitution))
+        for event in self.events.on_state(applied, int(msg.step), stamp_to_sec(msg.header.stamp)):
+            self._publish_event(event)
+
+    def _publish_event(self, event: InterventionEvent) -> None:
+        what = "start" if event.kind == EpisodeEvent.INTERVENTION_START else "end"
+        self.get_logger().info(
+            f"intervention {event.name} {what} at step {event.step} (t={event.time:.3f} s)"
         )
+        if not self.cfg["publish_events"]:
+            return
+        c = event.condition
+        ev = episode_event(
+            EpisodeEventMsg, event.kind, event.name, c.terrain, c.speed, c.yaw_offset, c.seed, event.step,
+            event.time,
+        )  # fmt: skip
+        self.pub_events.publish(ev)
 
-    class InterventionNode(Node):
-        def __init__(self) -> None:
-            super().__init__(NAME)
-            self.cfg = declare_parameters(self, "intervention", NAME)
-            self.timeout = float(self.cfg["policy_timeout"])
-            self._state = Applied()
-            self._episode = EpisodeEvent()  # terrain / speed / yaw / seed of the latest RESET
-            self.pub_events = self.create_publisher(EpisodeEvent, TOPIC_EVENTS, latched(100))
-            self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched(100))
-            self.create_subscription(InterventionState, TOPIC_INTERVENTION, self._on_state, latched(10))
-            self.client_node = create_helper_node(self, "client")
-            self._policy_clients = {
-                SetBool: self.client_node.create_client(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET),
-                Substitute: self.client_node.create_client(Substitute, names.POLICY_SRV_SUBSTITUTE),
-                Probe: self.client_node.create_client(Probe, names.POLICY_SRV_PROBE),
-            }
-            self.create_service(SetBool, names.SRV_MOTOR_STATE_RESET, self._srv_reset)
-            self.create_service(Substitute, names.SRV_SUBSTITUTE, self._srv_substitute)
-            self.create_service(Probe, names.SRV_PROBE, self._srv_probe)
-            self.counters = InputCounters()
-            self.counters.declare("motor_state_reset", "substitute", "probe")
-            self.create_service(Trigger, "~/input_stats", self._srv_stats)
-            self._msg_types = (EpisodeEvent,)
-            self.get_logger().info(f"{NAME} started with {self.cfg}")
-
-        # ------------------------------------------------------------------ forwarding
-        def _forward(self, srv_type, request):
-            """policy_node's answer to ``request`` on the twin service, or an error text."""
-            client = self._policy_clients[srv_type]
-            if not client.wait_for_service(timeout_sec=self.timeout):
-                return None, f"policy_node not available (service {client.srv_name} not found)"
-            done = threading.Event()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(self.timeout):
-                future.cancel()
-                return None, f"no answer from {client.srv_name} within {self.timeout:g} s"
-            return future.result(), ""
-
-        def _relay(self, srv_type, req, res):
-            """Forward ``req``; copy the policy's success/message into ``res`` (or the forwarding error)."""
-            answer, error = self._forward(srv_type, req)
-            if answer is None:
-                res.success, res.message = False, error
-            else:
-                res.success, res.message = answer.success, answer.message
-            return res
-
-        def _srv_stats(self, _req, res):
-            res.success, res.message = True, self.counters.to_json()
-            return res
-
-        def _srv_reset(self, req, res):
-            self.counters.received("motor_state_reset")
-            return self._relay(SetBool, req, res)
-
-        def _srv_substitute(self, req, res):
-            res.valid_kinds = list(valid_kinds())
-            self.counters.received("substitute")
-            try:
-                validate_request(req.kind, int(req.calls))
-            except InterventionError as exc:
-                self.counters.rejected("substitute")
-                res.success, res.message = False, f"{exc}; nothing changed"
-                return res
-            return self._relay(Substitute, req, res)
-
-        def _srv_probe(self, req, res):
-            self.counters.received("probe")
-            answer, error = self._forward(Probe, req)
-            if answer is None:
-                res.success, res.message = False, error
-                return res
-            return answer
-
-        # ------------------------------------------------------------------ events
-        def _on_event(self, msg) -> None:
-            if msg.kind == RESET:
-                self._episode = msg
-
-        def _on_state(self, msg) -> None:
-            new = Applied(bool(msg.motor_state_reset), str(msg.substitution))
-            ended, started = transitions(self._state, new)
-            self._state = new
-            for kind, group in ((INTERVENTION_END, ended), (INTERVENTION_START, started)):
-                for name in group:
-                    self._publish_event(kind, name, int(msg.step), stamp_to_sec(msg.header.stamp))
-
-        def _publish_event(self, kind: int, reason: str, step: int, time: float) -> None:
-            what = "start" if kind == INTERVENTION_START else "end"
-            self.get_logger().info(f"intervention {reason} {what} at step {step} (t={time:.3f} s)")
-            if not self.cfg["publish_events"]:
-                return
-            (EpisodeEvent,) = self._msg_types
-            ep = self._episode
-            ev = episode_event(
-                EpisodeEvent, kind, reason, ep.terrain, ep.speed, ep.yaw_offset, ep.seed, step, time
-            )
-            self.pub_events.publish(ev)
-
-        def destroy_node(self) -> None:
-            self.client_node.destroy_node()
-            super().destroy_node()
-
-    return InterventionNode()
+    def destroy_node(self) -> None:
+        self.client_node.destroy_node()
+        super().destroy_node()
 
 
-def spin(node) -> None:
+def spin(node: InterventionNode) -> None:
     """Spin ``node`` here and its helper node ``client_node`` in a second thread."""
     spin_with_helper(node, node.client_node, "policy_clients")
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run fly_g1_sim intervention_node``: ``args`` is the command line (default ``sys.argv``)."""
     return run_node(
         NAME,
-        make_node,
+        InterventionNode,
         lambda: usage(NAME, __doc__.split("\n\n")[0], "intervention", NAME, PARAM_HELP),
-        argv,
+        args,
         spin=spin,
     )

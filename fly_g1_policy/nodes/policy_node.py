@@ -33,6 +33,15 @@ fly_g1_policy.intervention_events). The schedule survives episode resets.
 from __future__ import annotations
 
 import numpy as np
+from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
+from fly_g1_msgs.srv import Probe, Substitute
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import SetBool, Trigger
 
 from fly_g1_policy import intervention_names as names
 from fly_g1_policy.controllers import CONTROLLERS, make_controller
@@ -87,318 +96,304 @@ PARAM_HELP = {
 }
 
 
-def make_node():
-    from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
-    from fly_g1_msgs.srv import Probe, Substitute
-    from geometry_msgs.msg import Twist
-    from nav_msgs.msg import Odometry
-    from rclpy.event_handler import SubscriptionEventCallbacks
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import Imu, JointState
-    from std_srvs.srv import SetBool, Trigger
+LATCHED = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+"""/fly_g1/events (subscribed) and /fly_g1/intervention/state (published): reliable, transient-local."""
 
-    latched = QoSProfile(
-        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-    )
 
-    class PolicyNode(Node):
-        def __init__(self) -> None:
-            super().__init__(NAME)
-            self.cfg = declare_parameters(self, "policy", NAME)
-            self.controller = make_controller(self.cfg["controller"], self.cfg["checkpoint"])
-            self.hz = robot_params().policy_hz
-            self.command = np.array(
-                [self.cfg["command_vx"], self.cfg["command_vy"], self.cfg["command_yaw_rate"]],
-                dtype=np.float64,
-            )
-            self._pending: dict[tuple[int, int], dict[str, object]] = {}
-            self._last_stamp: float | None = None
-            self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
-            self.rejected = 0
-            self.calls = 0
-            self.ranges = input_ranges()
-            self.counters = InputCounters()
-            self.counters.declare(
-                TOPIC_JOINT_STATES, TOPIC_IMU, TOPIC_CMD_VEL, "observation", "motor_state_reset", "substitute"
-            )
-            self._seen_cmd: dict[tuple[int, int], None] = {}  # (source stamp, sequence) of recent /cmd_vel
-            self.pub_targets = self.create_publisher(JointTargets, TOPIC_TARGETS, 10)
-            self.pub_core = self.create_publisher(CoreState, TOPIC_CORE_STATE, 10)
-            for kind, msg_type, topic in (("js", JointState, TOPIC_JOINT_STATES), ("imu", Imu, TOPIC_IMU)):
-                create_counted_subscription(
-                    self, msg_type, topic, lambda m, k=kind: self._on_part(k, m), 10, self.counters
-                )
-            self.privileged = bool(getattr(self.controller, "privileged", False))
-            self.terrain = None
-            if self.privileged:
-                self.counters.declare(TOPIC_ODOM)
-                create_counted_subscription(
-                    self, Odometry, TOPIC_ODOM, lambda m: self._on_part("odom", m), 10, self.counters
-                )
-                self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, latched)
-            self._needed = 3 if self.privileged else 2
-            latched_cmd = QoSProfile(
-                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-            )
-            # a volatile publisher is incompatible with this one by design: the best-effort one takes it
-            quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
-            self.create_subscription(Twist, TOPIC_CMD_VEL, self._on_cmd, latched_cmd, event_callbacks=quiet)
-            any_cmd = QoSProfile(
-                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
-            )
-            create_counted_subscription(self, Twist, TOPIC_CMD_VEL, self._on_cmd, any_cmd, self.counters)
-            self._msg_types = (JointTargets, CoreState, InterventionState)
-            self.tgraph = getattr(self.controller, "tgraph", None)
-            self.schedule = InterventionSchedule()
-            if self.cfg["motor_state_reset"]:
-                if self.tgraph is None:
-                    raise ValueError("motor_state_reset:=true needs controller t_graph")
-                self.schedule.set_motor_state_reset(True)
-            self.tracker = AppliedTracker(1.0 / self.hz)
-            self._last_step: int | None = None
-            self._substitutions = {}
-            if self.tgraph is not None:
-                shapes = {k: tuple(v) for k, v in self.tgraph.checkpoint.input_shapes.items()}
-                depth = float(self.cfg["substitution_depth"])
-                self._substitutions = {k: substitution(k, shapes, depth) for k in KINDS}
-            self.pub_state = self.create_publisher(InterventionState, TOPIC_INTERVENTION, latched)
-            self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
-            self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
-            self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
-            self.create_service(Trigger, "~/input_stats", self._srv_stats)
-            source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
-            self.get_logger().info(
-                f"policy_node ready: controller={self.controller.name}"
-                + (f" checkpoint={source.path}" if source is not None else "")
-            )
+class PolicyNode(Node):
+    """A controller called once per observation (JointState + Imu [+ Odometry] of one stamp), with the
+    study's interventions on T_graph (schedule and tracker in fly_g1_policy.intervention*)."""
 
-        def _reject(self, what: str, exc: Exception, counted: str | None = None) -> None:
-            """Count a rejection of input ``counted`` (default ``what``) and log it, throttled; ``what``
-            groups the log's running count (observation = /joint_states, /imu, /fly_g1/odom, pairing)."""
-            self.counters.rejected(counted or what)
-            if what == "observation":
-                self.rejected += 1
-                count = self.rejected
-            else:
-                count = self.counters.get(what)[1]
-            self.get_logger().error(
-                f"rejected {what} ({count} so far): {exc}",
-                throttle_duration_sec=float(self.cfg["error_throttle"]),
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.cfg = declare_parameters(self, "policy", NAME)
+        self.controller = make_controller(self.cfg["controller"], self.cfg["checkpoint"])
+        self.hz = robot_params().policy_hz
+        self.command = np.array(
+            [self.cfg["command_vx"], self.cfg["command_vy"], self.cfg["command_yaw_rate"]],
+            dtype=np.float64,
+        )
+        self._pending: dict[tuple[int, int], dict[str, object]] = {}
+        self._last_stamp: float | None = None
+        self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
+        self.rejected = 0
+        self.ranges = input_ranges()
+        self.counters = InputCounters()
+        self.counters.declare(
+            TOPIC_JOINT_STATES, TOPIC_IMU, TOPIC_CMD_VEL, "observation", "motor_state_reset", "substitute"
+        )
+        self._seen_cmd: dict[tuple[int, int], None] = {}  # (source stamp, sequence) of recent /cmd_vel
+        self.pub_targets = self.create_publisher(JointTargets, TOPIC_TARGETS, 10)
+        self.pub_core = self.create_publisher(CoreState, TOPIC_CORE_STATE, 10)
+        for kind, msg_type, topic in (("js", JointState, TOPIC_JOINT_STATES), ("imu", Imu, TOPIC_IMU)):
+            create_counted_subscription(
+                self, msg_type, topic, lambda m, k=kind: self._on_part(k, m), 10, self.counters
             )
-
-        def _srv_stats(self, _req, res):
-            res.success, res.message = True, self.counters.to_json()
-            return res
-
-        # ------------------------------------------------------------------ interventions
-        def _no_interventions(self) -> str | None:
+        self.privileged = bool(getattr(self.controller, "privileged", False))
+        self.terrain = None
+        if self.privileged:
+            self.counters.declare(TOPIC_ODOM)
+            create_counted_subscription(
+                self, Odometry, TOPIC_ODOM, lambda m: self._on_part("odom", m), 10, self.counters
+            )
+            self.create_subscription(EpisodeEvent, TOPIC_EVENTS, self._on_event, LATCHED)
+        self._needed = 3 if self.privileged else 2
+        latched_cmd = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        # a volatile publisher is incompatible with this one by design: the best-effort one takes it
+        quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
+        self.create_subscription(Twist, TOPIC_CMD_VEL, self._on_cmd, latched_cmd, event_callbacks=quiet)
+        any_cmd = QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+        )
+        create_counted_subscription(self, Twist, TOPIC_CMD_VEL, self._on_cmd, any_cmd, self.counters)
+        self.tgraph = getattr(self.controller, "tgraph", None)
+        self.schedule = InterventionSchedule()
+        if self.cfg["motor_state_reset"]:
             if self.tgraph is None:
-                running = self.controller.name
-                return f"interventions need controller t_graph (this policy_node runs '{running}')"
-            return None
+                raise ValueError("motor_state_reset:=true needs controller t_graph")
+            self.schedule.set_motor_state_reset(True)
+        self.tracker = AppliedTracker(1.0 / self.hz)
+        self._last_step: int | None = None
+        self._substitutions = {}
+        if self.tgraph is not None:
+            shapes = {k: tuple(v) for k, v in self.tgraph.checkpoint.input_shapes.items()}
+            depth = float(self.cfg["substitution_depth"])
+            self._substitutions = {k: substitution(k, shapes, depth) for k in KINDS}
+        self.pub_state = self.create_publisher(InterventionState, TOPIC_INTERVENTION, LATCHED)
+        self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
+        self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
+        self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
+        self.create_service(Trigger, "~/input_stats", self._srv_stats)
+        source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
+        self.get_logger().info(
+            f"policy_node ready: controller={self.controller.name}"
+            + (f" checkpoint={source.path}" if source is not None else "")
+        )
 
-        def _publish_changes(self, changes: list[StateChange]) -> None:
-            InterventionState = self._msg_types[2]
-            for change in changes:
-                msg = InterventionState(
-                    step=change.step,
-                    motor_state_reset=change.applied.motor_state_reset,
-                    substitution=change.applied.substitution,
-                )
-                sec_to_stamp(change.time, msg.header.stamp)
-                self.pub_state.publish(msg)
+    def _reject(self, what: str, exc: Exception, counted: str | None = None) -> None:
+        """Count a rejection of input ``counted`` (default ``what``) and log it, throttled; ``what``
+        groups the log's running count (observation = /joint_states, /imu, /fly_g1/odom, pairing)."""
+        self.counters.rejected(counted or what)
+        if what == "observation":
+            self.rejected += 1
+            count = self.rejected
+        else:
+            count = self.counters.get(what)[1]
+        self.get_logger().error(
+            f"rejected {what} ({count} so far): {exc}",
+            throttle_duration_sec=float(self.cfg["error_throttle"]),
+        )
 
-        def _srv_reset(self, req, res):
-            self.counters.received("motor_state_reset")
-            problem = self._no_interventions()
-            if problem:
-                res.success, res.message = False, problem
-                return res
-            self.schedule.set_motor_state_reset(bool(req.data))
-            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
-            res.success, res.message = True, self.schedule.describe()
-            self.get_logger().info(f"motor_state_reset request data={req.data}: {res.message}")
-            return res
+    def _srv_stats(self, _req, res):
+        res.success, res.message = True, self.counters.to_json()
+        return res
 
-        def _srv_substitute(self, req, res):
-            res.valid_kinds = list(valid_kinds())
-            self.counters.received("substitute")
-            problem = self._no_interventions()
-            if problem:
-                res.success, res.message = False, problem
-                return res
-            try:
-                self.schedule.set_substitution(req.kind, int(req.calls))
-            except InterventionError as exc:
-                self.counters.rejected("substitute")
-                res.success, res.message = False, f"{exc}; nothing changed ({self.schedule.describe()})"
-                return res
-            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
-            res.success, res.message = True, self.schedule.describe()
-            self.get_logger().info(f"substitute request {req.kind} calls={req.calls}: {res.message}")
-            return res
+    # ------------------------------------------------------------------ interventions
+    def _no_interventions(self) -> str | None:
+        if self.tgraph is None:
+            running = self.controller.name
+            return f"interventions need controller t_graph (this policy_node runs '{running}')"
+        return None
 
-        def _srv_probe(self, req, res):
-            problem = self._no_interventions()
-            if problem is None and self.tgraph.last_inputs is None:
-                problem = "no policy call yet in this episode: nothing recorded to probe"
-            if problem:
-                res.success, res.message = False, problem
-                return res
-            deltas = probe(
-                self.tgraph, ProbeInputs.last_call(self.tgraph), float(self.cfg["substitution_depth"])
+    def _publish_changes(self, changes: list[StateChange]) -> None:
+        for change in changes:
+            msg = InterventionState(
+                step=change.step,
+                motor_state_reset=change.applied.motor_state_reset,
+                substitution=change.applied.substitution,
             )
-            res.success = True
-            res.step = int(self._last_step or 0)
-            res.kinds = list(deltas)
-            res.delta = [float(v) for v in deltas.values()]
-            res.message = f"probe at the inputs of call {res.step} (eq. 5, raw action inf-norm)"
+            sec_to_stamp(change.time, msg.header.stamp)
+            self.pub_state.publish(msg)
+
+    def _srv_reset(self, req, res):
+        self.counters.received("motor_state_reset")
+        problem = self._no_interventions()
+        if problem:
+            res.success, res.message = False, problem
             return res
+        self.schedule.set_motor_state_reset(bool(req.data))
+        self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+        res.success, res.message = True, self.schedule.describe()
+        self.get_logger().info(f"motor_state_reset request data={req.data}: {res.message}")
+        return res
 
-        def _on_cmd(self, msg, info) -> None:
-            """A /cmd_vel sample (``info``: rclpy's message info) from either subscription, used once."""
-            key = (int(info.get("source_timestamp", 0)), int(info.get("publication_sequence_number", 0)))
-            if key != (0, 0):
-                if key in self._seen_cmd:
-                    return  # the same sample through the other /cmd_vel subscription
-                self._seen_cmd[key] = None
-                if len(self._seen_cmd) > 64:
-                    del self._seen_cmd[next(iter(self._seen_cmd))]
-            self.counters.received(TOPIC_CMD_VEL)
-            try:
-                cmd = check_command(msg.linear.x, msg.linear.y, msg.angular.z, self.ranges)
-            except MessageError as exc:
-                self._reject(TOPIC_CMD_VEL, MessageError(f"{exc}; the command stays {self._command_text()}"))
-                return
-            self.command = cmd
+    def _srv_substitute(self, req, res):
+        res.valid_kinds = list(valid_kinds())
+        self.counters.received("substitute")
+        problem = self._no_interventions()
+        if problem:
+            res.success, res.message = False, problem
+            return res
+        try:
+            self.schedule.set_substitution(req.kind, int(req.calls))
+        except InterventionError as exc:
+            self.counters.rejected("substitute")
+            res.success, res.message = False, f"{exc}; nothing changed ({self.schedule.describe()})"
+            return res
+        self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+        res.success, res.message = True, self.schedule.describe()
+        self.get_logger().info(f"substitute request {req.kind} calls={req.calls}: {res.message}")
+        return res
 
-        def _command_text(self) -> str:
-            vx, vy, wz = (float(v) for v in self.command)
-            return f"(linear.x {vx:.3g} m/s, linear.y {vy:.3g} m/s, angular.z {wz:.3g} rad/s)"
+    def _srv_probe(self, req, res):
+        problem = self._no_interventions()
+        if problem is None and self.tgraph.last_inputs is None:
+            problem = "no policy call yet in this episode: nothing recorded to probe"
+        if problem:
+            res.success, res.message = False, problem
+            return res
+        deltas = probe(self.tgraph, ProbeInputs.last_call(self.tgraph), float(self.cfg["substitution_depth"]))
+        res.success = True
+        res.step = int(self._last_step or 0)
+        res.kinds = list(deltas)
+        res.delta = [float(v) for v in deltas.values()]
+        res.message = f"probe at the inputs of call {res.step} (eq. 5, raw action inf-norm)"
+        return res
 
-        def _check_part(self, kind: str, msg) -> None:
-            """MessageError unless one observation part is usable on its own (names, lengths, ranges)."""
-            if kind == "js":
-                joint_arrays(msg.name, msg.position, msg.velocity, self.ranges)
-            elif kind == "imu":
-                o, g = msg.orientation, msg.angular_velocity
-                gyro = np.array([g.x, g.y, g.z], dtype=np.float64)
-                if not (np.all(np.isfinite([o.w, o.x, o.y, o.z])) and np.all(np.isfinite(gyro))):
-                    raise MessageError("imu contains NaN or inf")
-                tol = self.ranges.quaternion_norm_tolerance
-                check_unit_quaternion("imu orientation", np.array([o.w, o.x, o.y, o.z]), tol)
-                check_array("angular_velocity", gyro, self.ranges.gyro, ("x", "y", "z"))
-            else:
-                p, q = msg.pose.pose.position, msg.pose.pose.orientation
-                check_array("pose.position", np.array([p.x, p.y, p.z]), self.ranges.odom_position, "xyz")
-                tol = self.ranges.quaternion_norm_tolerance
-                check_unit_quaternion("pose.orientation", np.array([q.w, q.x, q.y, q.z]), tol)
+    def _on_cmd(self, msg, info) -> None:
+        """A /cmd_vel sample (``info``: rclpy's message info) from either subscription, used once."""
+        key = (int(info.get("source_timestamp", 0)), int(info.get("publication_sequence_number", 0)))
+        if key != (0, 0):
+            if key in self._seen_cmd:
+                return  # the same sample through the other /cmd_vel subscription
+            self._seen_cmd[key] = None
+            if len(self._seen_cmd) > 64:
+                del self._seen_cmd[next(iter(self._seen_cmd))]
+        self.counters.received(TOPIC_CMD_VEL)
+        try:
+            cmd = check_command(msg.linear.x, msg.linear.y, msg.angular.z, self.ranges)
+        except MessageError as exc:
+            self._reject(TOPIC_CMD_VEL, MessageError(f"{exc}; the command stays {self._command_text()}"))
+            return
+        self.command = cmd
 
-        def _on_part(self, kind: str, msg) -> None:
-            topic = {"js": TOPIC_JOINT_STATES, "imu": TOPIC_IMU, "odom": TOPIC_ODOM}[kind]
-            self.counters.received(topic)
-            try:
-                self._check_part(kind, msg)
-            except (MessageError, ValueError, TypeError) as exc:
-                self._reject("observation", exc, counted=topic)
-                return
-            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            parts = self._pending.setdefault(key, {})
-            parts[kind] = msg
-            if len(parts) < self._needed:
-                if len(self._pending) > 8:  # drop stale halves (e.g. a lost Imu)
-                    for old in sorted(self._pending)[:-8]:
-                        del self._pending[old]
-                return
-            del self._pending[key]
-            for old in [k for k in self._pending if k < key]:
-                del self._pending[old]
-            self._act(parts["js"], parts["imu"], parts.get("odom"))
+    def _command_text(self) -> str:
+        vx, vy, wz = (float(v) for v in self.command)
+        return f"(linear.x {vx:.3g} m/s, linear.y {vy:.3g} m/s, angular.z {wz:.3g} rad/s)"
 
-        def _on_event(self, msg) -> None:
-            if msg.kind != EpisodeEvent.RESET:
-                return
-            from fly_g1_sim.terrain import make_terrain
+    def _check_part(self, kind: str, msg) -> None:
+        """MessageError unless one observation part is usable on its own (names, lengths, ranges)."""
+        if kind == "js":
+            joint_arrays(msg.name, msg.position, msg.velocity, self.ranges)
+        elif kind == "imu":
+            o, g = msg.orientation, msg.angular_velocity
+            gyro = np.array([g.x, g.y, g.z], dtype=np.float64)
+            if not (np.all(np.isfinite([o.w, o.x, o.y, o.z])) and np.all(np.isfinite(gyro))):
+                raise MessageError("imu contains NaN or inf")
+            tol = self.ranges.quaternion_norm_tolerance
+            check_unit_quaternion("imu orientation", np.array([o.w, o.x, o.y, o.z]), tol)
+            check_array("angular_velocity", gyro, self.ranges.gyro, ("x", "y", "z"))
+        else:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            check_array("pose.position", np.array([p.x, p.y, p.z]), self.ranges.odom_position, "xyz")
+            tol = self.ranges.quaternion_norm_tolerance
+            check_unit_quaternion("pose.orientation", np.array([q.w, q.x, q.y, q.z]), tol)
 
-            try:
-                self.terrain = make_terrain(msg.terrain, int(msg.seed) or None)
-            except Exception as exc:  # an unknown terrain name: keep rejecting until a valid RESET
-                self.terrain = None
-                self._reject("/fly_g1/events RESET", exc)
-                return
-            self.get_logger().info(f"terrain for privileged inputs: {msg.terrain} (seed {msg.seed})")
+    def _on_part(self, kind: str, msg) -> None:
+        topic = {"js": TOPIC_JOINT_STATES, "imu": TOPIC_IMU, "odom": TOPIC_ODOM}[kind]
+        self.counters.received(topic)
+        try:
+            self._check_part(kind, msg)
+        except (MessageError, ValueError, TypeError) as exc:
+            self._reject("observation", exc, counted=topic)
+            return
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        parts = self._pending.setdefault(key, {})
+        parts[kind] = msg
+        if len(parts) < self._needed:
+            if len(self._pending) > 8:  # drop stale halves (e.g. a lost Imu)
+                for old in sorted(self._pending)[:-8]:
+                    del self._pending[old]
+            return
+        del self._pending[key]
+        for old in [k for k in self._pending if k < key]:
+            del self._pending[old]
+        self._act(parts["js"], parts["imu"], parts.get("odom"))
 
-        def _privileged(self, odom) -> dict[str, object]:
-            """Base pose (odometry) and ground query (terrain of the last RESET) for a privileged call."""
-            if self.terrain is None:
-                raise MessageError("no RESET event on /fly_g1/events yet: the terrain is unknown")
-            p, q = odom.pose.pose.position, odom.pose.pose.orientation
-            pos = np.array([p.x, p.y, p.z], dtype=np.float64)
-            quat = np.array([q.w, q.x, q.y, q.z], dtype=np.float64)
-            if (
-                not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))
-                or abs(np.linalg.norm(quat) - 1) > 1e-3
-            ):
-                raise MessageError("odometry pose is not finite or its quaternion is not unit")
-            return {"base_pos": pos, "base_quat": quat, "ground_height": self.terrain.ground_height}
+    def _on_event(self, msg) -> None:
+        if msg.kind != EpisodeEvent.RESET:
+            return
+        from fly_g1_sim.terrain import make_terrain
 
-        def _act(self, js, imu, odom=None) -> None:
-            try:
-                reading = reading_from_msgs(js, imu)
-                extra = self._privileged(odom) if self.privileged else {}
-            except MessageError as exc:
-                self._reject("observation", exc)
-                return
-            t = stamp_to_sec(js.header.stamp)
-            if self._last_stamp is None or t <= 0.0 or t < self._last_stamp:
-                self.controller.reset()
-                self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
-            self._last_stamp = t
-            step = round(t * self.hz)
-            obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw, **extra)
-            applied = Applied()
-            if self.tgraph is not None:
-                applied = self.schedule.take_call()
-                self.tgraph.reset_state_every_call = applied.motor_state_reset
-                if applied.substitution:
-                    self.tgraph.substitute(**self._substitutions[applied.substitution])
-            out = self.controller.act(obs)
-            self.prev_raw = np.asarray(out.raw_action, dtype=np.float64)
-            JointTargets, CoreState, _ = self._msg_types
-            msg = JointTargets(
+        try:
+            self.terrain = make_terrain(msg.terrain, int(msg.seed) or None)
+        except Exception as exc:  # an unknown terrain name: keep rejecting until a valid RESET
+            self.terrain = None
+            self._reject("/fly_g1/events RESET", exc)
+            return
+        self.get_logger().info(f"terrain for privileged inputs: {msg.terrain} (seed {msg.seed})")
+
+    def _privileged(self, odom) -> dict[str, object]:
+        """Base pose (odometry) and ground query (terrain of the last RESET) for a privileged call."""
+        if self.terrain is None:
+            raise MessageError("no RESET event on /fly_g1/events yet: the terrain is unknown")
+        p, q = odom.pose.pose.position, odom.pose.pose.orientation
+        pos = np.array([p.x, p.y, p.z], dtype=np.float64)
+        quat = np.array([q.w, q.x, q.y, q.z], dtype=np.float64)
+        if (
+            not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))
+            or abs(np.linalg.norm(quat) - 1) > 1e-3
+        ):
+            raise MessageError("odometry pose is not finite or its quaternion is not unit")
+        return {"base_pos": pos, "base_quat": quat, "ground_height": self.terrain.ground_height}
+
+    def _act(self, js, imu, odom=None) -> None:
+        try:
+            reading = reading_from_msgs(js, imu)
+            extra = self._privileged(odom) if self.privileged else {}
+        except MessageError as exc:
+            self._reject("observation", exc)
+            return
+        t = stamp_to_sec(js.header.stamp)
+        if self._last_stamp is None or t <= 0.0 or t < self._last_stamp:
+            self.controller.reset()
+            self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
+        self._last_stamp = t
+        step = round(t * self.hz)
+        obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw, **extra)
+        applied = Applied()
+        if self.tgraph is not None:
+            applied = self.schedule.take_call()
+            self.tgraph.reset_state_every_call = applied.motor_state_reset
+            if applied.substitution:
+                self.tgraph.substitute(**self._substitutions[applied.substitution])
+        out = self.controller.act(obs)
+        self.prev_raw = np.asarray(out.raw_action, dtype=np.float64)
+        msg = JointTargets(
+            step=step,
+            name=list(joints.SDK_JOINT_NAMES),
+            position=np.asarray(out.targets, dtype=np.float64).tolist(),
+        )
+        msg.header.stamp = js.header.stamp
+        self.pub_targets.publish(msg)
+        self._last_step = step
+        tg = self.tgraph
+        if tg is not None:
+            h = tg.h
+            labels = self.controller.labels
+            core = CoreState(
                 step=step,
-                name=list(joints.SDK_JOINT_NAMES),
-                position=np.asarray(out.targets, dtype=np.float64).tolist(),
+                class_names=list(labels.class_names),
+                class_means=labels.class_means(h).astype(np.float32).tolist(),
+                group_names=list(labels.group_names),
+                group_means=labels.group_means(h).astype(np.float32).tolist(),
+                z_norm=float(np.linalg.norm(self.controller.last_z)),
+                action=np.asarray(out.raw_action, np.float32).tolist(),
+                h=h.tolist() if self.cfg["publish_full_state"] else [],
+                motor_state_reset=applied.motor_state_reset,
+                substitution=applied.substitution,
             )
-            msg.header.stamp = js.header.stamp
-            self.pub_targets.publish(msg)
-            self.calls += 1
-            self._last_step = step
-            tg = self.tgraph
-            if tg is not None:
-                h = tg.h
-                labels = self.controller.labels
-                core = CoreState(
-                    step=step,
-                    class_names=list(labels.class_names),
-                    class_means=labels.class_means(h).astype(np.float32).tolist(),
-                    group_names=list(labels.group_names),
-                    group_means=labels.group_means(h).astype(np.float32).tolist(),
-                    z_norm=float(np.linalg.norm(self.controller.last_z)),
-                    action=np.asarray(out.raw_action, np.float32).tolist(),
-                    h=h.tolist() if self.cfg["publish_full_state"] else [],
-                    motor_state_reset=applied.motor_state_reset,
-                    substitution=applied.substitution,
-                )
-                core.header.stamp = js.header.stamp
-                self.pub_core.publish(core)
-                self._publish_changes(self.tracker.on_call(step, t, applied, self.schedule.upcoming()))
-
-    return PolicyNode()
+            core.header.stamp = js.header.stamp
+            self.pub_core.publish(core)
+            self._publish_changes(self.tracker.on_call(step, t, applied, self.schedule.upcoming()))
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run fly_g1_sim policy_node``: ``args`` is the command line (default ``sys.argv``)."""
     return run_node(
-        NAME, make_node, lambda: usage(NAME, __doc__.split("\n\n")[0], "policy", NAME, PARAM_HELP), argv
+        NAME, PolicyNode, lambda: usage(NAME, __doc__.split("\n\n")[0], "policy", NAME, PARAM_HELP), args
     )
