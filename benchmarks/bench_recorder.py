@@ -100,7 +100,7 @@ def run(
     full_state: bool, duration: float, controller: str, workdir: Path, report: float, trace_heap: int
 ) -> dict:
     from fly_g1_sim.bag.reader import open_bag
-    from fly_g1_sim.nodes.recorder_node import TRACEMALLOC_ENV
+    from fly_g1_sim.bag.heap_trace import TRACEMALLOC_ENV
 
     env = ros_env()
     rec_env = dict(env, **({TRACEMALLOC_ENV: str(trace_heap)} if trace_heap > 0 else {}))

@@ -125,7 +125,7 @@ def test_recorder_core_reports_its_queue_high_water_mark(tmp_path):
 def test_heap_trace_reports_only_when_asked():
     import tracemalloc
 
-    from fly_g1_sim.nodes.recorder_node import HeapTrace
+    from fly_g1_sim.bag.heap_trace import HeapTrace
 
     assert HeapTrace(0).report() == ""
     trace = HeapTrace(1)

@@ -1,4 +1,8 @@
-"""The recorder's DDS-free core: which topics to record, and a bounded queue drained by a writer thread.
+"""The recorder's DDS-free core: which topics to record (:class:`TopicFilter`, :class:`TopicSelection`),
+and a bounded queue drained by a writer thread (:class:`RecorderCore`).
+
+A discovered topic is recorded once it has a publisher, with the type it is listed with first and the
+publishers' offered QoS profiles; a type that cannot be resolved or has no schema is skipped for good.
 
 Subscription callbacks call :meth:`RecorderCore.offer` (never blocks: a full queue counts a drop); the
 writer thread writes each message with its receive time and cuts chunks on time (``tick``). A write error
@@ -7,15 +11,18 @@ writer thread writes each message with its receive time and cuts chunks on time 
 
 from __future__ import annotations
 
+import datetime
 import queue
 import re
 import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from fly_g1_sim.bag import BagError
 from fly_g1_sim.bag.writer import BagWriter
+from fly_g1_sim.rosmsg import InterfaceError
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,79 @@ class TopicFilter:
         if not self.include_hidden and any(part.startswith("_") for part in topic.split("/")):
             return False
         return self.all or bool(self.regex and re.search(self.regex, topic))
+
+
+@dataclass(frozen=True)
+class NewTopic:
+    """A topic to subscribe to and record: its type string, message class and publishers' QoS profiles."""
+
+    topic: str
+    type_str: str
+    msg_type: Any
+    profiles: list[dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class SkippedTopic:
+    """A topic that is not recorded, and why."""
+
+    topic: str
+    reason: str
+
+
+class TopicSelection:
+    """Which discovered topics the recorder subscribes to.
+
+    Args:
+        topic_filter: the rosbag2 selection.
+        resolve: type string -> message class; raises BagError or InterfaceError for a type that cannot be
+            recorded (unknown, or no schema).
+    """
+
+    def __init__(self, topic_filter: TopicFilter, resolve: Callable[[str], Any]) -> None:
+        self.filter = topic_filter
+        self.resolve = resolve
+        self.recorded: dict[str, str] = {}
+        """topic -> type string of every topic subscribed to."""
+        self.skipped: set[str] = set()
+
+    def wants(self, topic: str) -> bool:
+        """Whether ``topic`` is still to be decided (selected, neither recorded nor skipped yet)."""
+        return topic not in self.recorded and topic not in self.skipped and self.filter.wants(topic)
+
+    def choose(
+        self, topic: str, types: Sequence[str], profiles: list[dict[str, Any]]
+    ) -> NewTopic | SkippedTopic | None:
+        """Decide a wanted topic listed with ``types`` whose publishers offer ``profiles``; None (decide
+        later) while it has no publisher."""
+        if not profiles:
+            return None
+        type_str = types[0]
+        try:
+            msg_type = self.resolve(type_str)
+        except (BagError, InterfaceError) as exc:
+            self.skipped.add(topic)
+            return SkippedTopic(topic, str(exc))
+        self.recorded[topic] = type_str
+        return NewTopic(topic, type_str, msg_type, profiles)
+
+
+def default_output() -> str:
+    """rosbag2's default bag name, ``rosbag2_<local date-time>``."""
+    return datetime.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def parse_custom_data(items: list[str]) -> dict[str, str]:
+    """``["k=v", ...]`` -> ``{k: v}`` (empty strings ignored); BagError for an item without '='."""
+    out = {}
+    for item in items:
+        if not item:
+            continue
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise BagError(f"custom_data item '{item}' is not KEY=VALUE")
+        out[key] = value
+    return out
 
 
 @dataclass
@@ -106,6 +186,14 @@ class RecorderCore:
     @property
     def queued(self) -> int:
         return self._queue.qsize()
+
+    def stats_line(self, topics: int) -> str:
+        """Counts for the log, recording ``topics`` topics."""
+        s = self.stats
+        return (
+            f"received {s.received}, written {s.written}, dropped {s.dropped}, queued {self.queued} "
+            f"(max {s.max_queued}) on {topics} topics"
+        )
 
     def _run(self) -> None:
         while True:

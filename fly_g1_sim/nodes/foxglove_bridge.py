@@ -125,10 +125,11 @@ class FoxgloveBridge(Node):
         super().destroy_node()
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run fly_g1_sim foxglove_bridge``: ``args`` is the command line (default ``sys.argv``)."""
     return run_node(
         NAME,
         FoxgloveBridge,
         lambda: usage(NAME, __doc__.split("\n\n")[0], NAME, NAME, PARAM_HELP),
-        argv,
+        args,
     )

@@ -13,20 +13,35 @@ buffered is bounded by ``queue_size`` and the subscriptions' ``qos_depth``; buff
 bytes or more (the chunks being written) get mappings of their own that go back to the OS when freed
 (:mod:`fly_g1_sim.bag.allocator`).
 Debugging memory: with the environment variable ``FLY_G1_RECORDER_TRACEMALLOC`` set to a number of frames
-(e.g. 1), the Python heap is traced and every stats line adds its traced size and the allocation sites that
-grew most since the first stats line (tracemalloc: Python allocations only, not DDS or allocator overhead).
+(e.g. 1), every stats line adds the Python heap's traced size and growth (:mod:`fly_g1_sim.bag.heap_trace`).
+Which topics are recorded and what happens to their messages: :mod:`fly_g1_sim.bag.recorder`.
 """
 
 from __future__ import annotations
 
-import datetime
-import os
 import time
-import tracemalloc
+from typing import Any
 
-from fly_g1_sim.bag import BagError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.subscription import Subscription
+
+from fly_g1_sim.bag import BagError, schema
 from fly_g1_sim.bag.allocator import fix_mmap_threshold
+from fly_g1_sim.bag.heap_trace import heap_trace_from_env
+from fly_g1_sim.bag.qos import profile_to_dict, subscription_qos
+from fly_g1_sim.bag.recorder import (
+    NewTopic,
+    RecorderCore,
+    SkippedTopic,
+    TopicFilter,
+    TopicSelection,
+    default_output,
+    parse_custom_data,
+)
+from fly_g1_sim.bag.writer import BagWriter, WriterOptions
 from fly_g1_sim.nodes.base import declare_parameters, run_node, usage
+from fly_g1_sim.rosmsg import resolve_type
 
 NAME = "recorder_node"
 PARAM_HELP = {
@@ -52,170 +67,110 @@ PARAM_HELP = {
 
 
 _STATUS = {"failed": False}  # set when the last node of this process closes its bag
-TRACEMALLOC_ENV = "FLY_G1_RECORDER_TRACEMALLOC"
-HEAP_TOP = 3
-"""Allocation sites listed per stats line when the heap is traced."""
 
 
-class HeapTrace:
-    """Python heap growth since the first report (tracemalloc), for the stats line; inactive if frames <= 0.
+def recordable_type(type_str: str) -> Any:
+    """The message class of ``type_str`` once its schema is known (BagError / InterfaceError otherwise)."""
+    cls = resolve_type(type_str)
+    schema.definition(type_str)
+    return cls
 
-    Args:
-        frames: traceback depth per allocation (0 = do not trace).
-    """
 
-    def __init__(self, frames: int) -> None:
-        self.active = frames > 0
-        self._base: tracemalloc.Snapshot | None = None
-        if self.active and not tracemalloc.is_tracing():
-            tracemalloc.start(frames)
+class RecorderNode(Node):
+    """Polls the graph and subscribes (raw CDR) to each topic the :class:`TopicSelection` picks; every
+    message goes to the :class:`RecorderCore` that writes the bag."""
 
-    def report(self) -> str:
-        """``python heap X MiB traced, grown: site +KiB, ...`` ('' when inactive)."""
-        if not self.active:
-            return ""
-        snap = tracemalloc.take_snapshot().filter_traces([tracemalloc.Filter(False, tracemalloc.__file__)])
-        self._base = self._base or snap
-        top = snap.compare_to(self._base, "lineno")[:HEAP_TOP]
-        sites = ", ".join(
-            f"{os.path.basename(frame.filename)}:{frame.lineno} {st.size_diff / 1024:+.0f} KiB"
-            for st in top
-            for frame in [st.traceback[0]]
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        self.cfg = cfg = declare_parameters(self, "recorder", NAME)
+        topic_filter = TopicFilter(
+            all=bool(cfg["all_topics"]),
+            topics=tuple(t for t in cfg["topics"] if t),
+            regex=cfg["regex"],
+            exclude=cfg["exclude"],
+            include_hidden=bool(cfg["include_hidden"]),
         )
-        return f"; python heap {tracemalloc.get_traced_memory()[0] / 2**20:.2f} MiB traced, grown: {sites}"
+        self.selection = TopicSelection(topic_filter, recordable_type)
+        options = WriterOptions(
+            chunk_size=int(cfg["chunk_size"]),
+            flush_period=float(cfg["flush_period"]),
+            compression=str(cfg["compression"]),
+            max_bag_size=int(cfg["max_bag_size"]),
+            max_bag_duration=float(cfg["max_bag_duration"]),
+            fsync=bool(cfg["fsync"]),
+        )
+        self.output = cfg["output"] or default_output()
+        if int(cfg["mmap_threshold"]) > 0 and not fix_mmap_threshold(int(cfg["mmap_threshold"])):
+            self.get_logger().warning("mmap_threshold not applied (not glibc, or out of range)")
+        writer = BagWriter(self.output, options, parse_custom_data(list(cfg["custom_data"])))
+        self.core = RecorderCore(writer, int(cfg["queue_size"]))
+        self.failed = False
+        self._destroyed = False
+        self._subs: dict[str, Subscription] = {}
+        self._last_stats = time.monotonic()
+        self._heap = heap_trace_from_env()
+        self._discover()
+        self.create_timer(float(cfg["discovery_period"]), self._discover)
+        self.get_logger().info(f"recording to '{self.output}' ({options.compression} chunks)")
+
+    def _discover(self) -> None:
+        if self.core.error is not None:
+            self._fail(self.core.error)
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if not self.selection.wants(topic):
+                continue
+            profiles = [profile_to_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            choice = self.selection.choose(topic, types, profiles)
+            if isinstance(choice, SkippedTopic):
+                self.get_logger().warning(f"not recording {topic}: {choice.reason}")
+            elif isinstance(choice, NewTopic):
+                self._subscribe(choice)
+        now = time.monotonic()
+        period = float(self.cfg["stats_period"])
+        if period > 0 and now - self._last_stats >= period:
+            self._last_stats = now
+            self.get_logger().info(self.stats_line() + self._heap.report())
+
+    def _subscribe(self, new: NewTopic) -> None:
+        """Record ``new``: a raw subscription with QoS matching its publishers, each message to the core."""
+        self.core.add_topic(new.topic, new.type_str, new.profiles)
+        qos = subscription_qos(new.profiles, int(self.cfg["qos_depth"]))
+        self._subs[new.topic] = self.create_subscription(
+            new.msg_type, new.topic, lambda data, t=new.topic: self.core.offer(t, data), qos, raw=True
+        )
+        self.get_logger().info(
+            f"subscribed to {new.topic} ({new.type_str}, {qos.reliability.name.lower()}, "
+            f"{qos.durability.name.lower()})"
+        )
+
+    def stats_line(self) -> str:
+        return self.core.stats_line(len(self._subs))
+
+    def _fail(self, exc: BagError) -> None:
+        if not self.failed:
+            self.failed = True
+            self.get_logger().error(f"recording stopped: {exc}")
+            self.context.try_shutdown()
+
+    def destroy_node(self) -> None:
+        if self._destroyed:
+            return
+        self._destroyed = True
+        for sub in self._subs.values():
+            self.destroy_subscription(sub)
+        try:
+            self.core.close()
+        except BagError as exc:
+            self.failed = True
+            self.get_logger().error(f"recording failed: {exc}")
+        _STATUS["failed"] = self.failed
+        print(f"{NAME}: bag '{self.output}' closed: {self.stats_line()}", flush=True)
+        super().destroy_node()
 
 
-def default_output() -> str:
-    return datetime.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-
-
-def parse_custom_data(items: list[str]) -> dict[str, str]:
-    """``["k=v", ...]`` -> ``{k: v}`` (empty strings ignored); BagError for an item without '='."""
-    out = {}
-    for item in items:
-        if not item:
-            continue
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise BagError(f"custom_data item '{item}' is not KEY=VALUE")
-        out[key] = value
-    return out
-
-
-def make_node():
-    from rclpy.node import Node
-
-    from fly_g1_sim.bag import schema
-    from fly_g1_sim.bag.qos import profile_to_dict, subscription_qos
-    from fly_g1_sim.bag.recorder import RecorderCore, TopicFilter
-    from fly_g1_sim.bag.writer import BagWriter, WriterOptions
-    from fly_g1_sim.rosmsg import InterfaceError, resolve_type
-
-    class RecorderNode(Node):
-        def __init__(self) -> None:
-            super().__init__(NAME)
-            self.cfg = cfg = declare_parameters(self, "recorder", NAME)
-            self.filter = TopicFilter(
-                all=bool(cfg["all_topics"]),
-                topics=tuple(t for t in cfg["topics"] if t),
-                regex=cfg["regex"],
-                exclude=cfg["exclude"],
-                include_hidden=bool(cfg["include_hidden"]),
-            )
-            options = WriterOptions(
-                chunk_size=int(cfg["chunk_size"]),
-                flush_period=float(cfg["flush_period"]),
-                compression=str(cfg["compression"]),
-                max_bag_size=int(cfg["max_bag_size"]),
-                max_bag_duration=float(cfg["max_bag_duration"]),
-                fsync=bool(cfg["fsync"]),
-            )
-            self.output = cfg["output"] or default_output()
-            if int(cfg["mmap_threshold"]) > 0 and not fix_mmap_threshold(int(cfg["mmap_threshold"])):
-                self.get_logger().warning("mmap_threshold not applied (not glibc, or out of range)")
-            writer = BagWriter(self.output, options, parse_custom_data(list(cfg["custom_data"])))
-            self.core = RecorderCore(writer, int(cfg["queue_size"]))
-            self.failed = False
-            self._destroyed = False
-            self._subs: dict[str, object] = {}
-            self._skipped: set[str] = set()
-            self._schema, self._profile_to_dict, self._sub_qos = schema, profile_to_dict, subscription_qos
-            self._resolve, self._interface_error = resolve_type, InterfaceError
-            self._last_stats = time.monotonic()
-            self._heap = HeapTrace(int(os.environ.get(TRACEMALLOC_ENV, "0") or 0))
-            self._discover()
-            self.create_timer(float(cfg["discovery_period"]), self._discover)
-            self.get_logger().info(f"recording to '{self.output}' ({options.compression} chunks)")
-
-        def _discover(self) -> None:
-            if self.core.error is not None:
-                self._fail(self.core.error)
-                return
-            for topic, types in self.get_topic_names_and_types():
-                if topic in self._subs or topic in self._skipped or not self.filter.wants(topic):
-                    continue
-                infos = self.get_publishers_info_by_topic(topic)
-                if not infos:
-                    continue  # only subscribers so far: nothing to record yet
-                type_str = types[0]
-                try:
-                    cls = self._resolve(type_str)
-                    self._schema.definition(type_str)
-                except (BagError, self._interface_error) as exc:
-                    self._skipped.add(topic)
-                    self.get_logger().warning(f"not recording {topic}: {exc}")
-                    continue
-                profiles = [self._profile_to_dict(i.qos_profile) for i in infos]
-                self.core.add_topic(topic, type_str, profiles)
-                qos = self._sub_qos(profiles, int(self.cfg["qos_depth"]))
-                self._subs[topic] = self.create_subscription(
-                    cls, topic, lambda data, t=topic: self.core.offer(t, data), qos, raw=True
-                )
-                self.get_logger().info(
-                    f"subscribed to {topic} ({type_str}, {qos.reliability.name.lower()}, "
-                    f"{qos.durability.name.lower()})"
-                )
-            now = time.monotonic()
-            period = float(self.cfg["stats_period"])
-            if period > 0 and now - self._last_stats >= period:
-                self._last_stats = now
-                self.get_logger().info(self.stats_line() + self._heap.report())
-
-        def stats_line(self) -> str:
-            s = self.core.stats
-            return (
-                f"received {s.received}, written {s.written}, dropped {s.dropped}, queued {self.core.queued} "
-                f"(max {s.max_queued}) on {len(self._subs)} topics"
-            )
-
-        def _fail(self, exc: BagError) -> None:
-            if not self.failed:
-                self.failed = True
-                self.get_logger().error(f"recording stopped: {exc}")
-                self.context.try_shutdown()
-
-        def destroy_node(self) -> None:
-            if self._destroyed:
-                return
-            self._destroyed = True
-            for sub in self._subs.values():
-                self.destroy_subscription(sub)
-            try:
-                self.core.close()
-            except BagError as exc:
-                self.failed = True
-                self.get_logger().error(f"recording failed: {exc}")
-            _STATUS["failed"] = self.failed
-            print(f"{NAME}: bag '{self.output}' closed: {self.stats_line()}", flush=True)
-            super().destroy_node()
-
-    return RecorderNode()
-
-
-def spin(node) -> None:
+def spin(node: RecorderNode) -> None:
     """Spin on a single-threaded executor until Ctrl-C, SIGTERM or a recording failure."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
@@ -226,14 +181,15 @@ def spin(node) -> None:
         executor.shutdown(timeout_sec=1.0)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the recorder; exit status 1 if the bag could not be created or a write failed."""
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder (``args``: the command line, default ``sys.argv``); exit status 1 if the bag
+    could not be created or a write failed."""
     _STATUS["failed"] = False
     rc = run_node(
         NAME,
-        make_node,
+        RecorderNode,
         lambda: usage(NAME, __doc__.split("\n\n")[0], "recorder", NAME, PARAM_HELP),
-        argv,
+        args,
         spin=spin,
     )
     return 1 if _STATUS["failed"] else rc
