@@ -72,7 +72,6 @@ class ReplayNode(Node):
         self.synth_clock = "/clock" not in self.topics and float(cfg["clock_hz"]) > 0
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.synth_clock else None
         self.published = 0
-        self.done = threading.Event()
         self._stop = False
         self._thread = threading.Thread(target=self._play, name="bag_play", daemon=True)
         self._thread.start()
@@ -133,7 +132,6 @@ class ReplayNode(Node):
             if not self._stop:
                 self.get_logger().error(f"playback stopped: {exc}")
         finally:
-            self.done.set()
             self.get_logger().info(f"played {self.published} messages from '{self.bag.path}'")
             if self.cfg["exit_when_done"] and not self._stop:
                 time.sleep(0.5)  # let DDS deliver the last messages

@@ -148,7 +148,7 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, 10)
         self.pub_events = self.create_publisher(EpisodeEventMsg, TOPIC_EVENTS, LATCHED)
         self.pub_cmd = self.create_publisher(Twist, TOPIC_CMD_VEL, LATCHED_LAST)
-        self.sub_targets = create_counted_subscription(
+        create_counted_subscription(
             self,
             JointTargets,
             TOPIC_TARGETS,
