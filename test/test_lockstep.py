@@ -223,8 +223,18 @@ def test_pause_change_cancels_the_step_request() -> None:
     request = core.begin_steps(3)
     core.advance()
     core.set_pause(True)
-    ok, text = core.finish_steps(request)
-    assert core.steps_settled(request) and not ok and "cancelled" in text and core.pending_steps == 0
+    assert core.steps_settled(request) and not core.running()
+
+
+def test_a_cancelled_step_request_says_so() -> None:
+    core, _ = make_core(paused=True)
+    request = core.begin_steps(3)
+    core.advance()
+    core.set_pause(True)
+    assert core.finish_steps(request) == (
+        False,
+        "advanced 1 of 3 steps, at step 1 (cancelled by ~/set_pause or ~/reset)",
+    )
 
 
 def test_reset_cancels_the_step_request() -> None:
