@@ -99,8 +99,8 @@ def slope_mib_per_min(ts: np.ndarray, mem: np.ndarray) -> float:
 def run(
     full_state: bool, duration: float, controller: str, workdir: Path, report: float, trace_heap: int
 ) -> dict:
-    from fly_g1_sim.bag.reader import open_bag
     from fly_g1_sim.bag.heap_trace import TRACEMALLOC_ENV
+    from fly_g1_sim.bag.reader import open_bag
 
     env = ros_env()
     rec_env = dict(env, **({TRACEMALLOC_ENV: str(trace_heap)} if trace_heap > 0 else {}))
