@@ -77,10 +77,15 @@ def stamp_to_sec(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """(sec, nanosec) of the builtin_interfaces/Time for time ``t`` [s] (rounded to the nanosecond)."""
+    ns = round(t * 1e9)
+    return divmod(ns, 1_000_000_000)
+
+
 def sec_to_stamp(t: float, stamp) -> None:
     """Write time ``t`` [s] into a builtin_interfaces/Time (rounded to the nanosecond)."""
-    ns = round(t * 1e9)
-    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+    stamp.sec, stamp.nanosec = stamp_parts(t)
 
 
 def episode_event(
@@ -90,7 +95,7 @@ def episode_event(
     """A ``fly_g1_msgs/EpisodeEvent`` (``msg_type``) of the episode's condition, at policy call ``step``
     and sim time ``time`` [s], stamped with that time (what sim_node and intervention_node publish)."""
     ev = msg_type(
-        kind=kind, reason=reason, terrain=terrain, speed=float(speed), yaw_offset=float(yaw_offset),
+        kind=int(kind), reason=reason, terrain=terrain, speed=float(speed), yaw_offset=float(yaw_offset),
         seed=int(seed), step=int(step), time=float(time),
     )  # fmt: skip
     sec_to_stamp(time, ev.header.stamp)
