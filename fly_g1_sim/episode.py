@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load
 
 TERMINATION_DOMAIN = "domain"
 TERMINATION_HEIGHT = "height"
@@ -50,16 +50,15 @@ class Protocol:
 @functools.lru_cache(maxsize=2)
 def load_protocol(config_name: str = "protocol") -> Protocol:
     """Read :class:`Protocol` from config."""
-    cfg = load_config(config_name)
-    term = cfg["termination"]
+    cfg = load(config_name)
     return Protocol(
-        speeds=tuple(float(v) for v in cfg["speeds"]),
-        yaw_offsets=tuple(float(v) for v in cfg["yaw_offsets"]),
-        duration_s=float(cfg["duration_s"]),
-        policy_calls=int(cfg["policy_calls"]),
-        success_factor=float(cfg["success_factor"]),
-        min_height=float(term["min_height"]),
-        max_tilt=float(term["max_tilt"]),
+        speeds=tuple(float(v) for v in cfg.speeds),
+        yaw_offsets=tuple(float(v) for v in cfg.yaw_offsets),
+        duration_s=float(cfg.duration_s),
+        policy_calls=int(cfg.policy_calls),
+        success_factor=float(cfg.success_factor),
+        min_height=float(cfg.termination.min_height),
+        max_tilt=float(cfg.termination.max_tilt),
     )
 
 

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.typed_config import load
 
 UNTIL_CLEARED = -1
 """Substitute ``calls`` value meaning "until cleared" (outside the numeric range by design)."""
@@ -123,10 +124,10 @@ class InputRanges:
     substitute_calls: Range
 
 
-def _range(section: dict, key: str, unit: str, where: str) -> Range:
+def _range(section: object, key: str, unit: str, where: str) -> Range:
     try:
-        low, high = section[key]
-    except (KeyError, TypeError, ValueError):
+        low, high = getattr(section, key)
+    except (TypeError, ValueError):
         raise ConfigError(f"robot.yaml input_ranges.{where}.{key} must be [low, high]") from None
     return Range(float(low), float(high), unit)
 
@@ -134,30 +135,20 @@ def _range(section: dict, key: str, unit: str, where: str) -> Range:
 @functools.cache
 def input_ranges(config_name: str = "robot") -> InputRanges:
     """The typed ``input_ranges`` section of ``config/<config_name>.yaml`` (cached)."""
-    try:
-        cfg = load_config(config_name)["input_ranges"]
-    except KeyError:
-        raise ConfigError(f"{config_name}.yaml has no input_ranges section") from None
-
-    def sec(name: str) -> dict:
-        value = cfg.get(name)
-        if not isinstance(value, dict):
-            raise ConfigError(f"{config_name}.yaml input_ranges.{name} must be a mapping")
-        return value
-
-    cmd, tg, js, imu = sec("cmd_vel"), sec("joint_targets"), sec("joint_state"), sec("imu")
-    odom, reset, step, sub = sec("odometry"), sec("reset"), sec("step_simulation"), sec("substitute")
+    cfg = load(config_name).input_ranges
+    cmd, tg, js, imu = cfg.cmd_vel, cfg.joint_targets, cfg.joint_state, cfg.imu
+    odom, reset, step, sub = cfg.odometry, cfg.reset, cfg.step_simulation, cfg.substitute
     return InputRanges(
         cmd_linear_x=_range(cmd, "linear_x", "m/s", "cmd_vel"),
         cmd_linear_y=_range(cmd, "linear_y", "m/s", "cmd_vel"),
         cmd_angular_z=_range(cmd, "angular_z", "rad/s", "cmd_vel"),
-        target_margin=float(tg["position_margin"]),
+        target_margin=float(tg.position_margin),
         kp=_range(tg, "kp", "N m/rad", "joint_targets"),
         kd=_range(tg, "kd", "N m s/rad", "joint_targets"),
         joint_position=_range(js, "position", "rad", "joint_state"),
         joint_velocity=_range(js, "velocity", "rad/s", "joint_state"),
         gyro=_range(imu, "angular_velocity", "rad/s", "imu"),
-        quaternion_norm_tolerance=float(imu["quaternion_norm_tolerance"]),
+        quaternion_norm_tolerance=float(imu.quaternion_norm_tolerance),
         odom_position=_range(odom, "position", "m", "odometry"),
         reset_speed=_range(reset, "speed", "m/s", "reset"),
         reset_yaw_offset=_range(reset, "yaw_offset", "rad", "reset"),

@@ -37,7 +37,9 @@ import mujoco
 import numpy as np
 
 from fly_g1_sim import joints
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.schemas import Contract
+from fly_g1_sim.typed_config import load, to_dict
 
 if TYPE_CHECKING:
     from fly_g1_sim.terrain import TerrainInstance
@@ -59,7 +61,7 @@ class RobotParams:
     quat_sensor: str
     gyro_sensor: str
     foot_geom_prefixes: tuple[str, ...]
-    contract: dict[str, Any]
+    contract: Contract
     timestep: float
     """Physics timestep (s)."""
     substeps: int
@@ -97,39 +99,39 @@ def _ro(values: Any, n: int, what: str) -> np.ndarray:
 @functools.lru_cache(maxsize=4)
 def robot_params(config_name: str = "robot") -> RobotParams:
     """Load and validate ``config/<config_name>.yaml`` into a :class:`RobotParams`."""
-    cfg = load_config(config_name)
-    pose_map: dict[str, float] = cfg["default_pose"]
+    cfg = load(config_name)
+    pose_map = cfg.default_pose
     missing = set(joints.SDK_JOINT_NAMES) - set(pose_map)
     if missing:
         raise ConfigError(f"robot.yaml: default_pose lacks {sorted(missing)}")
     default_pose = _ro([pose_map[n] for n in joints.SDK_JOINT_NAMES], joints.NUM_JOINTS, "default_pose")
     offsets = _ro(default_pose[joints.POLICY_SDK_INDEX], joints.NUM_POLICY_JOINTS, "offsets")
-    model, contract, iface = cfg["model"], cfg["contract"], cfg["interface"]
+    model, contract, iface = cfg.model, cfg.contract, cfg.interface
     return RobotParams(
-        package=model["package"],
-        model_path=model["path"],
-        pelvis_body=model["pelvis_body"],
-        base_joint=model["base_joint"],
-        imu_site=model["imu_site"],
-        quat_sensor=model["quat_sensor"],
-        gyro_sensor=model["gyro_sensor"],
-        foot_geom_prefixes=tuple(model["foot_geom_prefixes"]),
+        package=model.package,
+        model_path=model.path,
+        pelvis_body=model.pelvis_body,
+        base_joint=model.base_joint,
+        imu_site=model.imu_site,
+        quat_sensor=model.quat_sensor,
+        gyro_sensor=model.gyro_sensor,
+        foot_geom_prefixes=tuple(model.foot_geom_prefixes),
         contract=contract,
-        timestep=float(contract["timestep"]),
-        substeps=int(contract["substeps"]),
-        policy_hz=float(contract["policy_hz"]),
-        spawn_clearance=float(cfg["spawn"]["clearance"]),
-        kp=_ro(cfg["kp"], joints.NUM_JOINTS, "kp"),
-        kd=_ro(cfg["kd"], joints.NUM_JOINTS, "kd"),
-        tau_max=_ro(cfg["tau_max"], joints.NUM_JOINTS, "tau_max"),
+        timestep=float(contract.timestep),
+        substeps=int(contract.substeps),
+        policy_hz=float(contract.policy_hz),
+        spawn_clearance=float(cfg.spawn.clearance),
+        kp=_ro(cfg.kp, joints.NUM_JOINTS, "kp"),
+        kd=_ro(cfg.kd, joints.NUM_JOINTS, "kd"),
+        tau_max=_ro(cfg.tau_max, joints.NUM_JOINTS, "tau_max"),
         default_pose=default_pose,
         offsets=offsets,
         hold_targets=default_pose,
-        action_clip=float(iface["action_clip"]),
-        action_scale=float(iface["action_scale"]),
-        observation_clip=float(iface["observation_clip"]),
-        ang_vel_scale=float(iface["ang_vel_scale"]),
-        joint_vel_scale=float(iface["joint_vel_scale"]),
+        action_clip=float(iface.action_clip),
+        action_scale=float(iface.action_scale),
+        observation_clip=float(iface.observation_clip),
+        ang_vel_scale=float(iface.ang_vel_scale),
+        joint_vel_scale=float(iface.joint_vel_scale),
     )
 
 
@@ -162,21 +164,21 @@ def apply_contract(spec: mujoco.MjSpec, params: RobotParams | None = None) -> No
     params = params or robot_params()
     c = params.contract
     spec.option.timestep = params.timestep
-    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{c['integrator'].upper()}")
-    spec.body(params.pelvis_body).mass += float(c["pelvis_mass_adjustment_kg"])
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{c.integrator.upper()}")
+    spec.body(params.pelvis_body).mass += float(c.pelvis_mass_adjustment_kg)
 
-    if c["remove_contact_pairs"]:
+    if c.remove_contact_pairs:
         for pair in list(spec.pairs):
             spec.delete(pair)
-    solref = [float(v) for v in c["solref"]]
-    solimp = [float(v) for v in c["solimp"]]
+    solref = [float(v) for v in c.solref]
+    solimp = [float(v) for v in c.solimp]
     for geom in spec.geoms:
         geom.solref = solref
         if solimp:
             geom.solimp = solimp
-        if not c["self_collisions"] and (geom.contype or geom.conaffinity):
-            geom.contype = int(c["robot_contype"])
-            geom.conaffinity = int(c["robot_conaffinity"])
+        if not c.self_collisions and (geom.contype or geom.conaffinity):
+            geom.contype = int(c.robot_contype)
+            geom.conaffinity = int(c.robot_conaffinity)
     for pair in spec.pairs:
         pair.solref = solref
         if solimp:
@@ -206,13 +208,13 @@ def apply_terrain_contact(geoms: list[mujoco.MjsGeom], params: RobotParams | Non
     params = params or robot_params()
     c = params.contract
     for geom in geoms:
-        geom.contype = int(c["terrain_contype"])
-        geom.conaffinity = int(c["terrain_conaffinity"])
-        geom.friction = [float(v) for v in c["terrain_friction"]]
-        geom.priority = int(c["terrain_priority"])
-        geom.solref = [float(v) for v in c["solref"]]
-        if c["solimp"]:
-            geom.solimp = [float(v) for v in c["solimp"]]
+        geom.contype = int(c.terrain_contype)
+        geom.conaffinity = int(c.terrain_conaffinity)
+        geom.friction = [float(v) for v in c.terrain_friction]
+        geom.priority = int(c.terrain_priority)
+        geom.solref = [float(v) for v in c.solref]
+        if c.solimp:
+            geom.solimp = [float(v) for v in c.solimp]
 
 
 def strip_visual_meshes(spec: mujoco.MjSpec) -> None:
@@ -233,7 +235,7 @@ _CONTRACT_SPECS: dict[tuple[Any, ...], mujoco.MjSpec] = {}
 def _contract_spec(params: RobotParams, visual: bool) -> mujoco.MjSpec:
     """The robot-only spec with the contract applied (and the visual meshes stripped unless ``visual``),
     made once per process and contract; callers copy it (``MjSpec.copy``) before adding to it."""
-    contract = json.dumps(params.contract, sort_keys=True)
+    contract = json.dumps(to_dict(params.contract), sort_keys=True)
     gains = (params.kp.tobytes(), params.kd.tobytes(), params.tau_max.tobytes())
     key = (params.package, params.model_path, params.pelvis_body, contract, params.timestep, gains, visual)
     if key not in _CONTRACT_SPECS:

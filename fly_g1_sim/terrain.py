@@ -28,7 +28,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.schemas import TerrainInstanceConfig
+from fly_g1_sim.typed_config import load, replace
 
 HeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -201,12 +203,12 @@ def _piecewise_x(common: _Common, edges: np.ndarray, levels: np.ndarray) -> tupl
     return boxes, profile
 
 
-def _build_flat(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict[str, Any]:
+def _build_flat(common: _Common, cfg: TerrainInstanceConfig, seed: int | None) -> dict[str, Any]:
     return {}
 
 
-def _build_slope(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict[str, Any]:
-    angle = math.radians(float(cfg["angle_deg"]))
+def _build_slope(common: _Common, cfg: TerrainInstanceConfig, seed: int | None) -> dict[str, Any]:
+    angle = math.radians(float(cfg.angle_deg))
     x0, x1, gx0, gx1 = common.x0, common.x0 + common.length, common.ground_extent[0], common.ground_extent[1]
     w, d = common.half_width, common.box_depth
     rise = common.length * math.tan(abs(angle))
@@ -232,8 +234,8 @@ def _build_slope(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict
     return {"boxes": tuple(boxes), "profile": profile}
 
 
-def _build_stairs(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict[str, Any]:
-    rise, tread = float(cfg["step_height"]), float(cfg["tread"])
+def _build_stairs(common: _Common, cfg: TerrainInstanceConfig, seed: int | None) -> dict[str, Any]:
+    rise, tread = float(cfg.step_height), float(cfg.tread)
     n = int(common.length // tread) if abs(rise) > 0 else 0
     gx0, gx1 = common.ground_extent[:2]
     k = np.arange(1, n + 1)
@@ -247,11 +249,11 @@ def _build_stairs(common: _Common, cfg: dict[str, Any], seed: int | None) -> dic
     return {"boxes": boxes, "profile": profile}
 
 
-def _build_blocks(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict[str, Any]:
-    size, hw = float(cfg["block_size"]), float(cfg["half_width"])
+def _build_blocks(common: _Common, cfg: TerrainInstanceConfig, seed: int | None) -> dict[str, Any]:
+    size, hw = float(cfg.block_size), float(cfg.half_width)
     nx, ny = round(common.length / size), round(2 * hw / size)
     rng = np.random.default_rng(seed)
-    tops = rng.uniform(float(cfg["height_min"]), float(cfg["height_max"]), size=(nx, ny))
+    tops = rng.uniform(float(cfg.height_min), float(cfg.height_max), size=(nx, ny))
     d = common.box_depth
     boxes = tuple(
         Box(
@@ -271,14 +273,14 @@ def _build_blocks(common: _Common, cfg: dict[str, Any], seed: int | None) -> dic
     return {"boxes": boxes, "profile": profile}
 
 
-def _build_heightfield(common: _Common, cfg: dict[str, Any], seed: int | None) -> dict[str, Any]:
-    res, hw = float(cfg["resolution"]), float(cfg["half_width"])
-    x_min, x_max = float(cfg["x_min"]), float(cfg["x_max"])
+def _build_heightfield(common: _Common, cfg: TerrainInstanceConfig, seed: int | None) -> dict[str, Any]:
+    res, hw = float(cfg.resolution), float(cfg.half_width)
+    x_min, x_max = float(cfg.x_min), float(cfg.x_max)
     ncol = round((x_max - x_min) / res) + 1
     nrow = round(2 * hw / res) + 1
     xs = np.linspace(x_min, x_max, ncol)
     rng = np.random.default_rng(seed)
-    h = rng.uniform(float(cfg["height_min"]), float(cfg["height_max"]), size=(nrow, ncol))
+    h = rng.uniform(float(cfg.height_min), float(cfg.height_max), size=(nrow, ncol))
     feature = (xs >= common.x0) & (xs <= common.x0 + common.length)
     h[:, ~feature] = 0.0
     top = float(h.max())
@@ -286,11 +288,11 @@ def _build_heightfield(common: _Common, cfg: dict[str, Any], seed: int | None) -
         raise ConfigError("terrains.yaml: heightfield has no positive height")
     data = (h / top).astype(np.float32)
     data.setflags(write=False)
-    hf = HeightField(x_min, x_max, -hw, hw, top, data, float(cfg["base_thickness"]))
-    return {"heightfield": hf, "domain": (x_min, x_max, -hw, hw), "floor_z": float(cfg["floor_z"])}
+    hf = HeightField(x_min, x_max, -hw, hw, top, data, float(cfg.base_thickness))
+    return {"heightfield": hf, "domain": (x_min, x_max, -hw, hw), "floor_z": float(cfg.floor_z)}
 
 
-TERRAIN_BUILDERS: dict[str, Callable[[_Common, dict[str, Any], int | None], dict[str, Any]]] = {
+TERRAIN_BUILDERS: dict[str, Callable[[_Common, TerrainInstanceConfig, int | None], dict[str, Any]]] = {
     "flat": _build_flat,
     "slope": _build_slope,
     "stairs": _build_stairs,
@@ -302,7 +304,7 @@ TERRAIN_BUILDERS: dict[str, Callable[[_Common, dict[str, Any], int | None], dict
 
 def terrain_names(config_name: str = "terrains") -> tuple[str, ...]:
     """Names of the configured instances, in config order."""
-    return tuple(load_config(config_name)["instances"])
+    return tuple(load(config_name).instances)
 
 
 DIFFICULTY_KEYS = {
@@ -324,34 +326,33 @@ def make_terrain(
     """
     if not difficulty >= 0.0:
         raise ValueError(f"terrain difficulty must be >= 0, got {difficulty}")
-    cfg = load_config(config_name)
-    if name not in cfg["instances"]:
-        raise ConfigError(
-            f"{config_name}.yaml has no terrain instance '{name}' (have {list(cfg['instances'])})"
-        )
-    inst = dict(cfg["instances"][name])
-    kind = inst["kind"]
+    cfg = load(config_name)
+    if name not in cfg.instances:
+        raise ConfigError(f"{config_name}.yaml has no terrain instance '{name}' (have {list(cfg.instances)})")
+    inst = cfg.instances[name]
+    kind = inst.kind
     if difficulty != 1.0 and kind in DIFFICULTY_KEYS:
-        inst[DIFFICULTY_KEYS[kind]] = float(inst[DIFFICULTY_KEYS[kind]]) * difficulty
+        key = DIFFICULTY_KEYS[kind]
+        inst = replace(inst, **{key: float(getattr(inst, key)) * difficulty})
     if kind not in TERRAIN_BUILDERS:
         raise ConfigError(f"terrain '{name}': unknown kind '{kind}' (known: {sorted(TERRAIN_BUILDERS)})")
-    g = cfg["ground"]
-    extent = (float(g["x_min"]), float(g["x_max"]), -float(g["half_width"]), float(g["half_width"]))
+    g = cfg.ground
+    extent = (float(g.x_min), float(g.x_max), -float(g.half_width), float(g.half_width))
     common = _Common(
         ground_extent=extent,
-        box_depth=float(g["box_depth"]),
-        spawn_xy=(float(cfg["spawn_xy"][0]), float(cfg["spawn_xy"][1])),
-        x0=float(cfg["feature_start"]),
-        length=float(cfg["feature_length"]),
+        box_depth=float(g.box_depth),
+        spawn_xy=(float(cfg.spawn_xy[0]), float(cfg.spawn_xy[1])),
+        x0=float(cfg.feature_start),
+        length=float(cfg.feature_length),
     )
     if seed is None:
-        seed = inst.get("seed")
+        seed = inst.seed
     fields: dict[str, Any] = {"domain": extent, "floor_z": 0.0}
     fields.update(TERRAIN_BUILDERS[kind](common, inst, seed))
     return TerrainInstance(
         name=name,
         kind=kind,
-        seed=seed if "seed" in inst else None,
+        seed=seed if inst.seed is not None else None,
         spawn_xy=common.spawn_xy,
         ground_extent=extent,
         **fields,

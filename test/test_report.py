@@ -29,7 +29,7 @@ def test_html_is_self_contained(built):
 
 def test_every_macro_next_to_the_paper_value(built):
     _, html, md = built
-    paper = summary.paper_values()["macros"]
+    paper = summary.paper_values().macros
     for name in summary.MACROS:
         row = re.search(rf"<tr><td>{name}</td><td>([^<]*)</td><td>([^<]*)</td></tr>", html)
         assert row, name
@@ -110,5 +110,5 @@ def test_the_report_names_no_absolute_path(tmp_path) -> None:
     from fly_g1_sim.study.report import _shown_path
     from fly_g1_sim.study.summary import paper_values
 
-    assert not paper_values()["source"].startswith("/")
+    assert not paper_values().source.startswith("/")
     assert _shown_path(tmp_path / "study") == "study"

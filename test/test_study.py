@@ -9,23 +9,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fly_g1_sim import typed_config
 from fly_g1_sim.config import ConfigError
 from fly_g1_sim.study.headless import run_headless
 from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
-from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+from fly_g1_sim.study.protocol import build_protocol, plan_runs, write_protocol
 from fly_g1_sim.study.records import ARRAY_FIELDS, CORE_FIELDS, ROW_FIELDS, load_episode, read_jsonl
+from fly_g1_sim.study.schemas import StudyConfig
 
 INIT = "models/t_graph_init.onnx"  # falls in ~1.3 s: short, fast episodes
 
 
 @pytest.fixture(scope="module")
-def cfg() -> dict:
-    c = load_study_config()
-    c["controllers"]["t_graph"] = INIT
-    return c
+def cfg() -> StudyConfig:
+    c = typed_config.load("study")
+    return typed_config.replace(c, controllers={**c.controllers, "t_graph": INIT})
 
 
-def test_plan_has_the_studys_runs_and_probe_states(cfg: dict) -> None:
+def test_plan_has_the_studys_runs_and_probe_states(cfg: StudyConfig) -> None:
     runs = plan_runs(cfg)
     count = {}
     for r in runs:
@@ -38,7 +39,7 @@ def test_plan_has_the_studys_runs_and_probe_states(cfg: dict) -> None:
     assert len(probed) * len(range(0, 600, probed[0].probe_every)) == 252
 
 
-def test_protocol_file_refuses_other_runs(cfg: dict, tmp_path: Path) -> None:
+def test_protocol_file_refuses_other_runs(cfg: StudyConfig, tmp_path: Path) -> None:
     runs = plan_runs(cfg)
     write_protocol(tmp_path, build_protocol(cfg, runs, "headless"))
     assert json.loads((tmp_path / "protocol.json").read_text())["checkpoints"]["t_graph"]["sha256"]
@@ -47,11 +48,11 @@ def test_protocol_file_refuses_other_runs(cfg: dict, tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def small_study(cfg: dict, tmp_path_factory) -> tuple[Path, list]:
+def small_study(cfg: StudyConfig, tmp_path_factory) -> tuple[Path, list]:
     out = tmp_path_factory.mktemp("study")
     runs = [r for r in plan_runs(cfg) if "flat-0.5-+0.00" in r.run_id]
     write_protocol(out, build_protocol(cfg, plan_runs(cfg), "headless"))
-    run_headless(runs, out, cfg["controllers"], 0.5, workers=0, progress=False)
+    run_headless(runs, out, cfg.controllers, 0.5, workers=0, progress=False)
     return out, runs
 
 
@@ -68,7 +69,7 @@ def test_every_run_has_a_row_and_a_complete_episode_file(small_study) -> None:
 
 
 def test_probes_are_counterfactual_and_leave_the_rollout_unchanged(
-    small_study, cfg: dict, tmp_path: Path
+    small_study, cfg: StudyConfig, tmp_path: Path
 ) -> None:
     out, runs = small_study
     probed = next(r for r in runs if r.probe_every)
@@ -79,18 +80,16 @@ def test_probes_are_counterfactual_and_leave_the_rollout_unchanged(
     assert probes[0]["delta"][probes[0]["kinds"].index("zero_motor_state")] == 0.0  # h = 0 at call 0 anyway
     from dataclasses import replace
 
-    run_headless(
-        [replace(probed, probe_every=0)], tmp_path, cfg["controllers"], 0.5, workers=0, progress=False
-    )
+    run_headless([replace(probed, probe_every=0)], tmp_path, cfg.controllers, 0.5, workers=0, progress=False)
     a = load_episode(out / "episodes" / f"{probed.run_id}.npz")
     b = load_episode(tmp_path / "episodes" / f"{probed.run_id}.npz")
     assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["raw_action"], b["raw_action"])
 
 
-def test_resume_skips_finished_runs(small_study, cfg: dict) -> None:
+def test_resume_skips_finished_runs(small_study, cfg: StudyConfig) -> None:
     out, runs = small_study
     before = (out / "results.jsonl").read_text()
-    assert run_headless(runs, out, cfg["controllers"], 0.5, workers=0, progress=False) == []
+    assert run_headless(runs, out, cfg.controllers, 0.5, workers=0, progress=False) == []
     assert (out / "results.jsonl").read_text() == before
 
 

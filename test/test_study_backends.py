@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from fly_g1_sim.study.headless import run_headless
-from fly_g1_sim.study.protocol import load_study_config, plan_runs
+from fly_g1_sim.study.protocol import plan_runs
 from fly_g1_sim.study.records import load_episode, read_jsonl
+from fly_g1_sim.typed_config import load, replace
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -30,10 +31,10 @@ def test_headless_and_ros_backends_write_the_same_record(
     for key, value in ros_env.items():
         monkeypatch.setenv(key, value)
     monkeypatch.setenv("FLY_G1_STUDY_DOMAIN", ros_env["ROS_DOMAIN_ID"])
-    cfg = load_study_config()
-    cfg["controllers"]["t_graph"] = INIT
+    cfg = load("study")
+    cfg = replace(cfg, controllers={**cfg.controllers, "t_graph": INIT})
     runs = [r for r in plan_runs(cfg) if r.run_id == run_id]
-    run_headless(runs, tmp_path / "headless", cfg["controllers"], 0.5, workers=0, progress=False)
+    run_headless(runs, tmp_path / "headless", cfg.controllers, 0.5, workers=0, progress=False)
     run_ros(runs, tmp_path / "ros", cfg, progress=False)
     (h,) = read_jsonl(tmp_path / "headless" / "results.jsonl")
     (r,) = read_jsonl(tmp_path / "ros" / "results.jsonl")

@@ -10,12 +10,13 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from fly_g1_sim.config import config_dir, load_config
+from fly_g1_sim.config import config_dir
+from fly_g1_sim.typed_config import load, to_dict
 
 
 def node_defaults(config_name: str, node_name: str) -> dict[str, Any]:
     """The ``ros__parameters`` of ``node_name`` in ``config/<config_name>.yaml``."""
-    data = load_config(config_name)
+    data = to_dict(load(config_name))
     try:
         return dict(data[node_name]["ros__parameters"])
     except (KeyError, TypeError):

@@ -23,9 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from fly_g1_sim.config import load_config
+from fly_g1_sim import typed_config
 from fly_g1_sim.study import metrics, records
 from fly_g1_sim.study.metrics import action_smoothness, cost_of_transport, yaw_drift
+from fly_g1_sim.study.schemas import AnalysisConfig
 
 __all__ = ["action_smoothness", "cost_of_transport", "yaw_drift"]  # re-exported from .metrics
 EXTRA_FIELDS = ("cost_of_transport", "action_smoothness", "yaw_drift")
@@ -90,9 +91,9 @@ class StudyData:
 
 
 @functools.cache
-def analysis_config() -> dict[str, Any]:
-    """``config/analysis.yaml`` (cached; treat as read-only)."""
-    return load_config("analysis")
+def analysis_config() -> AnalysisConfig:
+    """``config/analysis.yaml`` (cached)."""
+    return typed_config.load("analysis")
 
 
 # ------------------------------------------------------------------------------------------ per episode
@@ -114,7 +115,7 @@ def robot_mass() -> float:
 def episode_extras(row: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     """The :data:`EXTRA_FIELDS` from an episode's arrays (the runner's own :mod:`.metrics` formulas)."""
     dx = float(row.get("forward_displacement", np.nan))
-    return metrics.extra_measures(arrays, dx, robot_mass(), float(analysis_config()["policy_hz"]))
+    return metrics.extra_measures(arrays, dx, robot_mass(), float(analysis_config().policy_hz))
 
 
 def z_summary(z: np.ndarray) -> dict[str, float]:
@@ -300,7 +301,7 @@ def write_tables(data: StudyData, out_dir: Path, summary: dict[str, Any]) -> lis
         for row in data.rows:
             w.writerow({k: _csv_value(row.get(k)) for k in CSV_FIELDS})
     written.append(path)
-    kinds = list(analysis_config()["probe_kinds"])
+    kinds = list(analysis_config().probe_kinds)
     path = out_dir / "probes.csv"
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)

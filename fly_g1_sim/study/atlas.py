@@ -16,8 +16,8 @@ from fly_g1_sim.study.analysis import StudyData, analysis_config
 
 def atlas_settings() -> tuple[float, float]:
     """(speed m/s, time s) of the atlas from the analysis config."""
-    a = analysis_config()["frames"]["atlas"]
-    return float(a["speed"]), float(a["time"])
+    a = analysis_config().frames.atlas
+    return float(a.speed), float(a.time)
 
 
 def atlas_frames(data: StudyData) -> tuple[list[Any], list[str]]:

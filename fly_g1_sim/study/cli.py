@@ -27,13 +27,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from fly_g1_sim.cli.signals import interrupt_on_signals
     from fly_g1_sim.study.headless import run_headless
-    from fly_g1_sim.study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
+    from fly_g1_sim.study.protocol import build_protocol, plan_runs, write_protocol
     from fly_g1_sim.study.records import read_jsonl
+    from fly_g1_sim.typed_config import load, replace
 
-    cfg = load_study_config(args.config)
+    cfg = load(args.config)
     if args.checkpoint:
-        cfg["controllers"]["t_graph"] = args.checkpoint
-    out = Path(args.out or cfg["output"])
+        cfg = replace(cfg, controllers={**cfg.controllers, "t_graph": args.checkpoint})
+    out = Path(args.out or cfg.output)
     if not out.is_absolute():
         out = Path.cwd() / out if args.out else repo_root() / out
     if args.fresh and out.exists():
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         if not runs:
             raise ValueError(f"--only '{args.only}' matches no planned run")
     write_protocol(out, build_protocol(cfg, plan_runs(cfg), args.backend))
-    workers = int(cfg["workers"] if args.workers is None else args.workers)
+    workers = int(cfg.workers if args.workers is None else args.workers)
     start = time.perf_counter()
     interrupt_on_signals()  # SIGTERM too: the ROS back end's finally blocks stop the graph processes
     try:
@@ -52,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
             run_headless(
                 runs,
                 out,
-                cfg["controllers"],
-                float(cfg["probes"]["depth_value"]),
+                cfg.controllers,
+                float(cfg.probes.depth_value),
                 workers,
                 not args.no_progress,
             )

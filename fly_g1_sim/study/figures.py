@@ -37,7 +37,7 @@ def _save(fig: plt.Figure, out_dir: Path, name: str) -> Path:
 
 
 def _display(terrain: str) -> str:
-    return str(analysis_config()["display_names"].get(terrain, terrain))
+    return str(analysis_config().display_names.get(terrain, terrain))
 
 
 def _terrains(data: StudyData) -> list[str]:
@@ -112,13 +112,13 @@ def outcomes_heatmap(data: StudyData, out_dir: Path) -> Path:
 def interventions(data: StudyData, out_dir: Path) -> Path:
     """(a) Delta of the six substitutions at all probe states, maxima in red; (b) reset termination times."""
     cfg = analysis_config()
-    kinds = list(cfg["probe_kinds"])
+    kinds = list(cfg.probe_kinds)
     deltas = [probe_deltas(data, k) for k in kinds]
     falls = reset_fall_times(data)
     if not any(d.size for d in deltas) and not falls.size:
         raise FigureSkippedError("no probes and no reset runs")
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [2.2, 1]})
-    labels = [cfg["probe_labels"].get(k, k) for k in kinds]
+    labels = [cfg.probe_labels.get(k, k) for k in kinds]
     present = [(i, d) for i, d in enumerate(deltas) if d.size]
     if present:
         a.boxplot(
@@ -150,12 +150,12 @@ def interventions(data: StudyData, out_dir: Path) -> Path:
 
 def forward_traces(data: StudyData, out_dir: Path) -> Path:
     """Forward position x(t) - x(0) at the configured speed (yaw 0), with the commanded v t line."""
-    cfg = analysis_config()["traces"]
-    v = float(cfg["speed"])
+    cfg = analysis_config().traces
+    v = float(cfg.speed)
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     drawn = 0
     t_end = 0.0
-    for terrain in cfg["terrains"]:
+    for terrain in cfg.terrains:
         try:
             row = _nominal_run(data, terrain, v)
         except FigureSkippedError:
@@ -167,7 +167,7 @@ def forward_traces(data: StudyData, out_dir: Path) -> Path:
         drawn += 1
     if not drawn:
         plt.close(fig)
-        raise FigureSkippedError(f"no intact t_graph episodes at {v} m/s, yaw 0 on {cfg['terrains']}")
+        raise FigureSkippedError(f"no intact t_graph episodes at {v} m/s, yaw 0 on {cfg.terrains}")
     from fly_g1_sim.episode import load_protocol
 
     t_end = max(t_end, load_protocol().duration_s)
@@ -183,14 +183,14 @@ def trajectories(data: StudyData, out_dir: Path) -> Path:
     """x-y trajectories of the termination / drift cases with the +-3 m corridor and required progress."""
     cfg = analysis_config()
     cases = []
-    for terrain, speed in cfg["trajectory_cases"]:
+    for terrain, speed in cfg.trajectory_cases:
         try:
             cases.append((terrain, float(speed), _nominal_run(data, terrain, float(speed))))
         except FigureSkippedError:
             continue
     if not cases:
-        raise FigureSkippedError(f"none of the trajectory cases {cfg['trajectory_cases']} was recorded")
-    half = float(cfg["corridor_half_width"])
+        raise FigureSkippedError(f"none of the trajectory cases {cfg.trajectory_cases} was recorded")
+    half = float(cfg.corridor_half_width)
     fig, axes = plt.subplots(len(cases), 1, figsize=(7.5, 2.6 * len(cases)), squeeze=False)
     for ax, (terrain, speed, row) in zip(axes[:, 0], cases, strict=True):
         p = data.episode(row["run_id"])["base_pos"]
@@ -312,16 +312,16 @@ def core_size(connectome: Any, counts: dict[str, int] | None, out_dir: Path) -> 
 def core_activity(data: StudyData, out_dir: Path, group_names: Sequence[str] | None = None) -> Path:
     """(a) group means at the configured times; (b) class means every 0.1 s against |z|."""
     cfg = analysis_config()
-    act = cfg["activity"]
-    row = _nominal_run(data, act["terrain"], float(act["speed"]))
+    act = cfg.activity
+    row = _nominal_run(data, act.terrain, float(act.speed))
     arr = data.episode(row["run_id"])
     if "group_means" not in arr or "class_means" not in arr:
         raise FigureSkippedError(f"episode {row['run_id']} has no core arrays (group_means, class_means)")
-    hz = float(cfg["policy_hz"])
+    hz = float(cfg.policy_hz)
     gm, cm = np.asarray(arr["group_means"]), np.asarray(arr["class_means"])
     n = gm.shape[0]
     call_time = (np.arange(n) + 1) / hz  # group means after call t describe the state at (t + 1) / hz
-    times = [float(t) for t in act["group_times"]]
+    times = [float(t) for t in act.group_times]
     idx = [int(np.clip(round(t * hz) - 1, 0, n - 1)) for t in times]
     fig, (a, b) = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1, 1.6]})
     block = gm[idx].T
@@ -331,7 +331,7 @@ def core_activity(data: StudyData, out_dir: Path, group_names: Sequence[str] | N
     a.set_yticks(range(gm.shape[1]), names or [str(i) for i in range(gm.shape[1])], fontsize=5)
     a.set_title("(a) group-mean activation (shared linear scale)")
     fig.colorbar(im, ax=a, fraction=0.05)
-    every = max(1, round(float(act["class_every"]) * hz))
+    every = max(1, round(float(act.class_every) * hz))
     sel = np.arange(every - 1, n, every)
     for k, cls in enumerate(("DN", "IN", "MN")[: cm.shape[1]]):
         b.plot(call_time[sel], cm[sel, k], label=f"{cls} mean", color=CLASS_COLOURS.get(cls))
@@ -344,8 +344,8 @@ def core_activity(data: StudyData, out_dir: Path, group_names: Sequence[str] | N
     b.set_xlabel("time (s)")
     b.set_ylabel("activation")
     b.legend()
-    b.set_title(f"(b) class means every {act['class_every']} s")
-    fig.suptitle(f"Recorded core activity: {_display(act['terrain'])}, {act['speed']} m/s, yaw 0")
+    b.set_title(f"(b) class means every {act.class_every} s")
+    fig.suptitle(f"Recorded core activity: {_display(act.terrain)}, {act.speed} m/s, yaw 0")
     return _save(fig, out_dir, "core_activity")
 
 
@@ -371,7 +371,7 @@ def rendered_figures(data: StudyData, out_dir: Path) -> dict[str, Path | str]:
     """Atlas, rough sequence, intact-vs-reset frames, slope and stair sequences (PNG path or skip note)."""
     from fly_g1_sim.study import render
 
-    cfg = analysis_config()["frames"]
+    cfg = analysis_config().frames
     out: dict[str, Path | str] = {}
     try:
         render.ensure_gl()
@@ -393,61 +393,61 @@ def rendered_figures(data: StudyData, out_dir: Path) -> dict[str, Path | str]:
         except FigureSkippedError as exc:
             out[name] = f"skipped: {exc}"
 
-    a = cfg["atlas"]
+    a = cfg.atlas
 
     def atlas() -> Path:
         frames = []
         for t in _terrains(data):
             try:
-                frames += episode_frames(t, float(a["speed"]), [float(a["time"])])
+                frames += episode_frames(t, float(a.speed), [float(a.time)])
             except FigureSkippedError:
                 continue
         if not frames:
-            raise FigureSkippedError(f"no intact t_graph episodes at {a['speed']} m/s, yaw 0")
+            raise FigureSkippedError(f"no intact t_graph episodes at {a.speed} m/s, yaw 0")
         return frame_grid(
-            frames, out_dir, "atlas", f"Terrain atlas at {a['time']:.2f} s, {a['speed']} m/s, yaw 0", 4
+            frames, out_dir, "atlas", f"Terrain atlas at {a.time:.2f} s, {a.speed} m/s, yaw 0", 4
         )
 
     attempt("atlas", atlas)
-    rs = cfg["rough_sequence"]
+    rs = cfg.rough_sequence
     attempt(
         "rough_sequence",
         lambda: frame_grid(
-            episode_frames(rs["terrain"], float(rs["speed"]), rs["times"]),
+            episode_frames(rs.terrain, float(rs.speed), rs.times),
             out_dir,
             "rough_sequence",
-            f"{_display(rs['terrain'])} at {rs['speed']} m/s, yaw 0",
+            f"{_display(rs.terrain)} at {rs.speed} m/s, yaw 0",
             4,
         ),
     )
-    rm = cfg["reset_matched"]
+    rm = cfg.reset_matched
 
     def reset_frames() -> Path:
-        intact = episode_frames(rm["terrain"], float(rm["speed"]), rm["times"])
-        reset = episode_frames(rm["terrain"], float(rm["speed"]), rm["times"], "reset")
+        intact = episode_frames(rm.terrain, float(rm.speed), rm.times)
+        reset = episode_frames(rm.terrain, float(rm.speed), rm.times, "reset")
         frames = [f for pair in zip(intact, reset, strict=True) for f in pair]
         return frame_grid(
             frames, out_dir, "reset_frames", "Matched-time state reset: intact (left) vs h = 0 (right)", 2
         )
 
     attempt("reset_frames", reset_frames)
-    ss = cfg["slope_stair"]
+    ss = cfg.slope_stair
 
     def slope_stair() -> Path:
         frames = []
-        for t in ss["terrains"]:
+        for t in ss.terrains:
             try:
-                frames += episode_frames(t, float(ss["speed"]), ss["times"])
+                frames += episode_frames(t, float(ss.speed), ss.times)
             except FigureSkippedError:
                 continue
         if not frames:
-            raise FigureSkippedError(f"no slope/stair episodes at {ss['speed']} m/s")
+            raise FigureSkippedError(f"no slope/stair episodes at {ss.speed} m/s")
         return frame_grid(
             frames,
             out_dir,
             "slope_stair",
-            f"Slope and stair interaction at {ss['speed']} m/s",
-            len(ss["times"]) * 2,
+            f"Slope and stair interaction at {ss.speed} m/s",
+            len(ss.times) * 2,
         )
 
     attempt("slope_stair", slope_stair)

@@ -10,10 +10,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.config import ConfigError, git_commit, load_config
+from fly_g1_sim.config import ConfigError, git_commit
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.study.records import run_id
+from fly_g1_sim.study.schemas import StudyConfig
 from fly_g1_sim.terrain import terrain_names
+from fly_g1_sim.typed_config import to_dict
 
 
 @dataclass(frozen=True)
@@ -29,11 +31,11 @@ class PlannedRun:
     probe_every: int  # 0 = no probes
 
 
-def plan_runs(cfg: dict[str, Any]) -> list[PlannedRun]:
+def plan_runs(cfg: StudyConfig) -> list[PlannedRun]:
     """All planned runs, in a fixed order (controller, intervention, terrain, speed, yaw)."""
     proto = load_protocol()
     speeds, yaws = list(proto.speeds), list(proto.yaw_offsets)
-    probes = cfg["probes"]
+    probes = cfg.probes
     runs: list[PlannedRun] = []
 
     def add(controller: str, intervention: str, yaw_list: list[float]) -> None:
@@ -41,10 +43,10 @@ def plan_runs(cfg: dict[str, Any]) -> list[PlannedRun]:
             for speed in speeds:
                 for yaw in yaw_list:
                     probe = (
-                        int(probes["every"])
+                        int(probes.every)
                         if intervention == "intact"
-                        and controller == probes["controller"]
-                        and any(abs(yaw - y) < 1e-12 for y in probes["yaw_offsets"])
+                        and controller == probes.controller
+                        and any(abs(yaw - y) < 1e-12 for y in probes.yaw_offsets)
                         else 0
                     )
                     runs.append(
@@ -59,13 +61,13 @@ def plan_runs(cfg: dict[str, Any]) -> list[PlannedRun]:
                         )
                     )
 
-    for controller in cfg["runs"]["intact"]:
-        if controller not in cfg["controllers"]:
+    for controller in cfg.runs.intact:
+        if controller not in cfg.controllers:
             raise ConfigError(f"study.yaml runs.intact names '{controller}', not under controllers")
         add(controller, "intact", yaws)
-    reset = cfg["runs"].get("reset")
+    reset = cfg.runs.reset
     if reset:
-        add(str(reset["controller"]), "reset", [float(y) for y in reset["yaw_offsets"]])
+        add(str(reset.controller), "reset", [float(y) for y in reset.yaw_offsets])
     return runs
 
 
@@ -80,14 +82,14 @@ def checkpoint_identity(controller: str, path: str) -> dict[str, Any]:
     return {"kind": kind, "path": str(file), "sha256": hashlib.sha256(Path(file).read_bytes()).hexdigest()}
 
 
-def build_protocol(cfg: dict[str, Any], runs: list[PlannedRun], backend: str) -> dict[str, Any]:
+def build_protocol(cfg: StudyConfig, runs: list[PlannedRun], backend: str) -> dict[str, Any]:
     """The protocol document: planned runs, conditions, checkpoint hashes, commit, config, machine."""
     proto = load_protocol()
     return {
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "backend": backend,
         "commit": git_commit(),
-        "config": cfg,
+        "config": to_dict(cfg),
         "protocol": {
             "speeds": list(proto.speeds),
             "yaw_offsets": list(proto.yaw_offsets),
@@ -96,7 +98,7 @@ def build_protocol(cfg: dict[str, Any], runs: list[PlannedRun], backend: str) ->
             "terrains": list(terrain_names()),
             "terrain_seeds": "evaluation instances of config/terrains.yaml",
         },
-        "checkpoints": {c: checkpoint_identity(c, p) for c, p in cfg["controllers"].items()},
+        "checkpoints": {c: checkpoint_identity(c, p) for c, p in cfg.controllers.items()},
         "machine": {
             "node": platform.node(),
             "processor": platform.processor(),
@@ -120,7 +122,3 @@ def write_protocol(out: Path, document: dict[str, Any]) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(document, indent=1) + "\n")
     return path
-
-
-def load_study_config(name: str = "study") -> dict[str, Any]:
-    return load_config(name)

@@ -38,7 +38,7 @@ def ensure_gl(backends: Sequence[str] | None = None) -> str:
     global _BACKEND
     if _BACKEND is not None:
         return _BACKEND
-    backends = list(backends or analysis_config()["frames"]["backends"])
+    backends = list(backends or analysis_config().frames.backends)
     if "mujoco" not in sys.modules and not os.environ.get("MUJOCO_GL"):
         os.environ["MUJOCO_GL"] = backends[0]
     import mujoco  # noqa: F401
@@ -87,16 +87,16 @@ class StateRenderer:
         from fly_g1_sim.robot import ModelIndex, build_model
         from fly_g1_sim.terrain import make_terrain
 
-        cfg = analysis_config()["frames"]
-        self.width = int(width or cfg["width"])
-        self.height = int(height or cfg["height"])
-        self.camera_cfg = dict(cfg["camera"])
+        cfg = analysis_config().frames
+        self.width = int(width or cfg.width)
+        self.height = int(height or cfg.height)
+        self.camera_cfg = cfg.camera
         self.model, self.data = build_model(make_terrain(terrain, seed), visual=True)
         self.model.vis.global_.offwidth = max(self.width, self.model.vis.global_.offwidth)
         self.model.vis.global_.offheight = max(self.height, self.model.vis.global_.offheight)
         light = self.model.vis.headlight
-        light.ambient[:] = float(cfg["headlight_ambient"])
-        light.diffuse[:] = float(cfg["headlight_diffuse"])
+        light.ambient[:] = float(cfg.headlight_ambient)
+        light.diffuse[:] = float(cfg.headlight_diffuse)
         self.index = ModelIndex.from_model(self.model)
         self.terrain = terrain
         try:
@@ -116,10 +116,10 @@ class StateRenderer:
         d.qvel[:] = 0.0
         mj.mj_forward(self.model, d)
         c = self.camera_cfg
-        self.camera.lookat[:] = (base_pos[0], base_pos[1], base_pos[2] - 0.75 + float(c["lookat_height"]))
-        self.camera.distance = float(c["distance"])
-        self.camera.azimuth = float(c["azimuth"])
-        self.camera.elevation = float(c["elevation"])
+        self.camera.lookat[:] = (base_pos[0], base_pos[1], base_pos[2] - 0.75 + float(c.lookat_height))
+        self.camera.distance = float(c.distance)
+        self.camera.azimuth = float(c.azimuth)
+        self.camera.elevation = float(c.elevation)
         self.renderer.update_scene(d, camera=self.camera)
         return np.asarray(self.renderer.render(), dtype=np.uint8).copy()
 
@@ -241,11 +241,11 @@ def render_video(
     """Render a whole recorded episode to ``out`` (.gif, or .mp4 with a writer), with a progress bar."""
     out = Path(out)
     write = video_writer(out)  # fail before rendering if the format is unavailable
-    cfg = analysis_config()["video"]
-    fps = float(cfg["fps"])
+    cfg = analysis_config().video
+    fps = float(cfg.fps)
     times = np.asarray(arrays["time"])
     sample = np.arange(float(times[0]), float(times[-1]) + 1e-9, 1.0 / fps)
-    r = StateRenderer(terrain, seed, int(cfg["width"]), int(cfg["height"]))
+    r = StateRenderer(terrain, seed, int(cfg.width), int(cfg.height))
     frames: list[np.ndarray] = []
     try:
         for i, t in enumerate(sample):

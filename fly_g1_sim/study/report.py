@@ -39,7 +39,7 @@ def checkpoint_facts(path: str | Path | None) -> dict[str, Any]:
     """Component counts and the numerical check of the t_graph checkpoint (``error`` key if unavailable)."""
     from fly_g1_policy.checkpoint import component_counts, load_checkpoint, numerical_check
     from fly_g1_policy.controllers import default_checkpoint, resolve_checkpoint
-    from fly_g1_sim.config import load_config
+    from fly_g1_sim.typed_config import load
 
     try:
         p = resolve_checkpoint(str(path)) if path else default_checkpoint()
@@ -47,7 +47,7 @@ def checkpoint_facts(path: str | Path | None) -> dict[str, Any]:
         check = numerical_check(ckpt)
     except Exception as exc:  # a missing or foreign checkpoint is reported, not fatal
         return {"path": str(path), "error": f"{type(exc).__name__}: {exc}"}
-    tol = float(load_config("core")["numerical_check"]["tolerance"])
+    tol = float(load("core").numerical_check.tolerance)
     worst = max(v for k, v in check.items() if k.startswith("max_err"))
     return {
         "path": str(p),
@@ -106,7 +106,7 @@ def _tables(data: StudyData, summary: dict[str, Any]) -> dict[str, tuple[list[st
     from fly_g1_sim.study.figures import _display
 
     paper = paper_values()
-    prow = {(c[0], float(c[1])): c for c in paper["conditions"]}
+    prow = {(c[0], float(c[1])): c for c in paper.conditions}
     cond = []
     for r in condition_table(data):
         p = prow.get((r["terrain"], r["speed"]))
@@ -193,7 +193,7 @@ def write_report(
     out_dir.mkdir(parents=True, exist_ok=True)
     tables = {**_tables(data, summary), **_check_tables(facts)}
     prov = provenance(data)
-    paper_src = paper_values()["source"]
+    paper_src = paper_values().source
     h = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>fly_g1 study report</title>"
         f"<style>{STYLE}</style>"

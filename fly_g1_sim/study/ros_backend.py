@@ -37,6 +37,7 @@ from fly_g1_sim.robot import robot_params
 from fly_g1_sim.study.metrics import extra_measures, robot_mass
 from fly_g1_sim.study.protocol import PlannedRun, checkpoint_identity
 from fly_g1_sim.study.records import RecordError, append_jsonl, drop_partial_probes, read_jsonl, save_episode
+from fly_g1_sim.study.schemas import StudyConfig
 
 REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
 
@@ -95,7 +96,7 @@ def _params(**kw: Any) -> list[str]:
     return out
 
 
-def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Run one planned run through the live graph; writes its bag and episode file.
 
     Args:
@@ -110,9 +111,9 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     from fly_g1_sim.study.ros_client import GraphClient, drive_episode
 
     env = _ros_env()
-    limits = cfg["ros"]
-    episode_timeout, call_timeout = float(limits["episode_timeout"]), float(limits["service_timeout"])
-    checkpoint = str(cfg["controllers"].get(run.controller, ""))
+    limits = cfg.ros
+    episode_timeout, call_timeout = float(limits.episode_timeout), float(limits.service_timeout)
+    checkpoint = str(cfg.controllers.get(run.controller, ""))
     bag = out / "bags" / run.run_id
     if bag.exists():
         shutil.rmtree(bag)  # a run that did not finish is redone
@@ -146,7 +147,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
             exit_when_done=True,
             start_paused=True,
             wait_for_policy=60.0,
-            wait_for_subscriber=str(limits["recorder_node"]),
+            wait_for_subscriber=str(limits.recorder_node),
         )
         started.append(
             GraphProcess(["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node")
@@ -156,7 +157,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
             controller=run.controller,
             command_vx=run.speed,  # the command from call 0 on, also before the latched /cmd_vel arrives
             motor_state_reset=reset,
-            substitution_depth=float(cfg["probes"]["depth_value"]),
+            substitution_depth=float(cfg.probes.depth_value),
             **({"checkpoint": ckpt} if ckpt else {}),
         )
         started.append(
@@ -172,7 +173,7 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
-        time.sleep(float(limits["settle"]))  # margin for the policy's publishers to match the recorder
+        time.sleep(float(limits.settle))  # margin for the policy's publishers to match the recorder
         probes, probe_s = drive_episode(client, calls, call_timeout, run.probe_every)
         try:
             sim.proc.wait(episode_timeout)
@@ -208,11 +209,11 @@ def run_one(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, 
     return row, [{"run_id": run.run_id, **p} for p in probes]
 
 
-def _run_with_retries(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[dict[str, Any], list[dict]]:
+def _run_with_retries(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any], list[dict]]:
     """:func:`run_one`, redone up to study.yaml ``ros.retries`` times when its bag is incomplete (a recorder
     subscription that matched its publisher only after the first messages, seen under heavy CPU load; the
     lockstep episode is deterministic, so a redo records the same episode). The row counts ``attempts``."""
-    retries = int(cfg["ros"]["retries"])
+    retries = int(cfg.ros.retries)
     for attempt in range(1, retries + 2):
         try:
             row, probe_lines = run_one(run, out, cfg)
@@ -227,7 +228,7 @@ def _run_with_retries(run: PlannedRun, out: Path, cfg: dict[str, Any]) -> tuple[
 
 
 def run_ros(
-    runs: list[PlannedRun], out: Path, cfg: dict[str, Any], progress: bool = True
+    runs: list[PlannedRun], out: Path, cfg: StudyConfig, progress: bool = True
 ) -> list[dict[str, Any]]:
     """Run every planned run without a row in ``results.jsonl``, one after another; per run its probe
     lines go to ``probes.jsonl`` before its row goes to ``results.jsonl``."""

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from fly_g1_sim.config import load_config
 from fly_g1_sim.study.analysis import StudyData, probe_deltas, reset_fall_times
+from fly_g1_sim.study.schemas import PaperValuesConfig
+from fly_g1_sim.typed_config import load
 
 MACROS = (
     "GraphSuccess",
@@ -95,12 +96,12 @@ def z_overall(data: StudyData) -> dict[str, float]:
     }
 
 
-def paper_values() -> dict[str, Any]:
+def paper_values() -> PaperValuesConfig:
     """``config/paper_values.yaml``: macros, conditions (list of rows) and the source."""
-    return load_config("paper_values")
+    return load("paper_values")
 
 
-def compare(values: dict[str, Any], paper: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+def compare(values: dict[str, Any], paper: PaperValuesConfig | None = None) -> list[dict[str, Any]]:
     """One row per macro: name, reproduced value, the paper's value."""
     macros = (paper or paper_values())["macros"]
     return [{"name": k, "value": values.get(k), "paper": macros.get(k)} for k in MACROS]
