@@ -43,15 +43,22 @@ def env_part(calls: int, n_envs: int) -> dict[str, dict[str, float]]:
 
     from fly_g1_policy.r1 import R1Walker
     from fly_g1_policy.rl import env as env_module
-    from fly_g1_sim.config import load_config
     from fly_g1_sim.interface import targets_from_action29
 
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    cfg = load_config("rl")
+    try:  # a baseline checkout may read its configs as plain mappings
+        from fly_g1_sim.typed_config import load
+
+        cfg = load("rl")
+        levels = cfg.curriculum.levels
+    except ImportError:
+        from fly_g1_sim.config import load_config
+
+        cfg = load_config("rl")
+        levels = cfg["curriculum"]["levels"]
     physics, models = env_module.env_physics(cfg)
     r1 = R1Walker(ROOT / "models" / "r1.onnx")
-    levels = cfg["curriculum"]["levels"]
     batched = hasattr(env_module, "TerrainEnvs")
     out = {}
     for name in TERRAINS:

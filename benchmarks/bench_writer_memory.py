@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from fly_g1_sim.bag.recorder import RecorderCore  # noqa: E402
 from fly_g1_sim.bag.writer import BagWriter, WriterOptions  # noqa: E402
-from fly_g1_sim.config import load_config  # noqa: E402
+from fly_g1_sim.typed_config import load  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_recorder import rss_parts_mib  # noqa: E402
@@ -49,14 +49,14 @@ PERIOD = [  # (topic, type, CDR bytes) published per 50 Hz policy period with pu
 
 
 def options() -> tuple[WriterOptions, int]:
-    cfg = load_config("recorder")["recorder_node"]["ros__parameters"]
+    cfg = load("recorder").recorder_node.ros__parameters
     opts = WriterOptions(
-        chunk_size=int(cfg["chunk_size"]),
-        flush_period=float(cfg["flush_period"]),
-        compression=str(cfg["compression"]),
-        fsync=bool(cfg["fsync"]),
+        chunk_size=int(cfg.chunk_size),
+        flush_period=float(cfg.flush_period),
+        compression=str(cfg.compression),
+        fsync=bool(cfg.fsync),
     )
-    return opts, int(cfg["queue_size"])
+    return opts, int(cfg.queue_size)
 
 
 def main() -> int:

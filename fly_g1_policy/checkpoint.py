@@ -27,7 +27,8 @@ from onnx import TensorProto, helper, numpy_helper
 
 from fly_g1_policy.connectome import Connectome
 from fly_g1_policy.core import Params, step, zero_state
-from fly_g1_sim.config import load_config
+from fly_g1_policy.schemas import CoreConfig
+from fly_g1_sim.typed_config import load
 
 FORMAT = {"name": "fly_g1_t_graph", "version": 1}
 INPUTS: tuple[str, ...] = ("p", "depth", "beta", "h")
@@ -90,13 +91,13 @@ def build_metadata(
     params: Params,
     connectome: Connectome,
     interface_metadata: dict[str, Any],
-    cfg: dict[str, Any],
+    cfg: CoreConfig,
     provenance: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The metadata mapping written to ``metadata_props`` (one JSON value per key)."""
     if connectome.n != params.n or not np.array_equal(connectome.src, params.src):
         raise CheckpointError("params were not initialised on this connectome (size or support differ)")
-    sz = cfg["sizes"]
+    sz = cfg.sizes
     w32 = params.w_values().astype(np.float32)
     cls_names = connectome.class_names
     grp_names = connectome.group_names
@@ -107,7 +108,7 @@ def build_metadata(
     prov["params_sha256"] = params.sha256()
     return {
         "format": FORMAT,
-        "core": cfg.get("core_name", "ei_graph"),
+        "core": cfg.core_name,
         "interface": interface_metadata,
         "sizes": {
             "n_states": params.n,
@@ -115,17 +116,17 @@ def build_metadata(
             "n_proj": int(params.P.shape[0]),
             "n_z": params.n_z,
             "n_beta": params.n_beta,
-            "depth_shape": list(sz["depth_shape"]),
+            "depth_shape": list(sz.depth_shape),
             "n_depth_features": int(params.E_d.shape[0]),
             "n_actions": int(params.C.shape[0]),
             "n_readout": int(params.mn_idx.shape[0]),
-            "n_actuators": int(sz["n_actuators"]),
+            "n_actuators": int(sz.n_actuators),
             "nnz_W": params.nnz,
         },
         "io": {
             "inputs": {
                 "p": [1, params.n_obs],
-                "depth": [1, *sz["depth_shape"]],
+                "depth": [1, *sz.depth_shape],
                 "beta": [1, params.n_beta],
                 "h": [1, params.n],
             },
@@ -223,11 +224,11 @@ def ell_layout(params: Params, growth: float) -> dict[str, Any]:
     }
 
 
-def _recurrence_nodes(params: Params, cfg: dict[str, Any]) -> tuple[list, list, dict[str, Any]]:
+def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict[str, Any]]:
     """Nodes computing ``hW`` [1, n] from ``h`` [1, n], their initializers and the edge-layout metadata."""
     N = helper.make_node
     n, nnz = params.n, params.nnz
-    layout = cfg["onnx"].get("sparse_layout", "ell")
+    layout = cfg.onnx.sparse_layout
     if nnz == 0:  # W = 0 (the no-recurrence control): hW is zero
         inits = [_init("zeros_n", np.zeros((1, n)))]
         return [N("Mul", ["h", "zeros_n"], ["hW"])], inits, {"layout": "empty"}
@@ -246,7 +247,7 @@ def _recurrence_nodes(params: Params, cfg: dict[str, Any]) -> tuple[list, list, 
         return nodes, inits, {"layout": "scatter"}
     if layout != "ell":
         raise CheckpointError(f"unknown onnx.sparse_layout {layout!r}")
-    ell = ell_layout(params, float(cfg["onnx"].get("ell_growth", 1.25)))
+    ell = ell_layout(params, float(cfg.onnx.ell_growth))
     sizes = [c * w for c, w in ell["buckets"]]
     inits = [
         _init("ell_index", ell["index"].reshape(1, -1), np.int32),
@@ -280,10 +281,10 @@ def _recurrence_nodes(params: Params, cfg: dict[str, Any]) -> tuple[list, list, 
     return nodes, inits, meta
 
 
-def build_model(params: Params, metadata: dict[str, Any], cfg: dict[str, Any]) -> onnx.ModelProto:
+def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> onnx.ModelProto:
     """The ONNX graph of one policy call (see module docstring); float32, opset from config."""
     n, m = params.n, params.n_beta
-    depth_shape = list(cfg["sizes"]["depth_shape"])
+    depth_shape = list(cfg.sizes.depth_shape)
     inits = [_init(k, getattr(params, k)) for k in FLOAT_FIELDS]
     rec_nodes, rec_inits, rec_meta = _recurrence_nodes(params, cfg)
     inits += rec_inits
@@ -358,15 +359,15 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: dict[str, Any]) -
         ],
         initializer=inits,
     )
-    ocfg = cfg["onnx"]
+    ocfg = cfg.onnx
     model = helper.make_model(
         graph,
-        opset_imports=[helper.make_opsetid("", int(ocfg["opset"]))],
+        opset_imports=[helper.make_opsetid("", int(ocfg.opset))],
         producer_name="fly_g1_policy",
-        model_version=int(ocfg.get("model_version", 1)),
+        model_version=int(ocfg.model_version),
         doc_string="T_graph controller (core ei_graph): projection, sparse Dale-signed core, MN readout",
     )
-    model.ir_version = int(ocfg["ir_version"])
+    model.ir_version = int(ocfg.ir_version)
     metadata = {**metadata, "edges": {**metadata["edges"], **rec_meta}}
     for key, value in metadata.items():
         entry = model.metadata_props.add()
@@ -381,7 +382,7 @@ def export_checkpoint(
     connectome: Connectome,
     path: str | Path,
     interface_metadata: dict[str, Any],
-    cfg: dict[str, Any] | None = None,
+    cfg: CoreConfig | None = None,
     provenance: dict[str, Any] | None = None,
 ) -> Path:
     """Write the float32 ONNX checkpoint of ``params`` to ``path``; returns the path.
@@ -391,7 +392,7 @@ def export_checkpoint(
             hold targets, gains...), any JSON-serialisable mapping, stored verbatim under ``interface``.
         provenance: extra provenance entries (merged over the connectome's).
     """
-    cfg = load_config("core") if cfg is None else cfg
+    cfg = load("core") if cfg is None else cfg
     try:
         json.dumps(interface_metadata)
     except TypeError as exc:
@@ -585,10 +586,10 @@ def numerical_check(
     inputs; each recorded input is fed to ONNX Runtime and its outputs compared with the float64 ones.
     ``params`` defaults to the checkpoint's recovered Params. Returns max |error| per output.
     """
-    chk = load_config("core")["numerical_check"]
-    n_calls = int(chk["n_calls"] if n_calls is None else n_calls)
-    rng = np.random.default_rng(int(chk["seed"] if seed is None else seed))
-    p_std = float(chk["p_std"] if p_std is None else p_std)
+    chk = load("core").numerical_check
+    n_calls = int(chk.n_calls if n_calls is None else n_calls)
+    rng = np.random.default_rng(int(chk.seed if seed is None else seed))
+    p_std = float(chk.p_std if p_std is None else p_std)
     prm = ckpt.params if params is None else params
     beta, h = zero_state(prm)
     depth = np.zeros(prm.depth_size)

@@ -20,7 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from fly_g1_sim.config import load_config, repo_root
+from fly_g1_policy.schemas import ConnectomeConfig, Selection
+from fly_g1_sim.config import repo_root
+from fly_g1_sim.typed_config import load, to_dict
 
 CLASS_ORDER: tuple[str, ...] = ("DN", "IN", "MN")
 
@@ -169,8 +171,13 @@ def config_hash(cfg: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _unsigned_rule(cfg: dict[str, Any]) -> int:
-    rule = cfg.get("unsigned_rule", "excitatory")
+def _sections_hash(cfg: ConnectomeConfig, keys: tuple[str, ...]) -> str:
+    """:func:`config_hash` of the config's ``keys`` sections, as plain mappings."""
+    return config_hash({k: to_dict(getattr(cfg, k)) for k in keys})
+
+
+def _unsigned_rule(cfg: ConnectomeConfig) -> int:
+    rule = cfg.unsigned_rule
     if rule == "excitatory":
         return 1
     if rule == "inhibitory":
@@ -178,17 +185,17 @@ def _unsigned_rule(cfg: dict[str, Any]) -> int:
     raise ConnectomeError(f"unsigned_rule must be 'excitatory' or 'inhibitory', got {rule!r}")
 
 
-def build_connectome(cfg: dict[str, Any] | None = None) -> Connectome:
-    """Build the connectome named by ``cfg['source']`` (default: ``config/connectome.yaml``)."""
-    cfg = load_config("connectome") if cfg is None else cfg
-    source = cfg.get("source", "synthetic")
+def build_connectome(cfg: ConnectomeConfig | None = None) -> Connectome:
+    """Build the connectome named by ``cfg.source`` (default: ``config/connectome.yaml``)."""
+    cfg = load("connectome") if cfg is None else cfg
+    source = cfg.source
     if source == "synthetic":
         return generate_synthetic(cfg)
     if source == "neuprint_csv":
-        sub = cfg["neuprint_csv"]
-        if not sub.get("neurons_csv") or not sub.get("edges_csv"):
+        sub = cfg.neuprint_csv
+        if not sub.neurons_csv or not sub.edges_csv:
             raise ConnectomeError("source neuprint_csv needs neuprint_csv.neurons_csv and .edges_csv")
-        return load_neuprint_csv(_resolve(sub["neurons_csv"]), _resolve(sub["edges_csv"]), cfg)
+        return load_neuprint_csv(_resolve(sub.neurons_csv), _resolve(sub.edges_csv), cfg)
     raise ConnectomeError(f"unknown connectome source {source!r}")
 
 
@@ -259,64 +266,64 @@ def _sample_pairs(
     return rows[r], cols[c]
 
 
-def generate_synthetic(cfg: dict[str, Any]) -> Connectome:
+def generate_synthetic(cfg: ConnectomeConfig) -> Connectome:
     """Seeded synthetic connectome reproducing the study's counts exactly (see ``config/connectome.yaml``).
 
     Structure: exact class-to-class block counts; heavy-tailed (log-normal) out/in propensities; spatial
     locality ``exp(-d/length)`` from soma distances within each block; exact unsigned-row and diagonal counts.
     """
-    syn = cfg["synthetic"]
-    order = list(cfg.get("class_order", CLASS_ORDER))
-    rng = np.random.default_rng(int(syn["seed"]))
-    gsz = syn["group_size"]
+    syn = cfg.synthetic
+    order = list(cfg.class_order)
+    rng = np.random.default_rng(int(syn.seed))
+    gsz = syn.group_size
 
     cls_l, reg_l, grp_l, sign_l, soma_l = [], [], [], [], []
     for c in order:
-        cc = syn["classes"][c]
-        n_c = int(cc["count"])
-        s = cc["signs"]
-        if s["pos"] + s["neg"] + s["unspecified"] != n_c:
+        cc = syn.classes[c]
+        n_c = int(cc.count)
+        s = cc.signs
+        if s.pos + s.neg + s.unspecified != n_c:
             raise ConnectomeError(f"sign counts of class {c} do not sum to {n_c}")
-        names = list(cc["groups"])
-        sizes = _group_sizes(rng, n_c, len(names), int(gsz["min"]), float(gsz["dirichlet"]))
-        centre = np.asarray(cc["soma_center"], float)
+        names = list(cc.groups)
+        sizes = _group_sizes(rng, n_c, len(names), int(gsz.min), float(gsz.dirichlet))
+        centre = np.asarray(cc.soma_center, float)
         for name, size in zip(names, sizes, strict=True):
             side = rng.choice([-1.0, 1.0])
-            centroid = centre + rng.normal(0.0, cc["soma_spread"])
+            centroid = centre + rng.normal(0.0, cc.soma_spread)
             centroid[0] = side * abs(centroid[0])
-            pos = centroid + rng.normal(0.0, cc["group_spread"], size=(size, 3))
-            pos[:, 2] = np.clip(pos[:, 2], *cc["z_clip"])
+            pos = centroid + rng.normal(0.0, cc.group_spread, size=(size, 3))
+            pos[:, 2] = np.clip(pos[:, 2], *cc.z_clip)
             soma_l.append(pos)
             grp_l += [name] * int(size)
-        signs = np.array([1] * s["pos"] + [-1] * s["neg"] + [0] * s["unspecified"], dtype=np.int8)
+        signs = np.array([1] * s.pos + [-1] * s.neg + [0] * s.unspecified, dtype=np.int8)
         sign_l.append(rng.permutation(signs))
         cls_l += [c] * n_c
-        reg_l += [cc["region"]] * n_c
+        reg_l += [cc.region] * n_c
 
     cls = np.array(cls_l)
     sign = np.concatenate(sign_l)
     soma = np.concatenate(soma_l)
     n = cls.shape[0]
-    log_out = rng.normal(0.0, float(syn["out_propensity_sigma"]), n)
-    log_in = rng.normal(0.0, float(syn["in_propensity_sigma"]), n)
+    log_out = rng.normal(0.0, float(syn.out_propensity_sigma), n)
+    log_in = rng.normal(0.0, float(syn.in_propensity_sigma), n)
 
     idx = {c: np.flatnonzero(cls == c) for c in order}
     unsigned = {c: idx[c][sign[idx[c]] == 0] for c in order}
     signed = {c: idx[c][sign[idx[c]] != 0] for c in order}
     blocks = [(a, b) for a in order for b in order]
-    n_ab = np.array([int(syn["blocks"][a][b]) for a, b in blocks])
-    if n_ab.sum() != int(syn["total_nnz"]):
-        raise ConnectomeError(f"block counts sum to {n_ab.sum()}, not total_nnz {syn['total_nnz']}")
+    n_ab = np.array([int(syn.blocks[a][b]) for a, b in blocks])
+    if n_ab.sum() != int(syn.total_nnz):
+        raise ConnectomeError(f"block counts sum to {n_ab.sum()}, not total_nnz {syn.total_nnz}")
 
     # Unsigned-row quota per block, in proportion to the block's expected share.
     share = np.array([n_ab[i] * len(unsigned[a]) / len(idx[a]) for i, (a, _) in enumerate(blocks)])
     cap = np.array([len(unsigned[a]) * len(idx[b]) for a, b in blocks])
-    u_ab = _largest_remainder(share, int(syn["unsigned_rows_nnz"]), cap) if share.sum() > 0 else share * 0
+    u_ab = _largest_remainder(share, int(syn.unsigned_rows_nnz), cap) if share.sum() > 0 else share * 0
 
-    diag_cls, n_diag = syn["diagonal"]["class"], int(syn["diagonal"]["count"])
+    diag_cls, n_diag = syn.diagonal.class_, int(syn.diagonal.count)
     src_l, dst_l = [], []
     for i, (a, b) in enumerate(blocks):
-        length = float(syn["locality_length"][a][b])
+        length = float(syn.locality_length[a][b])
         same = a == b
         n_self = n_diag if (same and a == diag_cls) else 0
         for rows, k in ((unsigned[a], int(u_ab[i])), (signed[a], int(n_ab[i] - u_ab[i]) - n_self)):
@@ -332,9 +339,9 @@ def generate_synthetic(cfg: dict[str, Any]) -> Connectome:
     dst = np.concatenate(dst_l).astype(np.int64)
     perm = np.lexsort((dst, src))
     src, dst = src[perm], dst[perm]
-    w = syn["weight"]
-    weight = float(w["threshold"]) + np.floor(
-        np.exp(rng.normal(float(w["lognormal_mu"]), float(w["lognormal_sigma"]), src.shape[0]))
+    w = syn.weight
+    weight = float(w.threshold) + np.floor(
+        np.exp(rng.normal(float(w.lognormal_mu), float(w.lognormal_sigma), src.shape[0]))
     )
     con = Connectome(
         ids=np.arange(n, dtype=np.int64),
@@ -349,8 +356,8 @@ def generate_synthetic(cfg: dict[str, Any]) -> Connectome:
         unsigned_rule=_unsigned_rule(cfg),
         provenance={
             "source": "synthetic",
-            "seed": int(syn["seed"]),
-            "config_hash": config_hash({k: cfg[k] for k in ("synthetic", "unsigned_rule", "class_order")}),
+            "seed": int(syn.seed),
+            "config_hash": _sections_hash(cfg, ("synthetic", "unsigned_rule", "class_order")),
             "labels": "synthetic (group names carry the syn_ prefix)",
         },
     )
@@ -387,7 +394,7 @@ def _file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def load_neuprint_csv(neurons_csv: Path, edges_csv: Path, cfg: dict[str, Any]) -> Connectome:
+def load_neuprint_csv(neurons_csv: Path, edges_csv: Path, cfg: ConnectomeConfig) -> Connectome:
     """Load a neuPrint-style export: a neurons table and an edge table (pre, post, weight).
 
     Selection: superclass -> class via ``class_map``; per class, keep the listed neuromeres. Edges between
@@ -395,42 +402,42 @@ def load_neuprint_csv(neurons_csv: Path, edges_csv: Path, cfg: dict[str, Any]) -
     summed weight reaches ``weight_threshold`` (w5). Signs come from an explicit sign column or from the
     transmitter (acetylcholine +1, GABA -1, glutamate -1, otherwise 0).
     """
-    sub = cfg["neuprint_csv"]
-    col = sub["columns"]
-    ecol = sub["edge_columns"]
-    order = list(cfg.get("class_order", CLASS_ORDER))
-    tsign = {str(k).lower(): int(v) for k, v in sub["transmitter_sign"].items()}
+    sub = cfg.neuprint_csv
+    col = sub.columns
+    ecol = sub.edge_columns
+    order = list(cfg.class_order)
+    tsign = {str(k).lower(): int(v) for k, v in sub.transmitter_sign.items()}
     neurons_csv, edges_csv = Path(neurons_csv), Path(edges_csv)
 
     recs = []
     for row in _read_csv(neurons_csv):
-        c = sub["class_map"].get(_require(row, col["class"], neurons_csv))
+        c = sub.class_map.get(_require(row, col.class_, neurons_csv))
         if c is None:
             continue
-        rule = sub["selection"].get(c, {})
-        neuromere = row.get(col.get("neuromere") or "", "") or ""
-        allowed = rule.get("neuromeres")
+        rule = sub.selection.get(c, Selection())
+        neuromere = row.get(col.neuromere or "", "") or ""
+        allowed = rule.neuromeres
         if allowed is not None and neuromere not in allowed:
             continue
-        if col.get("soma"):
-            xyz = [_float(v) for v in _require(row, col["soma"], neurons_csv).strip("[]() ").split(",")]
+        if col.soma:
+            xyz = [_float(v) for v in _require(row, col.soma, neurons_csv).strip("[]() ").split(",")]
             xyz = (xyz + [float("nan")] * 3)[:3]
         else:
-            xyz = [_float(_require(row, col[k], neurons_csv)) for k in ("x", "y", "z")]
-        if col.get("sign"):
-            s = int(float(_require(row, col["sign"], neurons_csv) or 0))
-        elif col.get("transmitter"):
-            s = tsign.get(_require(row, col["transmitter"], neurons_csv).strip().lower(), 0)
+            xyz = [_float(_require(row, getattr(col, k), neurons_csv)) for k in ("x", "y", "z")]
+        if col.sign:
+            s = int(float(_require(row, col.sign, neurons_csv) or 0))
+        elif col.transmitter:
+            s = tsign.get(_require(row, col.transmitter, neurons_csv).strip().lower(), 0)
         else:
             s = 0
-        group = (row.get(col.get("group") or "", "") or "").strip() or f"{c}_{sub['missing_group']}"
+        group = (row.get(col.group or "", "") or "").strip() or f"{c}_{sub.missing_group}"
         recs.append(
             (
                 order.index(c),
                 group,
-                int(_require(row, col["id"], neurons_csv)),
+                int(_require(row, col.id, neurons_csv)),
                 c,
-                rule.get("region") or neuromere,
+                rule.region or neuromere,
                 xyz,
                 int(np.sign(s)),
             )
@@ -450,16 +457,14 @@ def load_neuprint_csv(neurons_csv: Path, edges_csv: Path, cfg: dict[str, Any]) -
     n = ids.shape[0]
     acc: dict[int, float] = {}
     for row in _read_csv(edges_csv):
-        i = pos.get(int(_require(row, ecol["pre"], edges_csv)))
-        j = pos.get(int(_require(row, ecol["post"], edges_csv)))
+        i = pos.get(int(_require(row, ecol.pre, edges_csv)))
+        j = pos.get(int(_require(row, ecol.post, edges_csv)))
         if i is None or j is None:
             continue
         key = i * n + j
-        w = float(_require(row, ecol["weight"], edges_csv))
-        acc[key] = (
-            acc.get(key, 0.0) + w if sub.get("sum_duplicate_edges", True) else max(acc.get(key, 0.0), w)
-        )
-    keys = np.array(sorted(k for k, w in acc.items() if w >= float(sub["weight_threshold"])), dtype=np.int64)
+        w = float(_require(row, ecol.weight, edges_csv))
+        acc[key] = acc.get(key, 0.0) + w if sub.sum_duplicate_edges else max(acc.get(key, 0.0), w)
+    keys = np.array(sorted(k for k, w in acc.items() if w >= float(sub.weight_threshold)), dtype=np.int64)
     weight = np.array([acc[int(k)] for k in keys], dtype=np.float64)
     con = Connectome(
         ids=ids,
@@ -478,8 +483,8 @@ def load_neuprint_csv(neurons_csv: Path, edges_csv: Path, cfg: dict[str, Any]) -
             "edges_csv": str(edges_csv),
             "neurons_sha256": _file_sha256(neurons_csv),
             "edges_sha256": _file_sha256(edges_csv),
-            "weight_threshold": float(sub["weight_threshold"]),
-            "config_hash": config_hash({k: cfg[k] for k in ("neuprint_csv", "unsigned_rule")}),
+            "weight_threshold": float(sub.weight_threshold),
+            "config_hash": _sections_hash(cfg, ("neuprint_csv", "unsigned_rule")),
         },
     )
     con.validate()

@@ -23,12 +23,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from fly_g1_policy.connectome import Connectome
-from fly_g1_sim.config import load_config
+from fly_g1_policy.schemas import CoreConfig
+from fly_g1_sim.typed_config import load
 
 ARRAY_FIELDS: tuple[str, ...] = (
     "P", "b_P", "src", "dst", "w_mag", "dale", "B", "b", "theta", "mn_idx", "C", "b_C",
@@ -155,47 +155,47 @@ def recurrent_magnitudes(connectome: Connectome, gain: float, transform: str = "
     return gain * m / col[connectome.dst]
 
 
-def init_params(connectome: Connectome, seed: int | None = None, cfg: dict[str, Any] | None = None) -> Params:
+def init_params(connectome: Connectome, seed: int | None = None, cfg: CoreConfig | None = None) -> Params:
     """Initialise a controller on ``connectome`` (see ``config/core.yaml`` for every choice).
 
     Args:
         connectome: support, signs and MN selection.
-        seed: RNG seed (default ``cfg['init']['seed']``).
+        seed: RNG seed (default ``cfg.init.seed``).
         cfg: core configuration (default ``config/core.yaml``).
     """
-    cfg = load_config("core") if cfg is None else cfg
-    sz, ini, al = cfg["sizes"], cfg["init"], cfg["alpha"]
-    rng = np.random.default_rng(int(ini["seed"] if seed is None else seed))
-    n, n_obs, n_z, n_u = connectome.n, int(sz["n_obs"]), int(sz["n_z"]), int(sz["n_proj"])
-    n_beta, n_e, n_a = int(sz["n_beta"]), int(sz["n_depth_features"]), int(sz["n_actions"])
-    n_d = int(np.prod(sz["depth_shape"]))
+    cfg = load("core") if cfg is None else cfg
+    sz, ini, al = cfg.sizes, cfg.init, cfg.alpha
+    rng = np.random.default_rng(int(ini.seed if seed is None else seed))
+    n, n_obs, n_z, n_u = connectome.n, int(sz.n_obs), int(sz.n_z), int(sz.n_proj)
+    n_beta, n_e, n_a = int(sz.n_beta), int(sz.n_depth_features), int(sz.n_actions)
+    n_d = int(np.prod(sz.depth_shape))
     mn = connectome.mn_indices
     k = 1.0 / np.sqrt(n_beta)
 
-    lo, hi = float(al["lo"]), float(al["hi"])
-    a0 = rng.uniform(float(al["init_lo"]), float(al["init_hi"]), n)
+    lo, hi = float(al.lo), float(al.hi)
+    a0 = rng.uniform(float(al.init_lo), float(al.init_hi), n)
     q = (a0 - lo) / (hi - lo)
     return Params(
-        P=rng.normal(0.0, _std(ini["projection_std"], n_obs + n_z), (n_u, n_obs + n_z)),
+        P=rng.normal(0.0, _std(ini.projection_std, n_obs + n_z), (n_u, n_obs + n_z)),
         b_P=np.zeros(n_u),
         src=connectome.src.astype(np.int64).copy(),
         dst=connectome.dst.astype(np.int64).copy(),
-        w_mag=recurrent_magnitudes(connectome, float(ini["recurrent_gain"]), ini["magnitude_transform"]),
+        w_mag=recurrent_magnitudes(connectome, float(ini.recurrent_gain), ini.magnitude_transform),
         dale=connectome.dale_sign.copy(),
-        B=rng.normal(0.0, _std(ini["input_std"], n_u), (n_u, n)),
-        b=np.full(n, float(ini["core_bias"])),
+        B=rng.normal(0.0, _std(ini.input_std, n_u), (n_u, n)),
+        b=np.full(n, float(ini.core_bias)),
         theta=np.log(q / (1.0 - q)),
         mn_idx=mn.copy(),
-        C=rng.normal(0.0, _std(ini["readout_std"], mn.shape[0]), (n_a, mn.shape[0])),
+        C=rng.normal(0.0, _std(ini.readout_std, mn.shape[0]), (n_a, mn.shape[0])),
         b_C=np.zeros(n_a),
-        E_d=rng.normal(0.0, _std(ini["depth_encoder_std"], n_d), (n_e, n_d)),
+        E_d=rng.normal(0.0, _std(ini.depth_encoder_std, n_d), (n_e, n_d)),
         b_E=np.zeros(n_e),
         W_ih=rng.uniform(-k, k, (3 * n_beta, n_e + n_obs)),
         b_ih=rng.uniform(-k, k, 3 * n_beta),
         W_hh=rng.uniform(-k, k, (3 * n_beta, n_beta)),
         b_hh=rng.uniform(-k, k, 3 * n_beta),
-        Q=rng.normal(0.0, _std(ini["descending_std"], n_beta), (n_z, n_beta)),
-        b_z=np.full(n_z, float(ini["descending_bias"])),
+        Q=rng.normal(0.0, _std(ini.descending_std, n_beta), (n_z, n_beta)),
+        b_z=np.full(n_z, float(ini.descending_bias)),
         alpha_lo=lo,
         alpha_hi=hi,
     )

@@ -12,22 +12,22 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load
 
 
 class HeightScan:
     """``(n,)`` scaled height samples for a pelvis pose; n = len(x) * len(y) (187 for the study grid)."""
 
     def __init__(self, config_name: str = "r1") -> None:
-        cfg = load_config(config_name)["height_scan"]
-        x0, x1, nx = cfg["x"]
-        y0, y1, ny = cfg["y"]
+        cfg = load(config_name).height_scan
+        x0, x1, nx = cfg.x
+        y0, y1, ny = cfg.y
         gx, gy = np.meshgrid(np.linspace(x0, x1, int(nx)), np.linspace(y0, y1, int(ny)), indexing="ij")
         self.points = np.stack([gx.ravel(), gy.ravel()], axis=1)
         """(n, 2) grid points in the yaw frame (m), x outer, y inner."""
-        self.offset = float(cfg["offset"])
-        self.clip = float(cfg["clip"])
-        self.scale = float(cfg["scale"])
+        self.offset = float(cfg.offset)
+        self.clip = float(cfg.clip)
+        self.scale = float(cfg.scale)
 
     @property
     def size(self) -> int:

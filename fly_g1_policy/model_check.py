@@ -33,9 +33,9 @@ def t_graph_errors(path: str | Path) -> dict[str, float]:
 
 def t_graph_tolerance() -> float:
     """The checkpoint tolerance of config/core.yaml ``numerical_check``."""
-    from fly_g1_sim.config import load_config
+    from fly_g1_sim.typed_config import load
 
-    return float(load_config("core")["numerical_check"]["tolerance"])
+    return float(load("core").numerical_check.tolerance)
 
 
 def r1_errors(path: str | Path, samples: int = R1_SAMPLES, seed: int = R1_SEED) -> dict[str, float]:

@@ -16,10 +16,10 @@ import numpy as np
 
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import WalkerObservation, onnx_session
-from fly_g1_sim.config import load_config
 from fly_g1_sim.episode import roll_pitch_yaw
 from fly_g1_sim.interface import targets_from_action29
 from fly_g1_sim.runner import ControllerOutput, Observation
+from fly_g1_sim.typed_config import load
 
 
 class R1ModelError(RuntimeError):
@@ -43,10 +43,10 @@ class R1Walker:
         path = Path(checkpoint)
         if not path.is_file():
             raise R1ModelError(f"R1 checkpoint not found: {path} (train it: python -m fly_g1_policy.rl)")
-        cfg = load_config(config_name)
-        self.session = onnx_session(path, int(cfg["intra_op_threads"]))
-        self._input = cfg["model"]["input"]
-        self._output = cfg["model"]["output"]
+        cfg = load(config_name)
+        self.session = onnx_session(path, int(cfg.intra_op_threads))
+        self._input = cfg.model.input
+        self._output = cfg.model.output
         self.walker = WalkerObservation()
         self.scan = HeightScan(config_name)
         expected = self.session.get_inputs()[0].shape[-1]

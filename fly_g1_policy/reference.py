@@ -20,10 +20,11 @@ import numpy as np
 import onnxruntime as ort
 
 from fly_g1_sim import joints
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_sim.config import ConfigError
 from fly_g1_sim.interface import projected_gravity, targets_from_action29
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import ControllerOutput, Observation
+from fly_g1_sim.typed_config import load
 
 
 class ReferenceModelError(RuntimeError):
@@ -32,8 +33,8 @@ class ReferenceModelError(RuntimeError):
 
 def reference_model_file(config_name: str = "reference") -> Path:
     """Path of the walker's ONNX file inside its installed package."""
-    cfg = load_config(config_name)["model"]
-    pkg = cfg["package"]
+    cfg = load(config_name).model
+    pkg = cfg.package
     try:
         root = importlib.resources.files(pkg)
     except ModuleNotFoundError as exc:
@@ -41,9 +42,9 @@ def reference_model_file(config_name: str = "reference") -> Path:
             f"the reference walker needs the Python package '{pkg}'; "
             f"install it with: pip install --no-deps {pkg.replace('_', '-')}"
         ) from exc
-    path = Path(str(root / cfg["path"]))
+    path = Path(str(root / cfg.path))
     if not path.is_file():
-        raise ReferenceModelError(f"package '{pkg}' has no file {cfg['path']}")
+        raise ReferenceModelError(f"package '{pkg}' has no file {cfg.path}")
     return path
 
 
@@ -55,22 +56,22 @@ class WalkerObservation:
     """
 
     def __init__(self, config_name: str = "reference") -> None:
-        cfg = load_config(config_name)
-        terms = cfg["observation"]
-        self.size = sum(int(t["size"]) for t in terms)
+        cfg = load(config_name)
+        terms = cfg.observation
+        self.size = sum(int(t.size) for t in terms)
         self._slices: dict[str, slice] = {}
         self._scales: dict[str, float] = {}
         start = 0
         for t in terms:
-            self._slices[t["name"]] = slice(start, start + int(t["size"]))
-            self._scales[t["name"]] = float(t["scale"])
-            start += int(t["size"])
+            self._slices[t.name] = slice(start, start + int(t.size))
+            self._scales[t.name] = float(t.scale)
+            start += int(t.size)
         prm = robot_params()
         self._q0 = prm.default_pose
-        self._phase_init = np.asarray(cfg["phase_init"], dtype=np.float64)
-        self._dphase = 2.0 * math.pi / (float(cfg["gait_period_s"]) * prm.policy_hz)
-        self._clip = float(cfg["actions_clip"])
-        self.action_scale = float(cfg["action_scale"])
+        self._phase_init = np.asarray(cfg.phase_init, dtype=np.float64)
+        self._dphase = 2.0 * math.pi / (float(cfg.gait_period_s) * prm.policy_hz)
+        self._clip = float(cfg.actions_clip)
+        self.action_scale = float(cfg.action_scale)
         self.reset()
 
     def reset(self) -> None:
@@ -130,15 +131,15 @@ class ReferenceWalker:
     name = "reference_fastsac"
 
     def __init__(self, config_name: str = "reference") -> None:
-        cfg = load_config(config_name)
+        cfg = load(config_name)
         self._cfg = cfg
-        self.session = onnx_session(reference_model_file(config_name), int(cfg["intra_op_threads"]))
+        self.session = onnx_session(reference_model_file(config_name), int(cfg.intra_op_threads))
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
         dof_names = tuple(json.loads(self.metadata["dof_names"]))
         if dof_names != joints.SDK_JOINT_NAMES:
             raise ReferenceModelError(f"walker dof_names {dof_names} differ from the SDK joint order")
-        self._input = cfg["model"]["input"]
-        self._output = cfg["model"]["output"]
+        self._input = cfg.model.input
+        self._output = cfg.model.output
         self.walker = WalkerObservation(config_name)
         expected = self.session.get_inputs()[0].shape[-1]
         if self.walker.size != expected:

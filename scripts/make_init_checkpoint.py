@@ -26,7 +26,8 @@ from fly_g1_policy.checkpoint import (
 )
 from fly_g1_policy.connectome import build_connectome, class_counts
 from fly_g1_policy.core import gain_report, init_params
-from fly_g1_sim.config import load_config, repo_root
+from fly_g1_sim.config import repo_root
+from fly_g1_sim.typed_config import load
 
 
 def robot_interface_metadata() -> dict[str, Any]:
@@ -44,13 +45,13 @@ def robot_interface_metadata() -> dict[str, Any]:
 
 
 def main() -> None:
-    core_cfg = load_config("core")
+    core_cfg = load("core")
     connectome = build_connectome()
     print(f"connectome: n={connectome.n} nnz={connectome.nnz} source={connectome.provenance['source']}")
     print("class counts N_ab (DN, IN, MN):\n", class_counts(connectome))
     params = init_params(connectome, cfg=core_cfg)
-    g = core_cfg["gain_check"]
-    report = gain_report(params, int(g["n_calls"]), int(g["seed"]), float(g["p_std"]))
+    g = core_cfg.gain_check
+    report = gain_report(params, int(g.n_calls), int(g.seed), float(g.p_std))
     print("recurrent gain check:", json.dumps(report, indent=1))
     out = repo_root() / "models" / "t_graph_init.onnx"
     export_checkpoint(
@@ -59,7 +60,7 @@ def main() -> None:
         out,
         robot_interface_metadata(),
         cfg=core_cfg,
-        provenance={"init_seed": int(core_cfg["init"]["seed"]), "kind": "initialisation (untrained)"},
+        provenance={"init_seed": int(core_cfg.init.seed), "kind": "initialisation (untrained)"},
     )
     ckpt = load_checkpoint(out)
     print(f"wrote {out} ({ckpt.file_size:,} bytes, sha256 {ckpt.sha256[:16]}...)")

@@ -20,7 +20,7 @@ from fly_g1_policy.checkpoint import (
 )
 from fly_g1_policy.connectome import Connectome, build_connectome
 from fly_g1_policy.core import Params, init_params
-from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load, replace
 
 INTERFACE = {
     "action_scale": 0.25,
@@ -81,7 +81,7 @@ def test_size_and_no_dense_w(path: Path) -> None:
 
 
 def test_float64_vs_onnxruntime(ckpt: Checkpoint, params: Params) -> None:
-    tol = load_config("core")["numerical_check"]["tolerance"]
+    tol = load("core").numerical_check.tolerance
     for prm in (None, params):
         err = numerical_check(ckpt, params=prm)
         assert err["max_err_h"] <= tol and err["max_err_a"] <= tol
@@ -89,8 +89,8 @@ def test_float64_vs_onnxruntime(ckpt: Checkpoint, params: Params) -> None:
 
 
 def test_scatter_layout(tmp_path: Path, params: Params, con: Connectome) -> None:
-    cfg = load_config("core")
-    cfg["onnx"]["sparse_layout"] = "scatter"
+    cfg = load("core")
+    cfg = replace(cfg, onnx=replace(cfg.onnx, sparse_layout="scatter"))
     ck = load_checkpoint(export_checkpoint(params, con, tmp_path / "s.onnx", {}, cfg=cfg))
     assert ck.metadata["edges"]["layout"] == "scatter"
     assert np.array_equal(ck.params.src, params.src)

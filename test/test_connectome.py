@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import csv
 from pathlib import Path
 
@@ -18,16 +17,17 @@ from fly_g1_policy.connectome import (
     group_counts,
     load_neuprint_csv,
 )
-from fly_g1_sim.config import load_config
+from fly_g1_policy.schemas import ConnectomeConfig
+from fly_g1_sim.typed_config import load, replace
 
 
 @pytest.fixture(scope="module")
-def cfg() -> dict:
-    return load_config("connectome")
+def cfg() -> ConnectomeConfig:
+    return load("connectome")
 
 
 @pytest.fixture(scope="module")
-def con(cfg: dict) -> Connectome:
+def con(cfg: ConnectomeConfig) -> Connectome:
     return build_connectome(cfg)
 
 
@@ -63,9 +63,9 @@ def test_support_counts(con: Connectome) -> None:
     con.validate()
 
 
-def test_block_counts_match_config_and_sum(con: Connectome, cfg: dict) -> None:
+def test_block_counts_match_config_and_sum(con: Connectome, cfg: ConnectomeConfig) -> None:
     n_ab = class_counts(con)
-    blocks = cfg["synthetic"]["blocks"]
+    blocks = cfg.synthetic.blocks
     assert n_ab.tolist() == [[blocks[a][b] for b in ("DN", "IN", "MN")] for a in ("DN", "IN", "MN")]
     g = group_counts(con)
     assert g.shape == (37, 37)
@@ -90,16 +90,15 @@ def test_heavy_tailed_degrees_and_locality(con: Connectome) -> None:
     assert d_edge < 0.8 * d_rand
 
 
-def test_deterministic_by_seed(con: Connectome, cfg: dict) -> None:
+def test_deterministic_by_seed(con: Connectome, cfg: ConnectomeConfig) -> None:
     again = generate_synthetic(cfg)
     assert again.edge_hash() == con.edge_hash()
     assert np.array_equal(again.weight, con.weight) and np.array_equal(again.sign, con.sign)
-    other = copy.deepcopy(cfg)
-    other["synthetic"]["seed"] += 1
+    other = replace(cfg, synthetic=replace(cfg.synthetic, seed=cfg.synthetic.seed + 1))
     changed = generate_synthetic(other)
     assert changed.edge_hash() != con.edge_hash()
     assert changed.nnz == con.nnz
-    assert con.provenance["source"] == "synthetic" and con.provenance["seed"] == cfg["synthetic"]["seed"]
+    assert con.provenance["source"] == "synthetic" and con.provenance["seed"] == cfg.synthetic.seed
     assert len(con.provenance["config_hash"]) == 64
 
 
@@ -111,7 +110,7 @@ def _write(path: Path, header: list[str], rows: list[list]) -> Path:
     return path
 
 
-def test_neuprint_loader_on_fixture(tmp_path: Path, cfg: dict) -> None:
+def test_neuprint_loader_on_fixture(tmp_path: Path, cfg: ConnectomeConfig) -> None:
     neurons = _write(
         tmp_path / "neurons.csv",
         ["bodyId", "superclass", "group", "somaX", "somaY", "somaZ", "somaNeuromere", "consensusNt"],

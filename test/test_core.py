@@ -7,7 +7,7 @@ import pytest
 
 from fly_g1_policy.connectome import Connectome, build_connectome
 from fly_g1_policy.core import Params, gain_report, init_params, recurrent_input, step, zero_state
-from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load, replace
 
 
 @pytest.fixture(scope="module")
@@ -36,13 +36,13 @@ def test_shapes_single_and_batch(params: Params) -> None:
 
 
 def test_alpha_bounded(params: Params) -> None:
-    cfg = load_config("core")["alpha"]
+    cfg = load("core").alpha
     al = params.alpha()
-    assert al.min() >= cfg["init_lo"] - 1e-12 and al.max() <= cfg["init_hi"] + 1e-12
+    assert al.min() >= cfg.init_lo - 1e-12 and al.max() <= cfg.init_hi + 1e-12
     extreme = params.copy()
     extreme.theta = np.linspace(-50, 50, params.n)
     al = extreme.alpha()
-    assert al.min() >= cfg["lo"] and al.max() <= cfg["hi"]
+    assert al.min() >= cfg.lo and al.max() <= cfg.hi
 
 
 def test_dale_signs_and_fixed_support(params: Params, con: Connectome) -> None:
@@ -64,9 +64,9 @@ def test_recurrence_is_rows_of_w(params: Params) -> None:
 
 
 def test_gain_bounded_over_600_calls(params: Params) -> None:
-    g = load_config("core")["gain_check"]
-    r = gain_report(params, int(g["n_calls"]), int(g["seed"]), float(g["p_std"]))
-    gain = load_config("core")["init"]["recurrent_gain"]
+    g = load("core").gain_check
+    r = gain_report(params, int(g.n_calls), int(g.seed), float(g.p_std))
+    gain = load("core").init.recurrent_gain
     assert r["max_in_strength"] == pytest.approx(gain)
     assert r["contraction_bound"] < 1.0
     # no explosion: |h|_inf <= |drive|_inf / (1 - gain); no dying out: comparable to the W = 0 response
@@ -77,8 +77,8 @@ def test_gain_bounded_over_600_calls(params: Params) -> None:
 
 
 def test_descending_bias_option(con: Connectome) -> None:
-    cfg = load_config("core")
-    cfg["init"]["descending_bias"] = -3.0
+    cfg = load("core")
+    cfg = replace(cfg, init=replace(cfg.init, descending_bias=-3.0))
     prm = init_params(con, seed=0, cfg=cfg)
     assert np.all(prm.b_z == -3.0)
     assert prm.sha256() != init_params(con, seed=0).sha256()

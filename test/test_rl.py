@@ -16,8 +16,15 @@ from fly_g1_policy.rl.curriculum import Curriculum
 from fly_g1_policy.rl.networks import WalkerActor
 from fly_g1_policy.rl.ppo import gae
 from fly_g1_policy.rl.rewards import Reward
-from fly_g1_sim.config import load_config
+from fly_g1_policy.schemas import RLConfig
+from fly_g1_sim.config import load_config, merge_config
 from fly_g1_sim.terrain import make_terrain
+from fly_g1_sim.typed_config import build, load, replace
+
+
+def rl_config(name: str = "rl_smoke", **changes: object) -> RLConfig:
+    """``config/<name>.yaml`` with ``changes`` merged over it, as an RLConfig."""
+    return build(RLConfig, merge_config(load_config(name), changes), f"config/{name}.yaml")
 
 
 def test_warm_started_actor_reproduces_the_walker() -> None:
@@ -50,8 +57,8 @@ def test_height_scan_turns_with_the_heading() -> None:
 def test_height_scan_sees_the_first_stair_ahead() -> None:
     scan = HeightScan()
     stairs = make_terrain("upstairs")
-    cfg = load_config("terrains")
-    x_front = cfg["feature_start"] - 0.1  # pelvis 0.1 m before the first tread: points ahead are higher
+    cfg = load("terrains")
+    x_front = cfg.feature_start - 0.1  # pelvis 0.1 m before the first tread: points ahead are higher
     s = scan.sample(np.array([x_front, 0.0, scan.offset]), 0.0, stairs.ground_height)
     ahead = scan.points[:, 0] > 0.15
     assert np.all(s[~ahead & (scan.points[:, 0] < 0.0)] == 0.0)
@@ -67,7 +74,7 @@ def test_terrain_difficulty_scales_the_stair_rise() -> None:
 
 
 def test_curriculum_promotes_demotes_and_ignores_stale_levels() -> None:
-    cur = Curriculum(load_config("rl_smoke")["curriculum"])
+    cur = Curriculum(rl_config().curriculum)
     cur.report("upstairs", 0, True)
     cur.report("upstairs", 0, True)
     assert cur.level["upstairs"] == 1
@@ -101,9 +108,9 @@ def test_unknown_reward_term_is_an_error() -> None:
 def test_env_steps_with_the_training_timestep() -> None:
     from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
 
-    cfg = load_config("rl_smoke")
+    cfg = rl_config()
     env = TerrainEnv(cfg, np.random.default_rng(0))
-    cur = Curriculum(cfg["curriculum"])
+    cur = Curriculum(cfg.curriculum)
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     assert env.sim.model.opt.timestep == pytest.approx(0.005) and env.params.substeps == 4
     x, c = env.observe()
@@ -159,9 +166,9 @@ def test_the_critic_sees_the_heading_frame_velocity() -> None:
     from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
     from fly_g1_sim.episode import roll_pitch_yaw
 
-    cfg = load_config("rl_smoke")
+    cfg = rl_config()
     env = TerrainEnv(cfg, np.random.default_rng(0))
-    cur = Curriculum(cfg["curriculum"])
+    cur = Curriculum(cfg.curriculum)
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     env.step(np.zeros(29))
     yaw = roll_pitch_yaw(env.sim.base_quat())[2]
@@ -175,8 +182,7 @@ def test_the_critic_sees_the_heading_frame_velocity() -> None:
 def test_the_heading_term_needs_its_sigma() -> None:
     from fly_g1_policy.rl.env import TerrainEnv
 
-    cfg = load_config("rl_smoke")
-    del cfg["heading_sigma"]
+    cfg = replace(rl_config(), heading_sigma=None)
     with pytest.raises(ValueError, match="heading_sigma"):
         TerrainEnv(cfg, np.random.default_rng(0))
 
@@ -185,9 +191,9 @@ def test_env_yaw_drift_is_wrapped_and_seen_by_the_critic() -> None:
     from fly_g1_policy.rl.env import CRITIC_EXTRAS, TerrainEnv
     from fly_g1_sim.episode import roll_pitch_yaw
 
-    cfg = load_config("rl_smoke")
+    cfg = rl_config()
     env = TerrainEnv(cfg, np.random.default_rng(0))
-    cur = Curriculum(cfg["curriculum"])
+    cur = Curriculum(cfg.curriculum)
     env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     yaw = roll_pitch_yaw(env.sim.base_quat())[2]
     assert env.observe()[1][287 + CRITIC_EXTRAS.index("yaw_drift")] == pytest.approx(0.0, abs=1e-6)
@@ -199,30 +205,26 @@ def test_env_physics_puts_the_first_contract_envs_at_the_contract_timestep() -> 
     from fly_g1_policy.rl.env import env_physics
     from fly_g1_sim.robot import robot_params
 
-    cfg = load_config("rl_smoke")
-    cfg["envs_per_worker"] = 3
-    cfg["physics"] = {**cfg["physics"], "contract_envs": 1}
+    cfg = rl_config(envs_per_worker=3, physics={"contract_envs": 1})
     physics, cache = env_physics(cfg)
     base = robot_params()
     want = [(base.timestep, base.substeps), (0.005, 4), (0.005, 4)]
     assert [(p.timestep, p.substeps) for p in physics] == want
-    assert cache.max_models == cfg["physics"]["max_cached_models"]
-    cfg["physics"]["contract_envs"] = 0
-    assert {p.timestep for p in env_physics(cfg)[0]} == {0.005}
-    cfg["physics"]["contract_envs"] = 4
+    assert cache.max_models == cfg.physics.max_cached_models
+    assert {p.timestep for p in env_physics(rl_config(physics={"contract_envs": 0}))[0]} == {0.005}
     with pytest.raises(ValueError, match="contract_envs"):
-        env_physics(cfg)
+        env_physics(rl_config(envs_per_worker=3, physics={"contract_envs": 4}))
 
 
 def test_a_contract_physics_episode_says_so_in_its_outcome() -> None:
     from fly_g1_policy.rl.env import TerrainEnv, env_physics
 
-    cfg = load_config("rl_smoke")
+    cfg = rl_config()
     physics, cache = env_physics(cfg)
     outcomes = []
     for p in physics:
         env = TerrainEnv(cfg, np.random.default_rng(0), cache, p)
-        cur = Curriculum(cfg["curriculum"])
+        cur = Curriculum(cfg.curriculum)
         env.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
         out = None
         while out is None:
@@ -271,7 +273,7 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     assert torch.allclose(cont.ppo.log_std, first.ppo.log_std)
     for key, value in first.critic.state_dict().items():  # the exported critic comes along
         assert torch.equal(value, cont.critic.state_dict()[key]), key
-    assert cont.warmup_until == 2 + load_config("rl_smoke")["ppo"]["value_warmup"]
+    assert cont.warmup_until == 2 + rl_config().ppo.value_warmup
     with pytest.raises(RLError, match="another config in what its state means"):
         RLTrainer("rl", tmp_path / "c", init_from=onnx)
     import yaml
@@ -309,8 +311,9 @@ def _ppo(separate: bool, lr: float = 1e-3):
     torch.manual_seed(0)
     actor = WalkerActor(4)
     critic = Critic(104 + 4, torch.zeros(100), torch.ones(100))
-    cfg = {**load_config("rl")["ppo"], "lr_bounds": [lr, lr], "learning_rate": lr, "epochs": 1}
-    cfg["critic_learning_rate"] = 1e-3 if separate else None
+    ppo_cfg = rl_config("rl").ppo
+    cfg = replace(ppo_cfg, lr_bounds=[lr, lr], learning_rate=lr, epochs=1)
+    cfg = replace(cfg, critic_learning_rate=1e-3 if separate else None)
     ppo = PPO(actor, critic, cfg)
     g = torch.Generator().manual_seed(1)
     n = 64
@@ -362,11 +365,10 @@ def test_contract_physics_replaces_only_the_timestep(tmp_path: Path) -> None:
     base = robot_params()
     train = RLTrainer("rl_smoke", tmp_path / "a")
     contract = RLTrainer("rl_smoke", tmp_path / "b", physics="contract")
-    assert (contract.cfg["physics"]["timestep"], contract.cfg["physics"]["substeps"]) == (
-        base.timestep, base.substeps,
-    )  # fmt: skip
-    rest = {k: v for k, v in contract.cfg["physics"].items() if k not in ("timestep", "substeps")}
-    assert rest == {k: v for k, v in train.cfg["physics"].items() if k not in ("timestep", "substeps")}
+    assert (contract.cfg.physics.timestep, contract.cfg.physics.substeps) == (base.timestep, base.substeps)
+    physics = {"contract": contract.cfg_dict["physics"], "train": train.cfg_dict["physics"]}
+    rest = {k: {n: v for n, v in p.items() if n not in ("timestep", "substeps")} for k, p in physics.items()}
+    assert rest["contract"] == rest["train"]
     assert contract.digest != train.digest  # a state of one cannot be resumed as the other
     with pytest.raises(RLError, match="train or contract"):
         RLTrainer("rl_smoke", tmp_path / "c", physics="coarse")

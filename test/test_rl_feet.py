@@ -87,10 +87,10 @@ def test_the_training_env_lets_evicted_terrain_models_go() -> None:
     import sys
 
     from fly_g1_policy.rl.env import TerrainEnv
-    from fly_g1_sim.config import load_config
+    from fly_g1_sim.typed_config import load
 
-    cfg = load_config("rl_smoke")
-    assert cfg["rewards"]["feet_stumble"] and cfg["physics"]["max_cached_models"] == 4
+    cfg = load("rl_smoke")
+    assert cfg.rewards["feet_stumble"] and cfg.physics.max_cached_models == 4
     env = TerrainEnv(cfg, np.random.default_rng(0))
     levels = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
     env.reset(["upstairs"], np.ones(1), {"upstairs": 0}, levels)

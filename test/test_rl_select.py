@@ -8,9 +8,11 @@ import pytest
 
 from fly_g1_policy.rl.evaluate import conditions
 from fly_g1_policy.rl.select import rank, validation_conditions
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_policy.schemas import ValidationConfig
+from fly_g1_sim.config import ConfigError
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.terrain import make_terrain
+from fly_g1_sim.typed_config import build, load, replace
 
 RANDOM = {"rough", "discrete_steps"}
 
@@ -25,9 +27,9 @@ def test_evaluation_conditions_are_the_63_plus_unseen_seeds_of_the_random_terrai
 
 
 def test_validation_never_uses_an_evaluation_yaw_offset_or_seed() -> None:
-    conds = validation_conditions(load_config("validation"))
-    cfg = load_config("validation")
-    assert len(conds) == 7 * 3 * len(cfg["yaw_offsets"])
+    conds = validation_conditions(load("validation"))
+    cfg = load("validation")
+    assert len(conds) == 7 * 3 * len(cfg.yaw_offsets)
     assert not {c[3] for c in conds} & set(load_protocol().yaw_offsets)
     eval_seeds = {make_terrain(c[0]).seed for c in conds}
     assert all(c[1] not in eval_seeds for c in conds if c[1] is not None)
@@ -40,14 +42,14 @@ def test_validation_never_uses_an_evaluation_yaw_offset_or_seed() -> None:
      ("seeds", [7], "evaluation"), ("seeds", [], "non-empty")],
 )  # fmt: skip
 def test_validation_config_that_overlaps_evaluation_or_training_is_refused(key, value, match) -> None:
-    cfg = {**load_config("validation"), key: value}
+    cfg = replace(load("validation"), **{key: value})
     with pytest.raises(ConfigError, match=match):
         validation_conditions(cfg)
 
 
 def test_validation_config_without_its_keys_is_refused() -> None:
-    with pytest.raises(ConfigError, match="lacks"):
-        validation_conditions({"yaw_offsets": [0.025]})
+    with pytest.raises(ConfigError, match="missing key 'seeds'"):
+        build(ValidationConfig, {"yaw_offsets": [0.025]}, "config/validation.yaml")
 
 
 def test_rank_orders_by_successes_then_progress() -> None:
@@ -125,8 +127,7 @@ def test_evaluate_runs_a_student_checkpoint(tmp_path: Path, monkeypatch, capsys)
 
 def test_the_stairs_suite_is_the_validation_suite_narrowed_to_the_stairs() -> None:
     from fly_g1_policy.rl.select import validation_conditions
-    from fly_g1_sim.config import load_config
 
-    full = validation_conditions(load_config("validation"))
-    stairs = validation_conditions(load_config("validation_stairs"), "validation_stairs")
+    full = validation_conditions(load("validation"))
+    stairs = validation_conditions(load("validation_stairs"), "validation_stairs")
     assert stairs == [c for c in full if c[0] in ("upstairs", "downstairs")] and len(stairs) == 24

@@ -12,11 +12,21 @@ import yaml
 
 from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.rewards import StepQuantities, swing_clearance
+from fly_g1_policy.schemas import DistanceLevels, RLConfig
 from fly_g1_sim import joints
-from fly_g1_sim.config import load_config
+from fly_g1_sim.config import load_config, merge_config
+from fly_g1_sim.typed_config import build, replace
 
-TERRAINS = {"terrains": ["flat", "upstairs"], "levels": [0.5, 1.0, 1.5],
-            "distance": {"promote_distance": 2.4, "demote_fraction": 0.5}}  # fmt: skip
+
+def rl_config(name: str = "rl_smoke", **changes: object) -> RLConfig:
+    """``config/<name>.yaml`` with ``changes`` merged over it, as an RLConfig."""
+    return build(RLConfig, merge_config(load_config(name), changes), f"config/{name}.yaml")
+
+
+TERRAINS = replace(
+    rl_config().curriculum, terrains=["flat", "upstairs"], levels=[0.5, 1.0, 1.5],
+    distance=DistanceLevels(promote_distance=2.4, demote_fraction=0.5),
+)  # fmt: skip
 
 
 def _levels(start: dict[str, int] | None = None) -> EnvLevels:
@@ -65,10 +75,10 @@ def test_env_levels_state_round_trips_with_its_random_stream() -> None:
 
 
 def test_fixed_curriculum_weights_are_normalised_and_must_name_every_terrain() -> None:
-    cfg = {**load_config("rl_smoke")["curriculum"], "weights": {"flat": 1.0, "upstairs": 3.0}}
+    cfg = replace(rl_config().curriculum, weights={"flat": 1.0, "upstairs": 3.0})
     assert np.allclose(Curriculum(cfg).weights(), [0.25, 0.75])
     with pytest.raises(ValueError, match="weights"):
-        Curriculum({**cfg, "weights": {"flat": 1.0}})
+        Curriculum(replace(cfg, weights={"flat": 1.0}))
 
 
 def test_swing_clearance_charges_a_swinging_foot_below_its_target_only() -> None:
@@ -85,15 +95,16 @@ def test_noise_floor_raises_only_the_named_joints() -> None:
     from fly_g1_policy.rl.networks import Critic, WalkerActor
     from fly_g1_policy.rl.ppo import ACTING, PPO
 
-    cfg = {**load_config("rl")["ppo"], "init_noise_std": 0.1, "min_noise_std": 0.05,
-           "min_noise_std_joints": {"knee": 0.3}}  # fmt: skip
+    cfg = replace(
+        rl_config("rl").ppo, init_noise_std=0.1, min_noise_std=0.05, min_noise_std_joints={"knee": 0.3}
+    )
     ppo = PPO(WalkerActor(4), Critic(108, torch.zeros(100), torch.ones(100)), cfg)
     ppo.apply_noise_floor()
     names = [joints.SDK_JOINT_NAMES[i] for i in ACTING.tolist()]
     std = ppo.log_std.detach().exp().numpy()
     for n, s in zip(names, std, strict=True):
         assert s == pytest.approx(0.3 if "knee" in n else 0.1, rel=1e-6), n
-    ppo.cfg = {**cfg, "min_noise_std_joints": {"elbow": 0.3}}
+    ppo.cfg = replace(cfg, min_noise_std_joints={"elbow": 0.3})
     with pytest.raises(ValueError, match="elbow"):
         ppo.apply_noise_floor()
 
@@ -102,8 +113,7 @@ def test_per_terrain_physics_applies_outside_the_contract_envs() -> None:
     from fly_g1_policy.rl.env import TerrainEnv, env_physics
     from fly_g1_sim.robot import robot_params
 
-    cfg = load_config("rl_smoke")
-    cfg["physics"]["per_terrain"] = {"upstairs": {"timestep": 0.0025, "substeps": 8}}
+    cfg = rl_config(physics={"per_terrain": {"upstairs": {"timestep": 0.0025, "substeps": 8}}})
     physics, cache = env_physics(cfg)  # env 0 at the contract, env 1 at 5 ms x 4
     got = {}
     for i, p in enumerate(physics):
@@ -115,7 +125,7 @@ def test_per_terrain_physics_applies_outside_the_contract_envs() -> None:
     contract = robot_params()
     assert got[0, "upstairs"] == (contract.timestep, contract.substeps, True)
     assert got[1, "upstairs"] == (0.0025, 8, False) and got[1, "flat"] == (0.005, 4, False)
-    cfg["physics"]["per_terrain"] = {"upstairs": {"timestep": 0.0025, "substeps": 4}}
+    cfg = rl_config(physics={"per_terrain": {"upstairs": {"timestep": 0.0025, "substeps": 4}}})
     with pytest.raises(ValueError, match="per_terrain"):
         TerrainEnv(cfg, np.random.default_rng(0), cache, physics[1])
 
@@ -143,11 +153,10 @@ def _rollout(batched: bool, calls: int = 45) -> tuple[np.ndarray, np.ndarray, li
     """Three smoke envs over ``calls`` calls of fixed random actions, stepped together or one by one."""
     from fly_g1_policy.rl.env import TerrainEnv, TerrainEnvs, env_physics
 
-    cfg = load_config("rl_smoke")
-    cfg["envs_per_worker"] = 3
+    cfg = rl_config(envs_per_worker=3)
     physics, cache = env_physics(cfg)
     envs = [TerrainEnv(cfg, np.random.default_rng([4, i]), cache, p) for i, p in enumerate(physics)]
-    cur = Curriculum(cfg["curriculum"])
+    cur = Curriculum(cfg.curriculum)
     for e in envs:
         e.reset(cur.terrains, cur.weights(), cur.level, cur.levels)
     actions = np.random.default_rng(9).normal(0.0, 0.3, (calls, 3, 29))

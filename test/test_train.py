@@ -11,7 +11,9 @@ import torch
 
 from fly_g1_policy.checkpoint import load_checkpoint
 from fly_g1_policy.train.run import Trainer, TrainError
-from fly_g1_policy.train.settings import beta_at, load_train_config
+from fly_g1_policy.train.settings import beta_at
+from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load, replace
 
 SMOKE = "train_smoke"
 
@@ -72,7 +74,7 @@ def test_export_last_writes_the_current_parameters(uninterrupted: Trainer, tmp_p
 
 
 def test_changed_config_refuses_to_resume(uninterrupted: Trainer, tmp_path: Path) -> None:
-    cfg = load_train_config(SMOKE)
+    cfg = load_config(SMOKE)
     cfg["learner"]["lr"] = 0.5
     import yaml
 
@@ -83,7 +85,8 @@ def test_changed_config_refuses_to_resume(uninterrupted: Trainer, tmp_path: Path
 
 
 def test_beta_schedule_is_linear_then_constant() -> None:
-    cfg = {"mixing": {"beta_start": 1.0, "beta_end": 0.2, "decay_iterations": 4}}
+    smoke = load(SMOKE)
+    cfg = replace(smoke, mixing=replace(smoke.mixing, beta_start=1.0, beta_end=0.2, decay_iterations=4))
     assert [beta_at(cfg, i) for i in (0, 2, 4, 9)] == pytest.approx([1.0, 0.6, 0.2, 0.2])
 
 
@@ -128,7 +131,7 @@ def test_r1_teacher_labels_on_stairs_with_phase_sync(tmp_path: Path) -> None:
     from fly_g1_policy.rl.run import RLTrainer
 
     r1 = RLTrainer("rl_smoke", tmp_path / "r1").export(tmp_path / "r1.onnx")
-    cfg = load_train_config(SMOKE)
+    cfg = load_config(SMOKE)
     cfg.update(teacher="r1", teacher_checkpoint=str(r1), iterations=1)
     cfg["rollout"].update(terrains={"upstairs": 1.0}, phase_sync=True)
     path = tmp_path / "train_r1_smoke.yaml"
@@ -156,7 +159,7 @@ def test_evaluation_condition_may_name_a_random_terrains_seed(uninterrupted: Tra
 def test_snapshot_every_exports_the_current_parameters(tmp_path: Path) -> None:
     import yaml
 
-    cfg = load_train_config(SMOKE)
+    cfg = load_config(SMOKE)
     cfg.update(snapshot_every=2, iterations=2)
     path = tmp_path / "snap.yaml"
     path.write_text(yaml.safe_dump(cfg))

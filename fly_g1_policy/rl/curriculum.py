@@ -13,24 +13,26 @@ from typing import Any
 
 import numpy as np
 
+from fly_g1_policy.schemas import RLCurriculum
+
 
 class Curriculum:
     """Levels and recent outcomes per terrain type; plain data, so it pickles into the training state."""
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
-        self.terrains = list(cfg["terrains"])
-        self.levels = [float(v) for v in cfg["levels"]]
-        self.window = int(cfg["window"])
-        self.promote = float(cfg["promote"])
-        self.demote = float(cfg["demote"])
-        self.floor = float(cfg["weight_floor"])
-        self.level = {t: int(cfg["start_level"]) for t in self.terrains}
+    def __init__(self, cfg: RLCurriculum) -> None:
+        self.terrains = list(cfg.terrains)
+        self.levels = [float(v) for v in cfg.levels]
+        self.window = int(cfg.window)
+        self.promote = float(cfg.promote)
+        self.demote = float(cfg.demote)
+        self.floor = float(cfg.weight_floor)
+        self.level = {t: int(cfg.start_level) for t in self.terrains}
         self.recent: dict[str, list[bool]] = {t: [] for t in self.terrains}
         self.episodes = {t: 0 for t in self.terrains}
         self.fixed: np.ndarray | None = None
         """Sampling probabilities from ``weights`` (a weight per terrain type), or None."""
-        if cfg.get("weights") is not None:
-            w = cfg["weights"]
+        if cfg.weights is not None:
+            w = cfg.weights
             if set(w) != set(self.terrains):
                 raise ValueError(
                     f"rl.yaml curriculum.weights must name exactly {self.terrains}, got {sorted(w)}"
@@ -99,7 +101,7 @@ class EnvLevels:
 
     def __init__(
         self,
-        cfg: dict[str, Any],
+        cfg: RLCurriculum,
         shape: tuple[int, int],
         start: dict[str, int],
         success_factor: float,
@@ -108,14 +110,13 @@ class EnvLevels:
     ) -> None:
         """``cfg``: rl.yaml ``curriculum`` (``terrains``, ``levels``, ``distance``); ``shape``: (workers,
         envs per worker); ``start``: level index per terrain type to draw the first levels below."""
-        d = cfg["distance"]
-        unknown = sorted(set(d) - {"promote_distance", "demote_fraction"})
-        if unknown:
-            raise ValueError(f"rl.yaml curriculum.distance: unknown keys {unknown}")
-        self.terrains = list(cfg["terrains"])
-        self.n_levels = len(cfg["levels"])
-        self.promote_distance = float(d["promote_distance"])
-        self.demote_fraction = float(d["demote_fraction"])
+        d = cfg.distance
+        if d is None:
+            raise ValueError("rl.yaml curriculum.mode distance needs curriculum.distance")
+        self.terrains = list(cfg.terrains)
+        self.n_levels = len(cfg.levels)
+        self.promote_distance = float(d.promote_distance)
+        self.demote_fraction = float(d.demote_fraction)
         self.success_factor = float(success_factor)
         self.duration_s = float(duration_s)
         self.rng = np.random.default_rng([int(seed), 20_000])

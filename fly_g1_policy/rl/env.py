@@ -20,6 +20,7 @@ from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import WalkerObservation
 from fly_g1_policy.rl.feet import Feet, clearance_and_rise
 from fly_g1_policy.rl.rewards import Reward, StepQuantities
+from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim import joints
 from fly_g1_sim.episode import (
     check_termination,
@@ -59,28 +60,28 @@ class EpisodeOutcome:
     """rad: base yaw at the end minus at the start (wrapped to [-pi, pi))."""
 
 
-def training_params(cfg: dict[str, Any]):
+def training_params(cfg: RLConfig):
     """The robot contract with the training timestep (``physics.timestep`` x ``physics.substeps``)."""
-    ph = cfg["physics"]
+    ph = cfg.physics
     base = robot_params()
-    dt, n = float(ph["timestep"]), int(ph["substeps"])
+    dt, n = float(ph.timestep), int(ph.substeps)
     if abs(dt * n * base.policy_hz - 1.0) > 1e-9:
         raise ValueError(f"rl.yaml physics: {n} x {dt} s is not one {base.policy_hz} Hz call")
     return dataclasses.replace(base, timestep=dt, substeps=n)
 
 
-def env_physics(cfg: dict[str, Any]) -> tuple[list[Any], ModelCache]:
+def env_physics(cfg: RLConfig) -> tuple[list[Any], ModelCache]:
     """(RobotParams of each of a worker's ``envs_per_worker`` envs, the worker's compiled-model cache).
 
     The first ``physics.contract_envs`` (default 0) envs roll out at the robot contract's timestep (what
     evaluation uses), the rest at the training timestep. All share one cache: the physics differ only in
     the timestep, which each simulator sets before it steps (see :class:`fly_g1_sim.runner.ModelCache`)."""
-    n = int(cfg["envs_per_worker"])
-    k = int(cfg["physics"].get("contract_envs", 0))
+    n = int(cfg.envs_per_worker)
+    k = int(cfg.physics.contract_envs)
     if not 0 <= k <= n:
         raise ValueError(f"rl.yaml physics.contract_envs: {k} is not in [0, envs_per_worker = {n}]")
     train, contract = training_params(cfg), robot_params()
-    cache = ModelCache(train, int(cfg["physics"]["max_cached_models"]))
+    cache = ModelCache(train, int(cfg.physics.max_cached_models))
     return [contract if i < k else train for i in range(n)], cache
 
 
@@ -88,16 +89,14 @@ def _physics(params: Any) -> tuple[float, int]:
     return float(params.timestep), int(params.substeps)
 
 
-def terrain_physics(cfg: dict[str, Any]) -> dict[str, Any]:
+def terrain_physics(cfg: RLConfig) -> dict[str, Any]:
     """RobotParams per terrain type of ``physics.per_terrain`` ({type: {timestep, substeps}}): the physics
     envs outside ``contract_envs`` roll those types out at (e.g. 2.5 ms x 8, where MuJoCo keeps the
     contract's 5 ms contact time constant, which it raises to 2 x timestep at 5 ms)."""
     base = robot_params()
     out = {}
-    for name, ph in (cfg["physics"].get("per_terrain") or {}).items():
-        if set(ph) != {"timestep", "substeps"}:
-            raise ValueError(f"rl.yaml physics.per_terrain.{name} needs exactly timestep and substeps")
-        dt, n = float(ph["timestep"]), int(ph["substeps"])
+    for name, ph in (cfg.physics.per_terrain or {}).items():
+        dt, n = float(ph.timestep), int(ph.substeps)
         if abs(dt * n * base.policy_hz - 1.0) > 1e-9:
             raise ValueError(f"rl.yaml physics.per_terrain.{name}: {n} x {dt} s is not one call")
         out[str(name)] = dataclasses.replace(base, timestep=dt, substeps=n)
@@ -109,7 +108,7 @@ class TerrainEnv:
 
     def __init__(
         self,
-        cfg: dict[str, Any],
+        cfg: RLConfig,
         rng: np.random.Generator,
         models: ModelCache | None = None,
         params: Any = None,
@@ -119,23 +118,20 @@ class TerrainEnv:
         self.cfg = cfg
         self.rng = rng
         self.protocol = load_protocol()
-        self.calls = round(float(cfg["episode"]["duration_s"]) * robot_params().policy_hz)
+        self.calls = round(float(cfg.episode.duration_s) * robot_params().policy_hz)
         self.walker = WalkerObservation()
         self.scan = HeightScan()
-        self.reward = Reward(cfg["rewards"])
-        self.feet_cfg = {k: float(v) for k, v in cfg.get("feet", {}).items()}
-        need = {"lookahead", "max_normal_z", "rise_min", "margin"}
-        if self.reward.needs_feet and not need <= set(self.feet_cfg):
-            raise ValueError(f"rl.yaml: the foot reward terms need feet: {sorted(need)}")
+        self.reward = Reward(cfg.rewards)
+        self.feet_cfg = cfg.feet
+        if self.reward.needs_feet and self.feet_cfg is None:
+            raise ValueError("rl.yaml: the foot reward terms need the feet section")
         self._feet: Feet | None = None
-        self.sigma = float(cfg["tracking_sigma"])
-        if self.reward.weights.get("heading", 0.0) != 0.0 and "heading_sigma" not in cfg:
+        self.sigma = float(cfg.tracking_sigma)
+        if self.reward.weights.get("heading", 0.0) != 0.0 and cfg.heading_sigma is None:
             raise ValueError("rl.yaml: the heading reward term needs heading_sigma (rad)")
-        self.heading_sigma = float(cfg.get("heading_sigma", 1.0))  # read only if the term is weighted
-        lo, hi = cfg["episode"]["terrain_seeds"]
-        self.seed_pool = [
-            int(s) for s in rng.integers(lo, hi + 1, size=int(cfg["episode"]["seeds_per_terrain"]))
-        ]
+        self.heading_sigma = float(cfg.heading_sigma if cfg.heading_sigma is not None else 1.0)
+        lo, hi = cfg.episode.terrain_seeds
+        self.seed_pool = [int(s) for s in rng.integers(lo, hi + 1, size=int(cfg.episode.seeds_per_terrain))]
         self._terrains: dict[tuple[str, int, int | None], Any] = {}
         self._kinds: dict[str, str] = {}
         self._batch: TerrainEnvs | None = None
@@ -146,13 +142,13 @@ class TerrainEnv:
         the env rolls out at the contract's physics."""
         self.per_terrain = terrain_physics(cfg)
         self.contract_physics = _physics(self.params) == _physics(robot_params())
-        self.models = models or ModelCache(self.params, int(cfg["physics"]["max_cached_models"]))
-        self.swing_offset = float(self.feet_cfg.get("swing_phase_offset", 0.0))
-        self.swing_target = float(self.feet_cfg.get("swing_target", 0.05))
-        if self.reward.weights.get("swing_clearance", 0.0) != 0.0:
-            need_swing = {"swing_phase_offset", "swing_target"}
-            if not need_swing <= set(self.feet_cfg):
-                raise ValueError(f"rl.yaml: swing_clearance needs feet: {sorted(need_swing)}")
+        self.models = models or ModelCache(self.params, int(cfg.physics.max_cached_models))
+        feet = self.feet_cfg
+        offset, target = (None, None) if feet is None else (feet.swing_phase_offset, feet.swing_target)
+        self.swing_offset = float(offset if offset is not None else 0.0)
+        self.swing_target = float(target if target is not None else 0.05)
+        if self.reward.weights.get("swing_clearance", 0.0) != 0.0 and (offset is None or target is None):
+            raise ValueError("rl.yaml: swing_clearance needs feet: ['swing_phase_offset', 'swing_target']")
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
         if name not in self._kinds:
@@ -162,7 +158,7 @@ class TerrainEnv:
         if key not in self._terrains:
             t = make_terrain(name, seed=seed, difficulty=difficulty)
             self._terrains[key] = dataclasses.replace(t, name=f"{name}@{level}")
-            if len(self._terrains) > 4 * int(self.cfg["physics"]["max_cached_models"]):
+            if len(self._terrains) > 4 * int(self.cfg.physics.max_cached_models):
                 self._terrains.pop(next(iter(self._terrains)))
         return self._terrains[key]
 
@@ -180,9 +176,9 @@ class TerrainEnv:
         name = str(self.rng.choice(terrains, p=weights))
         self.level = int(levels[name])
         terrain = self._terrain(name, self.level, difficulty[self.level])
-        ep = self.cfg["episode"]
-        self.speed = float(self.rng.uniform(*ep["speed"]))
-        yaw = float(self.rng.uniform(*ep["yaw_offset"]))
+        ep = self.cfg.episode
+        self.speed = float(self.rng.uniform(*ep.speed))
+        yaw = float(self.rng.uniform(*ep.yaw_offset))
         env_contract = _physics(self.env_params) == _physics(robot_params())
         self.params = self.env_params if env_contract else self.per_terrain.get(name, self.env_params)
         self.contract_physics = _physics(self.params) == _physics(robot_params())
@@ -329,9 +325,10 @@ class TerrainEnvs:
         extra = None
         if self.reward.needs_feet:
             readers = [e.feet() for e in envs]
-            touch = [r.contacts(e.sim.data, f["max_normal_z"]) for r, e in zip(readers, envs, strict=True)]
+            normal_z = float(f.max_normal_z)
+            touch = [r.contacts(e.sim.data, normal_z) for r, e in zip(readers, envs, strict=True)]
             ends = np.stack([r.ends(e.sim.data) for r, e in zip(readers, envs, strict=True)])
-            low, extra = readers[0].points(ends, st.yaw, f["lookahead"])
+            low, extra = readers[0].points(ends, st.yaw, float(f.lookahead))
         ground = self._ground(envs, st, extra)
         n_scan = self.scan.size
         g = np.stack([gr[: n_scan + 1] for gr in ground])
@@ -340,8 +337,8 @@ class TerrainEnvs:
             feet = {
                 "foot_contact": np.stack([t[0] for t in touch]),
                 "foot_stumble": np.stack([t[1] for t in touch]),
-                "foot_clearance": clearance, "foot_rise": rise, "rise_min": f["rise_min"],
-                "clearance_margin": f["margin"],
+                "foot_clearance": clearance, "foot_rise": rise, "rise_min": float(f.rise_min),
+                "clearance_margin": float(f.margin),
             }  # fmt: skip
         h = st.pos[:, 2] - g[:, n_scan]
         term = [

@@ -19,14 +19,16 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from fly_g1_policy.controllers import CHECKPOINT_KINDS
+
 _WORKER: dict[str, Any] = {}
 Condition = tuple[str, int | None, float, float]
 UNSEEN = 3
 """Default unseen seeds per random terrain."""
 FIRST_UNSEEN_SEED = 5000
 """Default first unseen seed (training draws rl.yaml ``episode.terrain_seeds``)."""
-CONTROLLERS = ("r1", "t_graph")
-"""Controller kinds a checkpoint can be evaluated as (:func:`fly_g1_policy.controllers.make_controller`)."""
+CONTROLLERS = CHECKPOINT_KINDS
+"""Controller kinds a checkpoint can be evaluated as (the registry's kinds built from a checkpoint file)."""
 
 
 def load_controller(checkpoint: str, controller: str = "r1") -> Any:
@@ -61,11 +63,12 @@ def init_worker(checkpoint: str, physics: str, controller: str = "r1") -> None:
     """Pool initializer: this process's controller (:data:`CONTROLLERS`) and physics (``contract`` or
     ``train``)."""
     from fly_g1_policy.rl.env import training_params
-    from fly_g1_sim.config import load_config
+    from fly_g1_policy.schemas import RLConfig
     from fly_g1_sim.robot import robot_params
+    from fly_g1_sim.typed_config import load
 
     _WORKER["controller"] = load_controller(checkpoint, controller)
-    _WORKER["params"] = training_params(load_config("rl")) if physics == "train" else robot_params()
+    _WORKER["params"] = training_params(load("rl", RLConfig)) if physics == "train" else robot_params()
     _WORKER["sim"] = None
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fly_g1_policy.rl.networks import Critic, WalkerActor
+from fly_g1_policy.schemas import PPOConfig
 from fly_g1_sim import joints
 
 ACTING = torch.tensor(joints.POLICY_SDK_INDEX.tolist(), dtype=torch.long)
@@ -67,11 +68,11 @@ class PPO:
     critic's gradient.
     """
 
-    def __init__(self, actor: WalkerActor, critic: Critic, cfg: dict[str, Any]) -> None:
+    def __init__(self, actor: WalkerActor, critic: Critic, cfg: PPOConfig) -> None:
         self.actor, self.critic, self.cfg = actor, critic, cfg
-        self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg["init_noise_std"]))))
-        self.lr = float(cfg["learning_rate"])
-        critic_lr = cfg.get("critic_learning_rate")
+        self.log_std = torch.nn.Parameter(torch.full((len(ACTING),), math.log(float(cfg.init_noise_std))))
+        self.lr = float(cfg.learning_rate)
+        critic_lr = cfg.critic_learning_rate
         actor_params = [*actor.parameters(), self.log_std]
         critic_params = [*critic.parameters()]
         self.critic_optimizer: torch.optim.Adam | None = None
@@ -88,9 +89,9 @@ class PPO:
     def noise_floor(self) -> torch.Tensor:
         """(15,) lowest noise std per acting output: ``min_noise_std``, raised to ``min_noise_std_joints``
         [pattern] for the joints whose name contains that pattern (raw action units)."""
-        floor = [float(self.cfg["min_noise_std"])] * len(ACTING)
+        floor = [float(self.cfg.min_noise_std)] * len(ACTING)
         names = [joints.SDK_JOINT_NAMES[i] for i in ACTING.tolist()]
-        for pattern, std in (self.cfg.get("min_noise_std_joints") or {}).items():
+        for pattern, std in (self.cfg.min_noise_std_joints or {}).items():
             hit = [k for k, n in enumerate(names) if str(pattern) in n]
             if not hit:
                 raise ValueError(f"ppo.min_noise_std_joints: no acting joint name contains '{pattern}'")
@@ -137,13 +138,13 @@ class PPO:
         """Epochs x minibatches of the clipped surrogate + value loss; returns mean losses, KL, lr."""
         c = self.cfg
         n = batch.actions.shape[0]
-        mb = n // int(c["minibatches"])
+        mb = n // int(c.minibatches)
         adv = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
         stats = {"surrogate": 0.0, "value_loss": 0.0, "kl": 0.0, "entropy": 0.0}
         count = 0
-        for _ in range(int(c["epochs"])):
+        for _ in range(int(c.epochs)):
             order = torch.as_tensor(rng.permutation(n))
-            for k in range(int(c["minibatches"])):
+            for k in range(int(c.minibatches)):
                 i = order[k * mb : (k + 1) * mb]
                 value = self.critic(batch.critic_obs[i])
                 v_loss = ((value - batch.returns[i]) ** 2).mean()
@@ -154,9 +155,9 @@ class PPO:
                     logp = self.log_prob(mu, batch.actions[i])
                     ratio = torch.exp(logp - batch.old_logp[i])
                     a = adv[i]
-                    surr = -torch.min(ratio * a, torch.clamp(ratio, 1 - c["clip"], 1 + c["clip"]) * a).mean()
+                    surr = -torch.min(ratio * a, torch.clamp(ratio, 1 - c.clip, 1 + c.clip) * a).mean()
                     ent = (self.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
-                    loss = surr + float(c["value_coef"]) * v_loss - float(c["entropy_coef"]) * ent
+                    loss = surr + float(c.value_coef) * v_loss - float(c.entropy_coef) * ent
                     with torch.no_grad():  # KL of diagonal Gaussians with one shared std (old std = current)
                         var = self.log_std.exp() ** 2
                         kl = (((mu - batch.old_mu[i]) ** 2) / (2 * var)).sum(-1).mean()
@@ -164,7 +165,7 @@ class PPO:
                     opt.zero_grad()
                 loss.backward()
                 for group in self.clip_groups:
-                    torch.nn.utils.clip_grad_norm_(group, float(c["max_grad_norm"]))
+                    torch.nn.utils.clip_grad_norm_(group, float(c.max_grad_norm))
                 if critic_only:
                     self.actor.zero_grad(set_to_none=True)
                     self.log_std.grad = None
@@ -183,8 +184,8 @@ class PPO:
         return out
 
     def _adapt_lr(self, kl: float) -> None:
-        lo, hi = (float(v) for v in self.cfg["lr_bounds"])
-        target = float(self.cfg["desired_kl"])
+        lo, hi = (float(v) for v in self.cfg.lr_bounds)
+        target = float(self.cfg.desired_kl)
         if kl > 2.0 * target:
             self.lr = max(lo, self.lr / 1.5)
         elif 0.0 < kl < 0.5 * target:

@@ -25,11 +25,12 @@ from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.env import CRITIC_EXTRAS
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
 from fly_g1_policy.rl.ppo import PPO, Batch, gae
+from fly_g1_policy.schemas import RLConfig
 from fly_g1_policy.train.curves import write_csv
 from fly_g1_policy.train.settings import config_digest
-from fly_g1_sim.config import ConfigError, load_config, resolve_base
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
+from fly_g1_sim.typed_config import load, replace, to_dict
 
 
 class RLError(RuntimeError):
@@ -78,51 +79,38 @@ class RLTrainer:
         for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx).
         ``physics``: ``train`` (the config's timestep) or ``contract`` (the robot contract's 1 ms x 20,
         what evaluation uses; slower per sample)."""
-        self.cfg = _load_rl_config(config)
+        self.cfg: RLConfig = load(config, RLConfig)
         if physics == "contract":
             base = robot_params()
-            contract = {"timestep": base.timestep, "substeps": base.substeps}
-            self.cfg["physics"] = {**self.cfg["physics"], **contract}
+            contract = replace(self.cfg.physics, timestep=base.timestep, substeps=base.substeps)
+            self.cfg = replace(self.cfg, physics=contract)
         elif physics != "train":
             raise RLError(f"physics must be train or contract, got '{physics}'")
-        for key in (
-            "seed",
-            "workers",
-            "envs_per_worker",
-            "steps_per_iteration",
-            "ppo",
-            "curriculum",
-            "rewards",
-        ):
-            if key not in self.cfg:
-                raise ConfigError(f"rl config '{config}' lacks '{key}'")
-        self.iterations = int(iterations if iterations is not None else self.cfg["iterations"])
+        self.cfg_dict = to_dict(self.cfg)
+        """The config as a plain mapping: what state.pt and the exported provenance store and compare."""
+        self.iterations = int(iterations if iterations is not None else self.cfg.iterations)
         self.out = out
         out.mkdir(parents=True, exist_ok=True)
         self.scan_size = HeightScan().size
         self.actor = WalkerActor.from_walker(reference_model_file(), self.scan_size)
         n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
         self.critic = Critic(n_critic, self.actor.obs_mean, self.actor.obs_std)
-        self.ppo = PPO(self.actor, self.critic, self.cfg["ppo"])
+        self.ppo = PPO(self.actor, self.critic, self.cfg.ppo)
         self.ppo.apply_noise_floor()
-        self.curriculum = Curriculum(self.cfg["curriculum"])
-        mode = self.cfg["curriculum"].get("mode", "success")
-        if mode not in ("success", "distance"):
-            raise ConfigError(
-                f"rl config '{config}': curriculum.mode must be success or distance, got {mode}"
-            )
+        self.curriculum = Curriculum(self.cfg.curriculum)
+        mode = self.cfg.curriculum.mode
         self.env_levels: EnvLevels | None = None
         """The distance curriculum's level per (worker, env, terrain) (``curriculum.mode: distance``)."""
         if mode == "distance":
             protocol = load_protocol()
             self.env_levels = EnvLevels(
-                self.cfg["curriculum"], (int(self.cfg["workers"]), int(self.cfg["envs_per_worker"])),
-                self.curriculum.level, protocol.success_factor, float(self.cfg["episode"]["duration_s"]),
-                int(self.cfg["seed"]),
+                self.cfg.curriculum, (int(self.cfg.workers), int(self.cfg.envs_per_worker)),
+                self.curriculum.level, protocol.success_factor, float(self.cfg.episode.duration_s),
+                int(self.cfg.seed),
             )  # fmt: skip
-        self.digest = config_digest({k: v for k, v in self.cfg.items() if k != "iterations"})
+        self.digest = config_digest({k: v for k, v in self.cfg_dict.items() if k != "iterations"})
         self.iteration = 0
-        self.warmup_until = int(self.cfg["ppo"]["value_warmup"])
+        self.warmup_until = int(self.cfg.ppo.value_warmup)
         self.counters = {
             "samples": 0,
             "episodes": 0,
@@ -177,7 +165,7 @@ class RLTrainer:
         if meta.get("fly_g1_kind") != "r1" or "provenance" not in meta:
             raise RLError(f"--init-from: {path} is not an exported R1 checkpoint")
         prov = json.loads(meta["provenance"])
-        changed = _config_changes(prov.get("config", {}), self.cfg)
+        changed = _config_changes(prov.get("config", {}), self.cfg_dict)
         fixed = [k for k in changed if _carried(k)]
         if fixed:
             raise RLError(
@@ -208,12 +196,12 @@ class RLTrainer:
         self.curriculum.load(prov["curriculum"])
         if self.env_levels is not None:  # each env starts at a level drawn below the checkpoint's
             self.env_levels = EnvLevels(
-                self.cfg["curriculum"], self.env_levels.table.shape[:2], self.curriculum.level,
-                self.env_levels.success_factor, self.env_levels.duration_s, int(self.cfg["seed"]),
+                self.cfg.curriculum, self.env_levels.table.shape[:2], self.curriculum.level,
+                self.env_levels.success_factor, self.env_levels.duration_s, int(self.cfg.seed),
             )  # fmt: skip
         self.iteration = int(prov["iteration"])
         self.counters = dict(prov["counters"])
-        self.warmup_until = self.iteration + int(self.cfg["ppo"]["value_warmup"])
+        self.warmup_until = self.iteration + int(self.cfg.ppo.value_warmup)
         self.log = _read_log(path.with_name(path.stem + ".log.csv"))
 
     def score(self) -> float:
@@ -256,7 +244,7 @@ class RLTrainer:
         return {
             "actor": {k: v.detach().clone() for k, v in self.actor.state_dict().items()},
             "noise_std": self.ppo.log_std.detach().exp().numpy().astype(np.float64),
-            "steps": int(self.cfg["steps_per_iteration"]),
+            "steps": int(self.cfg.steps_per_iteration),
             "curriculum": {
                 "terrains": c.terrains, "weights": c.weights().tolist(), "levels": dict(c.level),
                 "difficulty": c.levels,
@@ -269,7 +257,7 @@ class RLTrainer:
         cat = {k: np.concatenate([p[k] for p in parts], axis=1) for k in stacked}
         last = np.concatenate([p["last_critic_obs"] for p in parts], axis=0)
         T, N = cat["rewards"].shape
-        p = self.cfg["ppo"]
+        p = self.cfg.ppo
         a_obs = torch.from_numpy(cat["actor_obs"].reshape(T * N, -1))
         c_obs = torch.from_numpy(cat["critic_obs"].reshape(T * N, -1))
         acts = torch.from_numpy(cat["actions"].reshape(T * N, -1))
@@ -281,10 +269,10 @@ class RLTrainer:
             if trunc.any():
                 ti, ni = np.nonzero(trunc)
                 boot[ti, ni] = self.critic(torch.from_numpy(cat["trunc_obs"][ti, ni])).numpy()
-        rewards = cat["rewards"] + float(p["gamma"]) * boot
+        rewards = cat["rewards"] + float(p.gamma) * boot
         dones = np.maximum(cat["terminated"], trunc)
         v = values.numpy().reshape(T, N)
-        adv, ret = gae(rewards, v, dones, last_v, float(p["gamma"]), float(p["lam"]))
+        adv, ret = gae(rewards, v, dones, last_v, float(p.gamma), float(p.lam))
         batch = Batch(a_obs, c_obs, acts, logp, mu, torch.from_numpy(adv.reshape(-1)),
                       torch.from_numpy(ret.reshape(-1).astype(np.float32)))  # fmt: skip
         return batch, {"reward_per_call": float(cat["rewards"].mean()), "samples": T * N}
@@ -314,7 +302,7 @@ class RLTrainer:
         batch, info = self._batch(parts)
         critic_only = self.iteration < self.warmup_until
         stats = self.ppo.update(
-            batch, critic_only, np.random.default_rng([int(self.cfg["seed"]), self.iteration])
+            batch, critic_only, np.random.default_rng([int(self.cfg.seed), self.iteration])
         )
         t2 = time.perf_counter()
         self.counters["samples"] += info["samples"]
@@ -360,7 +348,7 @@ class RLTrainer:
 
         if self.iteration >= self.iterations:
             return
-        torch.set_num_threads(int(self.cfg["threads"]))
+        torch.set_num_threads(int(self.cfg.threads))
         pool = WorkerPool(self.cfg)
         bar = tqdm(
             total=self.iterations, initial=self.iteration, desc="R1 PPO", unit="it", disable=not progress
@@ -373,7 +361,7 @@ class RLTrainer:
                 bar.set_postfix(r=f"{row['reward_per_call']:.3f}", ok=f"{ok:.2f}", lv=lv,
                                 sps=f"{row['steps_per_s']:.0f}", std=f"{row['noise_std']:.3f}")  # fmt: skip
                 bar.update(1)
-                if self.iteration % int(self.cfg["save_every"]) == 0:
+                if self.iteration % int(self.cfg.save_every) == 0:
                     self.save()
         finally:
             bar.close()
@@ -387,7 +375,8 @@ class RLTrainer:
             "kind": "privileged reference R1 (PPO from the pretrained fastsac walker)",
             "iteration": self.iteration, "samples": c["samples"], "episodes": c["episodes"],
             "wall_s": round(c["wall_s"], 1), "wall_rollout_s": round(c["wall_rollout_s"], 1),
-            "wall_learn_s": round(c["wall_learn_s"], 1), "config_digest": self.digest, "config": self.cfg,
+            "wall_learn_s": round(c["wall_learn_s"], 1), "config_digest": self.digest,
+            "config": self.cfg_dict,
             "curriculum": self.curriculum.state(), "noise_std": self.ppo.noise_std, "counters": dict(c),
             "log_std": self.ppo.log_std.detach().tolist(), "learning_rate": self.ppo.lr,
             "warm_start": str(reference_model_file().name), "torch_version": torch.__version__,
@@ -396,7 +385,7 @@ class RLTrainer:
 
     def export(self, path: Path, which: str = "last") -> Path:
         """Write the ``last`` actor or the ``best`` one (highest :meth:`score` at a save) as ONNX."""
-        r1 = load_config("r1")["model"]
+        r1 = load("r1").model
         prov = self.provenance()
         actor = self.actor
         if which == "best" and self.best is not None:
@@ -410,7 +399,7 @@ class RLTrainer:
             prov["exported"] = {"which": "last", "iteration": self.iteration, "score": self.score()}
         meta = {"fly_g1_kind": "r1", "inputs": json.dumps({"walker": 100, "height_scan": self.scan_size}),
                 "provenance": json.dumps(prov, sort_keys=True)}  # fmt: skip
-        export_onnx(actor, path, meta, (r1["input"], r1["output"]))
+        export_onnx(actor, path, meta, (r1.input, r1.output))
         torch.save({"critic": self.critic.state_dict(), "iteration": self.iteration}, critic_file(path))
         path.with_name(path.stem + ".provenance.json").write_text(
             json.dumps(prov, indent=1, sort_keys=True) + "\n"
@@ -438,18 +427,3 @@ def _read_log(path: Path) -> list[dict[str, Any]]:
     for row in rows:
         row["iteration"] = int(row["iteration"])
     return rows
-
-
-def _load_rl_config(name_or_path: str) -> dict[str, Any]:
-    """``config/<name>.yaml`` or a YAML file path."""
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        import yaml
-
-        if not path.is_file():
-            raise ConfigError(f"rl config not found: {path}")
-        cfg = yaml.safe_load(path.read_text())
-        if not isinstance(cfg, dict):
-            raise ConfigError(f"rl config {path} must hold a mapping")
-        return resolve_base(cfg, str(path))
-    return load_config(name_or_path)

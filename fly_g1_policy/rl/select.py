@@ -19,12 +19,14 @@ from pathlib import Path
 from typing import Any
 
 from fly_g1_policy.rl.evaluate import FIRST_UNSEEN_SEED, UNSEEN, Condition, add_controller_argument
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_policy.schemas import ValidationConfig
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.typed_config import load
 
 
-def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") -> list[Condition]:
+def validation_conditions(cfg: ValidationConfig, config_name: str = "validation") -> list[Condition]:
     """(terrain, seed or None = fixed geometry, speed, yaw) of every validation episode of ``cfg`` (the
-    mapping of ``config/<config_name>.yaml``, named in errors; ``terrains``, if given, narrows the suite to
+    suite of ``config/<config_name>.yaml``, named in errors; ``terrains``, if given, narrows the suite to
     those terrains).
 
     Raises :class:`ConfigError` if a yaw offset is one of the protocol's or a seed is an evaluation,
@@ -33,19 +35,16 @@ def validation_conditions(cfg: dict[str, Any], config_name: str = "validation") 
     from fly_g1_sim.episode import load_protocol
     from fly_g1_sim.terrain import make_terrain, terrain_names
 
-    missing = [k for k in ("yaw_offsets", "seeds") if k not in cfg]
-    if missing:
-        raise ConfigError(f"{config_name}.yaml lacks {missing}")
-    yaws = [float(y) for y in cfg["yaw_offsets"]]
-    seeds = [int(s) for s in cfg["seeds"]]
+    yaws = [float(y) for y in cfg.yaw_offsets]
+    seeds = [int(s) for s in cfg.seeds]
     if not yaws or not seeds:
         raise ConfigError(f"{config_name}.yaml: yaw_offsets and seeds must be non-empty")
     proto = load_protocol()
     clash = sorted(set(yaws) & set(proto.yaw_offsets))
     if clash:
         raise ConfigError(f"{config_name}.yaml: yaw offsets {clash} are the evaluation's")
-    lo, hi = load_config("rl")["episode"]["terrain_seeds"]
-    names = list(cfg.get("terrains") or terrain_names())
+    lo, hi = load("rl").episode.terrain_seeds
+    names = list(cfg.terrains or terrain_names())
     unknown = sorted(set(names) - set(terrain_names()))
     if unknown:
         raise ConfigError(f"{config_name}.yaml: unknown terrains {unknown} (known: {list(terrain_names())})")
@@ -91,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"select: error: checkpoint not found: {', '.join(missing)}", file=sys.stderr)
         return 2
     try:
-        conds = validation_conditions(load_config(args.config), args.config)
+        conds = validation_conditions(load(args.config), args.config)
     except ConfigError as exc:
         print(f"select: error: {exc}", file=sys.stderr)
         return 2

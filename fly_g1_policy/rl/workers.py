@@ -15,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim import joints
 
 
-def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
+def _worker(conn: Any, cfg: RLConfig, worker_id: int) -> None:
     import signal
 
     import torch
@@ -29,8 +30,8 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
     torch.set_num_threads(1)
-    seed = int(cfg["seed"])
-    n = int(cfg["envs_per_worker"])
+    seed = int(cfg.seed)
+    n = int(cfg.envs_per_worker)
     from fly_g1_policy.rl.env import env_physics
 
     physics, models = env_physics(cfg)
@@ -112,11 +113,11 @@ def _worker(conn: Any, cfg: dict[str, Any], worker_id: int) -> None:
 class WorkerPool:
     """``workers`` rollout processes (spawn context); :meth:`close` always reaps them."""
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
+    def __init__(self, cfg: RLConfig) -> None:
         ctx = mp.get_context("spawn")
         self.conns = []
         self.procs = []
-        for w in range(int(cfg["workers"])):
+        for w in range(int(cfg.workers)):
             parent, child = ctx.Pipe()
             p = ctx.Process(target=_worker, args=(child, cfg, w), daemon=True, name=f"rl-worker-{w}")
             p.start()

@@ -25,7 +25,7 @@ import onnx
 
 from fly_g1_policy.checkpoint import FLOAT_FIELDS, CheckpointError, build_model, load_checkpoint
 from fly_g1_policy.core import Params
-from fly_g1_sim.config import load_config
+from fly_g1_sim.typed_config import load
 
 FIXED_FIELDS = ("src", "dst", "dale", "mn_idx")
 """What every input must share exactly (the support, the signs and the readout)."""
@@ -59,7 +59,7 @@ def average_checkpoints(paths: list[Path], out: Path) -> Path:
     prov["params_sha256"] = avg.sha256()
     prov["averaged_from"] = [{"file": c.path.name, "sha256": c.sha256} for c in cks]
     meta["provenance"] = prov
-    model = build_model(avg, meta, load_config("core"))
+    model = build_model(avg, meta, load("core"))
     out.parent.mkdir(parents=True, exist_ok=True)
     onnx.save(model, str(out))
     return out

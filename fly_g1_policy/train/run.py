@@ -22,12 +22,14 @@ from fly_g1_policy.checkpoint import export_checkpoint
 from fly_g1_policy.connectome import Connectome
 from fly_g1_policy.core import Params, init_params
 from fly_g1_policy.model import TGraphModel
+from fly_g1_policy.schemas import TrainConfig
 from fly_g1_policy.train.curves import plot_curves, write_csv
 from fly_g1_policy.train.learner import make_batch, tbptt_update
 from fly_g1_policy.train.rollout import Episode, EpisodeSpec, RolloutPool
-from fly_g1_policy.train.settings import beta_at, config_digest, core_connectome, load_train_config
+from fly_g1_policy.train.settings import beta_at, config_digest, core_connectome
 from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, save_state
-from fly_g1_sim.config import git_commit, load_config, repo_root
+from fly_g1_sim.config import git_commit, repo_root
+from fly_g1_sim.typed_config import load, replace, to_dict
 
 STATE_FILE = "state.pt"
 RESUMABLE_KEYS = ("iterations", "max_wall_hours", "lineage", "snapshot_every")
@@ -40,47 +42,47 @@ class TrainError(RuntimeError):
     """A run directory that cannot be resumed with this config, or nothing to export."""
 
 
-def _digest(cfg: dict[str, Any]) -> str:
-    return config_digest({k: v for k, v in cfg.items() if k not in RESUMABLE_KEYS})
+def _digest(cfg: TrainConfig) -> str:
+    return config_digest({k: v for k, v in to_dict(cfg).items() if k not in RESUMABLE_KEYS})
 
 
-def sample_specs(cfg: dict[str, Any], iteration: int) -> list[EpisodeSpec]:
+def sample_specs(cfg: TrainConfig, iteration: int) -> list[EpisodeSpec]:
     """The episodes of one iteration (conditions, teacher share, noise seeds) from the iteration's rng."""
-    ro = cfg["rollout"]
-    rng = iteration_rng(int(cfg["seed"]), iteration, 0)
-    names = list(ro["terrains"])
-    weights = np.asarray([float(ro["terrains"][k]) for k in names])
+    ro = cfg.rollout
+    rng = iteration_rng(int(cfg.seed), iteration, 0)
+    names = list(ro.terrains)
+    weights = np.asarray([float(ro.terrains[k]) for k in names])
     weights = weights / weights.sum()
-    seeds = list(ro["terrain_seeds"])
+    seeds = list(ro.terrain_seeds)
     beta = beta_at(cfg, iteration)
     specs = []
-    for _ in range(int(ro["episodes"])):
+    for _ in range(int(ro.episodes)):
         name = names[int(rng.choice(len(names), p=weights))]
         specs.append(
             EpisodeSpec(
                 terrain=name,
                 terrain_seed=int(seeds[int(rng.integers(len(seeds)))]),
-                speed=float(rng.uniform(*ro["speed_range"])),
-                yaw=float(rng.uniform(*ro["yaw_range"])),
+                speed=float(rng.uniform(*ro.speed_range)),
+                yaw=float(rng.uniform(*ro.yaw_range)),
                 beta=beta,
-                noise_std=float(ro["action_noise_std"]),
+                noise_std=float(ro.action_noise_std),
                 noise_seed=int(rng.integers(2**31)),
-                max_calls=int(ro["max_calls"]),
-                takeover_threshold=float(ro.get("takeover_threshold", 0.0)),
-                takeover_calls=int(ro.get("takeover_calls", 0)),
-                phase_sync=bool(ro.get("phase_sync", False)),
+                max_calls=int(ro.max_calls),
+                takeover_threshold=float(ro.takeover_threshold),
+                takeover_calls=int(ro.takeover_calls),
+                phase_sync=bool(ro.phase_sync),
             )
         )
     return specs
 
 
-def select_batch(cfg: dict[str, Any], state: TrainState, iteration: int, pass_index: int) -> list[int]:
+def select_batch(cfg: TrainConfig, state: TrainState, iteration: int, pass_index: int) -> list[int]:
     """Buffer indices of one batch: a share from the newest iteration, the rest uniformly."""
-    ln = cfg["learner"]
-    rng = iteration_rng(int(cfg["seed"]), iteration, 1 + pass_index)
-    size = min(int(ln["batch_episodes"]), len(state.buffer))
+    ln = cfg.learner
+    rng = iteration_rng(int(cfg.seed), iteration, 1 + pass_index)
+    size = min(int(ln.batch_episodes), len(state.buffer))
     recent = [i for i, e in enumerate(state.buffer) if e["iteration"] == iteration]
-    k = min(len(recent), round(float(ln["recent_fraction"]) * size))
+    k = min(len(recent), round(float(ln.recent_fraction) * size))
     chosen = list(rng.choice(recent, size=k, replace=False)) if k else []
     taken = set(chosen)
     rest = [i for i in range(len(state.buffer)) if i not in taken]
@@ -109,17 +111,17 @@ class Trainer:
     """One run directory: builds the core, resumes if a state exists, trains, exports."""
 
     def __init__(self, config: str, out: Path, fresh: bool = False, iterations: int | None = None) -> None:
-        self.cfg = load_train_config(config)
+        self.cfg: TrainConfig = load(config, TrainConfig)
         if iterations is not None:
-            self.cfg["iterations"] = int(iterations)
+            self.cfg = replace(self.cfg, iterations=int(iterations))
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.connectome: Connectome = core_connectome(self.cfg)
-        self.core_cfg = load_config("core")
-        params0 = init_params(self.connectome, seed=int(self.cfg["core_init_seed"]), cfg=self.core_cfg)
-        torch.set_num_threads(int(self.cfg["learner"]["threads"]))
-        self.model = TGraphModel.from_params(params0, sparse=self.core_cfg["torch"]["sparse"])
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=float(self.cfg["learner"]["lr"]))
+        self.core_cfg = load("core")
+        params0 = init_params(self.connectome, seed=int(self.cfg.core_init_seed), cfg=self.core_cfg)
+        torch.set_num_threads(int(self.cfg.learner.threads))
+        self.model = TGraphModel.from_params(params0, sparse=self.core_cfg.torch.sparse)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=float(self.cfg.learner.lr))
         path = self.out / STATE_FILE
         if path.exists() and not fresh:
             self.state = load_state(path, self.model, self.optimizer)
@@ -131,8 +133,8 @@ class Trainer:
         else:
             self.state = TrainState(config_digest=_digest(self.cfg))
             self.resumed = False
-            if self.cfg.get("init_from"):
-                self._warm_start(Path(str(self.cfg["init_from"])))
+            if self.cfg.init_from:
+                self._warm_start(Path(str(self.cfg.init_from)))
         from fly_g1_sim.robot import robot_params
 
         self.policy_hz = float(robot_params().policy_hz)
@@ -172,8 +174,8 @@ class Trainer:
         from tqdm import tqdm
 
         cfg, st = self.cfg, self.state
-        total = int(cfg["iterations"])
-        budget_s = float(cfg.get("max_wall_hours", 1e9)) * 3600.0
+        total = int(cfg.iterations)
+        budget_s = float(cfg.max_wall_hours) * 3600.0
         bar = tqdm(
             total=total,
             initial=st.iteration,
@@ -182,7 +184,7 @@ class Trainer:
             mininterval=1.0 if sys.stderr.isatty() else 30.0,
             dynamic_ncols=True,
         )
-        pool = RolloutPool(int(cfg["workers"]), str(cfg["teacher"]), str(cfg.get("teacher_checkpoint", "")))
+        pool = RolloutPool(int(cfg.workers), str(cfg.teacher), str(cfg.teacher_checkpoint))
         try:
             while st.iteration < total and st.wall_total_s < budget_s:
                 row = self._iteration(pool)
@@ -200,7 +202,7 @@ class Trainer:
                         f"{row['eval_conditions']} successes, survival {row['eval_survival_s']:.2f} s, "
                         f"E_v {row['eval_velocity_rmse']:.3f}"
                     )
-                if st.iteration % int(cfg["checkpoint_every"]) == 0:
+                if st.iteration % int(cfg.checkpoint_every) == 0:
                     self.save()
                 self._snapshot()
         except KeyboardInterrupt:
@@ -214,7 +216,7 @@ class Trainer:
     def _snapshot(self) -> Path | None:
         """Every ``snapshot_every`` iterations (config; 0 or absent = never) export the current parameters as
         ``<out>/snapshots/it_<iteration>.onnx`` (+ provenance), candidates for ``rl.select``."""
-        every = int(self.cfg.get("snapshot_every") or 0)
+        every = int(self.cfg.snapshot_every or 0)
         if every <= 0 or self.state.iteration % every:
             return None
         path = self.out / SNAPSHOT_DIR / f"it_{self.state.iteration:04d}.onnx"
@@ -237,21 +239,21 @@ class Trainer:
         t_roll = time.perf_counter()
         for ep in episodes:
             st.buffer.append({"p": ep.p, "labels": ep.labels, "iteration": i})
-        cap = int(cfg["learner"]["buffer_episodes"])
+        cap = int(cfg.learner.buffer_episodes)
         if len(st.buffer) > cap:
             st.buffer = st.buffer[-cap:]
         collected = sum(ep.steps for ep in episodes)
         st.samples_collected += collected
         losses, steps, used, gnorm = [], 0, 0, []
-        for k in range(int(cfg["learner"]["passes"])):
+        for k in range(int(cfg.learner.passes)):
             idx = select_batch(cfg, st, i, k)
             batch = make_batch([(st.buffer[j]["p"], st.buffer[j]["labels"]) for j in idx])
             stats = tbptt_update(
                 self.model,
                 self.optimizer,
                 batch,
-                int(cfg["learner"]["bptt"]),
-                float(cfg["learner"]["grad_clip"]),
+                int(cfg.learner.bptt),
+                float(cfg.learner.grad_clip),
             )
             losses.append(stats.loss)
             gnorm.append(stats.grad_norm)
@@ -278,8 +280,8 @@ class Trainer:
             "samples_per_s": collected / max(t_learn - t_start, 1e-9),
         }
         st.iteration += 1
-        every = int(cfg["eval"]["every"])
-        if st.iteration % every == 0 or st.iteration == int(cfg["iterations"]):
+        every = int(cfg.eval.every)
+        if st.iteration % every == 0 or st.iteration == int(cfg.iterations):
             row.update(self._evaluate(pool))
         st.wall_total_s += time.perf_counter() - t_start
         row["wall_total_s"] = st.wall_total_s
@@ -289,7 +291,7 @@ class Trainer:
     def _evaluate(self, pool: RolloutPool) -> dict[str, Any]:
         st = self.state
         t0 = time.perf_counter()
-        results = pool.evaluate(self.model.to_params(), [tuple(c) for c in self.cfg["eval"]["conditions"]])
+        results = pool.evaluate(self.model.to_params(), [tuple(c) for c in self.cfg.eval.conditions])
         summary = summarise_eval(results, self.policy_hz)
         st.wall_eval_s += time.perf_counter() - t0
         st.evals.append({"iteration": st.iteration, **{k: v for k, v in summary.items() if k != "score"}})
@@ -361,15 +363,13 @@ class Trainer:
         st = self.state
         log = st.log
         return {
-            "config": self.cfg,
-            "seed": int(self.cfg["seed"]),
-            "core_init_seed": int(self.cfg["core_init_seed"]),
+            "config": to_dict(self.cfg),
+            "seed": int(self.cfg.seed),
+            "core_init_seed": int(self.cfg.core_init_seed),
             "commit": git_commit(),
-            "teacher": _teacher_identity(
-                str(self.cfg["teacher"]), str(self.cfg.get("teacher_checkpoint", ""))
-            ),
+            "teacher": _teacher_identity(str(self.cfg.teacher), str(self.cfg.teacher_checkpoint)),
             "connectome_source": self.connectome.provenance.get("source"),
-            "init_from": getattr(self, "init_from", None) or self.cfg.get("init_from"),
+            "init_from": getattr(self, "init_from", None) or self.cfg.init_from,
             "exported_iteration": iteration,
             "iterations_run": st.iteration,
             "samples_collected": st.samples_collected,
@@ -389,7 +389,7 @@ class Trainer:
                 "best": None if st.best is None else st.best["summary"],
             },
             "machine": _machine(),
-            "lineage": [_stage_summary(Path(str(p))) for p in self.cfg.get("lineage", [])],
+            "lineage": [_stage_summary(Path(str(p))) for p in self.cfg.lineage],
         }
 
 

@@ -61,16 +61,11 @@ def _nominal_run(data: StudyData, terrain: str, speed: float, intervention: str 
 # ---------------------------------------------------------------------------------------------- outcomes
 
 
-REFERENCE_LABELS = {
-    "r1": "Reference R1 (PPO, privileged heights)",
-    "fastsac": "Reference walker (fastsac, blind; the paper: R1)",
-}
-
-
 def reference_label(data: StudyData) -> str:
     """The reference's title from the study's protocol.json (kind r1 | fastsac; older studies: fastsac)."""
-    kind = data.protocol.get("checkpoints", {}).get("reference", {}).get("kind", "fastsac")
-    return REFERENCE_LABELS.get(kind, f"Reference ({kind})")
+    from fly_g1_policy.controllers import controller_label
+
+    return controller_label(data.protocol.get("checkpoints", {}).get("reference", {}).get("kind", "fastsac"))
 
 
 def outcomes_heatmap(data: StudyData, out_dir: Path) -> Path:

@@ -103,7 +103,7 @@ def paper_values() -> PaperValuesConfig:
 
 def compare(values: dict[str, Any], paper: PaperValuesConfig | None = None) -> list[dict[str, Any]]:
     """One row per macro: name, reproduced value, the paper's value."""
-    macros = (paper or paper_values())["macros"]
+    macros = (paper or paper_values()).macros
     return [{"name": k, "value": values.get(k), "paper": macros.get(k)} for k in MACROS]
 
 
