@@ -24,40 +24,48 @@ curriculum:
   promote: 0.8                   # success rate at which a terrain moves one level up
   demote: 0.3                    # ... and one level down
   weight_floor: 0.25             # terrain sampling weight = floor + failure rate at its level
-rewards:                         # per call; names = fly_g1_policy.rl.rewards terms
-  tracking_lin_vel: 0.0          # exp(-|v_xy - v*|^2 / sigma^2), heading frame
-  tracking_lin_vel_start: 1.5    # the same in the start-heading frame (what progress along x measures)
-  tracking_yaw_rate: 0.5         # exp(-w_z^2 / sigma^2)
-  lin_vel_z: -0.2                # v_z^2
-  ang_vel_xy: -0.05              # |w_xy|^2
-  orientation: -2.0              # |g_xy|^2 (projected gravity)
-  torques: -1.0e-5               # sum tau^2 (N m)^2
-  action_rate: -0.01             # |a_t - a_(t-1)|^2 over the 15 acting outputs
-  termination: -5.0              # on the study's termination rule
-  feet_stumble: -1.0             # sides whose foot touches a vertical face (riser, block side)
-  riser_clearance: -2.0          # m, swing-foot shortfall below `margin` over a riser just ahead
-  heading: 0.0                   # exp(-drift^2 / heading_sigma^2), drift = yaw now minus yaw at the start
-feet:                            # thresholds of the foot terms (fly_g1_policy.rl.feet)
+rewards:                         # per call: weight x term(params); names = fly_g1_policy.rl.rewards terms
+  tracking_lin_vel:              # exp(-|v_xy - v*|^2 / sigma^2), heading frame
+    weight: 0.0
+    params: {sigma: 0.25}        # m/s: standing still at 0.5 m/s earns exp(-4) of the term
+  tracking_lin_vel_start:        # the same in the start-heading frame (what progress along x measures)
+    weight: 1.5
+    params: {sigma: 0.25}        # m/s
+  tracking_yaw_rate:             # exp(-(w_z - w*)^2 / sigma^2)
+    weight: 0.5
+    params: {sigma: 0.25}        # rad/s
+  lin_vel_z: {weight: -0.2}      # v_z^2
+  ang_vel_xy: {weight: -0.05}    # |w_xy|^2
+  orientation: {weight: -2.0}    # |g_xy|^2 (projected gravity)
+  torques: {weight: -1.0e-5}     # sum tau^2 (N m)^2
+  action_rate: {weight: -0.01}   # |a_t - a_(t-1)|^2 over the 15 acting outputs
+  termination: {weight: -5.0}    # on the study's termination rule
+  feet_stumble: {weight: -1.0}   # sides whose foot touches a vertical face (riser, block side)
+  riser_clearance:               # m, swing-foot shortfall below `margin` over a riser just ahead
+    weight: -2.0
+    params:
+      rise_min: 0.05             # m: ground ahead higher than under the foot by this = a riser to clear
+      margin: 0.03               # m: wanted swing-foot height above the riser top
+  heading:                       # exp(-drift^2 / sigma^2), drift = yaw now minus yaw at the start
+    weight: 0.0
+    params: {sigma: 0.35}        # rad: at 0.35 rad of drift the term earns exp(-1) of its weight
+feet:                            # how the foot terms' quantities are found (fly_g1_policy.rl.feet)
   lookahead: 0.10                # m along the heading: where the next riser is looked for
   max_normal_z: 0.5              # a foot contact with |n_z| below this is a stumble (a face steeper than 60 deg)
-  rise_min: 0.05                 # m: ground ahead higher than under the foot by this = a riser to clear
-  margin: 0.03                   # m: wanted swing-foot height above the riser top
-heading_sigma: 0.35              # rad: at 0.35 rad of drift the heading term earns exp(-1) of its weight
-tracking_sigma: 0.25             # sigma (m/s, rad/s): standing still at 0.5 m/s earns exp(-4) of the term
 ppo:
   gamma: 0.99
   lam: 0.95
   clip: 0.2
   epochs: 3
   minibatches: 2
-  learning_rate: 1.0e-6          # start low (3e-4 gave KL 0.76 at the first actor update); adapted to desired_kl
+  learning_rate: 1.0e-6          # initial actor rate; then adapted to desired_kl within lr_bounds
   desired_kl: 0.01
   lr_bounds: [1.0e-6, 5.0e-5]
   critic_learning_rate: 1.0e-3   # fixed; the critic's own Adam and gradient clip (fly_g1_policy.rl.ppo)
   value_coef: 1.0
   entropy_coef: 0.001
   max_grad_norm: 1.0
-  init_noise_std: 0.1            # raw action units (target = q0 + 0.25 a); 0.25 made the walker fall
+  init_noise_std: 0.1            # raw action units (target = q0 + 0.25 a)
   min_noise_std: 0.03
   value_warmup: 30               # iterations that train the critic only (the warm-started actor is kept)
 # The critic's privileged inputs: fly_g1_policy.rl.env.CRITIC_EXTRAS (heading-frame velocity, pelvis height,

@@ -19,12 +19,18 @@ curriculum:
   promote: 0.8
   demote: 0.3
   weight_floor: 0.25
-rewards: {tracking_lin_vel: 1.0, tracking_lin_vel_start: 0.5, tracking_yaw_rate: 0.5, orientation: -2.0,
-          alive: 0.25, termination: -20.0, feet_stumble: -1.0, riser_clearance: -5.0, heading_drift: -1.0,
-          heading: 0.5}
-feet: {lookahead: 0.1, max_normal_z: 0.5, rise_min: 0.02, margin: 0.03}
-tracking_sigma: 0.5
-heading_sigma: 0.35
+rewards:
+  tracking_lin_vel: {weight: 1.0, params: {sigma: 0.5}}
+  tracking_lin_vel_start: {weight: 0.5, params: {sigma: 0.5}}
+  tracking_yaw_rate: {weight: 0.5, params: {sigma: 0.5}}
+  orientation: {weight: -2.0}
+  alive: {weight: 0.25}
+  termination: {weight: -20.0}
+  feet_stumble: {weight: -1.0}
+  riser_clearance: {weight: -5.0, params: {rise_min: 0.02, margin: 0.03}}
+  heading_drift: {weight: -1.0}
+  heading: {weight: 0.5, params: {sigma: 0.35}}
+feet: {lookahead: 0.1, max_normal_z: 0.5}
 ppo:
   gamma: 0.99
   lam: 0.95

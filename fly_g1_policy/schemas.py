@@ -325,16 +325,23 @@ class RLCurriculum:
 
 @dataclass(frozen=True)
 class RLFeet:
-    """Thresholds of the foot terms (m; max_normal_z unitless)."""
+    """How the foot quantities of the foot reward terms are found."""
 
     lookahead: float
+    """m along the heading: where the next riser is looked for."""
     max_normal_z: float
-    rise_min: float
-    margin: float
+    """a foot contact with |n_z| below this is a stumble."""
     swing_phase_offset: float | None = None
-    """rad added to the gait phase of the swing weight."""
-    swing_target: float | None = None
-    """m."""
+    """rad added to the gait phase of the swing weight (``swing_clearance``)."""
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """One reward term of ``rewards``: its weight and the parameters of its function
+    (:mod:`fly_g1_policy.rl.rewards`)."""
+
+    weight: float
+    params: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -369,13 +376,11 @@ class RLConfig:
     physics: RLPhysics
     episode: RLEpisode
     curriculum: RLCurriculum
-    rewards: dict[str, float]
-    tracking_sigma: float
+    rewards: dict[str, RewardTerm]
     ppo: PPOConfig
     save_every: int
     threads: int
     feet: RLFeet | None = None
-    heading_sigma: float | None = None
 
 
 # -- train.yaml (and the other distillation stages) ------------------------------------------------------

@@ -107,7 +107,7 @@ def test_errors_name_the_file_relative_to_the_checkout() -> None:
     [
         ({"seed": "zero"}, "'seed' must be int"),
         ({"seed": True}, "'seed' must be int"),
-        ({"tracking_sigma": "wide"}, "'tracking_sigma' must be float"),
+        ({"rewards": {"heading": {"weight": "big"}}}, "'rewards.heading.weight' must be float"),
         ({"episode": {"speed": 0.5}}, "'episode.speed' must be a list"),
         ({"curriculum": {"mode": "fast"}}, "'curriculum.mode' must be one of"),
         ({"physics": 3}, "'physics' must be a mapping"),

@@ -15,8 +15,8 @@ from fly_g1_policy.reference import onnx_session, reference_model_file
 from fly_g1_policy.rl.curriculum import Curriculum
 from fly_g1_policy.rl.networks import WalkerActor
 from fly_g1_policy.rl.ppo import gae
-from fly_g1_policy.rl.rewards import Reward
-from fly_g1_policy.schemas import RLConfig
+from fly_g1_policy.rl.rewards import Reward, RewardTermCfg, reward_terms
+from fly_g1_policy.schemas import RewardTerm, RLConfig
 from fly_g1_sim.config import load_config, merge_config
 from fly_g1_sim.terrain import make_terrain
 from fly_g1_sim.typed_config import build, load, replace
@@ -100,9 +100,16 @@ def test_gae_matches_a_hand_computed_case() -> None:
     assert ret[:, 0] == pytest.approx([a0 + 0.5, a1 + 0.25])
 
 
-def test_unknown_reward_term_is_an_error() -> None:
+def test_unknown_reward_term_or_param_is_an_error() -> None:
+    sigma = RewardTerm(1.0, {"sigma": 0.25})
     with pytest.raises(ValueError, match="unknown terms"):
-        Reward({"tracking_lin_vel": 1.0, "jump_higher": 2.0})
+        reward_terms({"tracking_lin_vel": sigma, "jump_higher": RewardTerm(2.0)})
+    with pytest.raises(ValueError, match=r"rewards.heading: params must be \['sigma'\]"):
+        reward_terms({"heading": RewardTerm(0.5)})
+    with pytest.raises(ValueError, match="params must be"):
+        reward_terms({"orientation": RewardTerm(-2.0, {"sigma": 0.25})})
+    terms = reward_terms({"tracking_lin_vel": sigma})
+    assert terms["tracking_lin_vel"].params == {"sigma": 0.25} and terms["tracking_lin_vel"].weight == 1.0
 
 
 def test_env_steps_with_the_training_timestep() -> None:
@@ -125,9 +132,9 @@ def test_heading_drift_is_the_squared_yaw_change() -> None:
 
     z = np.zeros(3)
     q = StepQuantities(z, z, np.array([0.0, 0.0, -1.0]), z, np.zeros(29), np.zeros(15), np.zeros(15),
-                       False, 0.35, yaw_drift=-0.3)  # fmt: skip
+                       False, yaw_drift=-0.3)  # fmt: skip
     assert heading_drift(q) == pytest.approx(0.09)
-    assert Reward({"heading_drift": -2.0})(q)[0] == pytest.approx(-0.18)
+    assert Reward({"heading_drift": RewardTermCfg(heading_drift, -2.0)})(q)[0] == pytest.approx(-0.18)
 
 
 def test_heading_is_a_bounded_kernel_of_the_yaw_drift() -> None:
@@ -137,10 +144,10 @@ def test_heading_is_a_bounded_kernel_of_the_yaw_drift() -> None:
 
     def q(drift: float) -> StepQuantities:
         return StepQuantities(z, z, np.array([0.0, 0.0, -1.0]), z, np.zeros(29), np.zeros(15),
-                              np.zeros(15), False, 0.35, yaw_drift=drift, heading_sigma=0.35)  # fmt: skip
+                              np.zeros(15), False, yaw_drift=drift)  # fmt: skip
 
-    assert heading(q(0.0)) == 1.0 and heading(q(0.35)) == pytest.approx(math.exp(-1.0))
-    assert heading(q(-0.35)) == heading(q(0.35)) and 0.0 <= heading(q(math.pi)) < 1e-30
+    assert heading(q(0.0), 0.35) == 1.0 and heading(q(0.35), 0.35) == pytest.approx(math.exp(-1.0))
+    assert heading(q(-0.35), 0.35) == heading(q(0.35), 0.35) and 0.0 <= heading(q(math.pi), 0.35) < 1e-30
 
 
 def test_start_frame_tracking_charges_turning_in_proportion_to_the_speed() -> None:
@@ -152,14 +159,14 @@ def test_start_frame_tracking_charges_turning_in_proportion_to_the_speed() -> No
         v_start = speed * np.array([math.cos(turned), math.sin(turned), 0.0])
         return StepQuantities(np.array([speed, 0.0, 0.0]), z, np.array([0.0, 0.0, -1.0]),
                               np.array([speed, 0.0, 0.0]), np.zeros(29), np.zeros(15), np.zeros(15), False,
-                              0.35, v_start=v_start)  # fmt: skip
+                              v_start=v_start)  # fmt: skip
 
-    assert tracking_lin_vel(q(0.8, 0.5)) == 1.0  # the heading frame turns with the robot: no cost
-    assert tracking_lin_vel_start(q(0.8, 0.0)) == 1.0
-    slow, fast = 1 - tracking_lin_vel_start(q(0.3, 0.5)), 1 - tracking_lin_vel_start(q(0.8, 0.5))
+    assert tracking_lin_vel(q(0.8, 0.5), 0.35) == 1.0  # the heading frame turns with the robot: no cost
+    assert tracking_lin_vel_start(q(0.8, 0.0), 0.35) == 1.0
+    slow, fast = 1 - tracking_lin_vel_start(q(0.3, 0.5), 0.35), 1 - tracking_lin_vel_start(q(0.8, 0.5), 0.35)
     assert 0.0 < slow < fast
     err = 0.8**2 * (math.sin(0.5) ** 2 + (1 - math.cos(0.5)) ** 2)
-    assert tracking_lin_vel_start(q(0.8, 0.5)) == pytest.approx(math.exp(-err / 0.35**2))
+    assert tracking_lin_vel_start(q(0.8, 0.5), 0.35) == pytest.approx(math.exp(-err / 0.35**2))
 
 
 def test_the_critic_sees_the_heading_frame_velocity() -> None:
@@ -182,8 +189,9 @@ def test_the_critic_sees_the_heading_frame_velocity() -> None:
 def test_the_heading_term_needs_its_sigma() -> None:
     from fly_g1_policy.rl.env import TerrainEnv
 
-    cfg = replace(rl_config(), heading_sigma=None)
-    with pytest.raises(ValueError, match="heading_sigma"):
+    cfg = rl_config()
+    cfg = replace(cfg, rewards={**cfg.rewards, "heading": RewardTerm(0.5)})
+    with pytest.raises(ValueError, match=r"rewards.heading: params must be \['sigma'\]"):
         TerrainEnv(cfg, np.random.default_rng(0))
 
 

@@ -57,7 +57,7 @@ def _q(**feet) -> StepQuantities:
     z3 = np.zeros(3)
     return StepQuantities(
         v_heading=z3, w_body=z3, gravity_body=z3, command=z3, torques=np.zeros(29), action15=np.zeros(15),
-        prev_action15=np.zeros(15), terminated=False, sigma=0.35, **feet,
+        prev_action15=np.zeros(15), terminated=False, **feet,
     )  # fmt: skip
 
 
@@ -66,18 +66,22 @@ def test_feet_stumble_counts_the_stumbling_sides() -> None:
     assert feet_stumble(_q(foot_stumble=np.array([True, True]))) == 2.0
 
 
+RISER = {"rise_min": 0.02, "margin": 0.03}
+"""m: the riser_clearance parameters of config/rl_smoke.yaml."""
+
+
 def test_riser_clearance_charges_only_swing_feet_before_a_riser() -> None:
     low = np.array([-0.04, -0.04])  # both feet 4 cm below the riser top -> 7 cm short of a 3 cm margin
     swing = np.array([False, False])
-    both = riser_clearance(_q(foot_contact=swing, foot_clearance=low, foot_rise=np.array([0.1, 0.1])))
+
+    def shortfall(contact: np.ndarray, clearance: np.ndarray, rise: np.ndarray) -> float:
+        return riser_clearance(_q(foot_contact=contact, foot_clearance=clearance, foot_rise=rise), **RISER)
+
+    both = shortfall(swing, low, np.array([0.1, 0.1]))
     assert np.isclose(both, 0.14), both
-    level = riser_clearance(_q(foot_contact=swing, foot_clearance=low, foot_rise=np.zeros(2)))
-    stance = riser_clearance(
-        _q(foot_contact=np.array([True, False]), foot_clearance=low, foot_rise=np.array([0.1, 0.0]))
-    )
-    high = riser_clearance(
-        _q(foot_contact=swing, foot_clearance=np.array([0.05, 0.05]), foot_rise=np.array([0.1, 0.1]))
-    )
+    level = shortfall(swing, low, np.zeros(2))
+    stance = shortfall(np.array([True, False]), low, np.array([0.1, 0.0]))
+    high = shortfall(swing, np.array([0.05, 0.05]), np.array([0.1, 0.1]))
     assert level == 0.0 and stance == 0.0 and high == 0.0
 
 
@@ -90,7 +94,7 @@ def test_the_training_env_lets_evicted_terrain_models_go() -> None:
     from fly_g1_sim.typed_config import load
 
     cfg = load("rl_smoke")
-    assert cfg.rewards["feet_stumble"] and cfg.physics.max_cached_models == 4
+    assert cfg.rewards["feet_stumble"].weight and cfg.physics.max_cached_models == 4
     env = TerrainEnv(cfg, np.random.default_rng(0))
     levels = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
     env.reset(["upstairs"], np.ones(1), {"upstairs": 0}, levels)

@@ -84,11 +84,11 @@ def test_fixed_curriculum_weights_are_normalised_and_must_name_every_terrain() -
 def test_swing_clearance_charges_a_swinging_foot_below_its_target_only() -> None:
     base = dict(v_heading=np.zeros(3), w_body=np.zeros(3), gravity_body=np.array([0, 0, -1.0]),
                 command=np.zeros(3), torques=np.zeros(29), action15=np.zeros(15), prev_action15=np.zeros(15),
-                terminated=False, sigma=0.25, swing_target=0.05)  # fmt: skip
+                terminated=False)  # fmt: skip
     q = StepQuantities(**base, foot_clearance=np.array([0.01, 0.01]), swing_weight=np.array([1.0, 0.0]))
-    assert swing_clearance(q) == pytest.approx(0.04)  # the stance foot (weight 0) costs nothing
+    assert swing_clearance(q, 0.05) == pytest.approx(0.04)  # the stance foot (weight 0) costs nothing
     q = StepQuantities(**base, foot_clearance=np.array([0.08, np.nan]), swing_weight=np.array([1.0, 0.5]))
-    assert swing_clearance(q) == 0.0  # above the target, or outside the height-query domain
+    assert swing_clearance(q, 0.05) == 0.0  # above the target, or outside the height-query domain
 
 
 def test_noise_floor_raises_only_the_named_joints() -> None:
@@ -136,8 +136,8 @@ def test_a_distance_curriculum_run_moves_env_levels_and_resumes(tmp_path: Path) 
 
     variant = {"base": "rl_smoke", "curriculum": {"mode": "distance", "weights": {"flat": 1, "upstairs": 1},
                "distance": {"promote_distance": 0.05, "demote_fraction": 0.0}},
-               "rewards": {"swing_clearance": -1.0},
-               "feet": {"swing_target": 0.05, "swing_phase_offset": 2.0}}  # fmt: skip
+               "rewards": {"swing_clearance": {"weight": -1.0, "params": {"target": 0.05}}},
+               "feet": {"swing_phase_offset": 2.0}}  # fmt: skip
     path = tmp_path / "variant.yaml"
     path.write_text(yaml.safe_dump(variant))
     first = RLTrainer(str(path), tmp_path / "run", iterations=3)

@@ -19,7 +19,7 @@ import numpy as np
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import WalkerObservation
 from fly_g1_policy.rl.feet import Feet, clearance_and_rise
-from fly_g1_policy.rl.rewards import Reward, StepQuantities
+from fly_g1_policy.rl.rewards import Reward, StepQuantities, reward_terms
 from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim import joints
 from fly_g1_sim.episode import (
@@ -121,15 +121,11 @@ class TerrainEnv:
         self.calls = round(float(cfg.episode.duration_s) * robot_params().policy_hz)
         self.walker = WalkerObservation()
         self.scan = HeightScan()
-        self.reward = Reward(cfg.rewards)
+        self.reward = Reward(reward_terms(cfg.rewards))
         self.feet_cfg = cfg.feet
         if self.reward.needs_feet and self.feet_cfg is None:
             raise ValueError("rl.yaml: the foot reward terms need the feet section")
         self._feet: Feet | None = None
-        self.sigma = float(cfg.tracking_sigma)
-        if self.reward.weights.get("heading", 0.0) != 0.0 and cfg.heading_sigma is None:
-            raise ValueError("rl.yaml: the heading reward term needs heading_sigma (rad)")
-        self.heading_sigma = float(cfg.heading_sigma if cfg.heading_sigma is not None else 1.0)
         lo, hi = cfg.episode.terrain_seeds
         self.seed_pool = [int(s) for s in rng.integers(lo, hi + 1, size=int(cfg.episode.seeds_per_terrain))]
         self._terrains: dict[tuple[str, int, int | None], Any] = {}
@@ -143,12 +139,10 @@ class TerrainEnv:
         self.per_terrain = terrain_physics(cfg)
         self.contract_physics = _physics(self.params) == _physics(robot_params())
         self.models = models or ModelCache(self.params, int(cfg.physics.max_cached_models))
-        feet = self.feet_cfg
-        offset, target = (None, None) if feet is None else (feet.swing_phase_offset, feet.swing_target)
+        offset = None if self.feet_cfg is None else self.feet_cfg.swing_phase_offset
         self.swing_offset = float(offset if offset is not None else 0.0)
-        self.swing_target = float(target if target is not None else 0.05)
-        if self.reward.weights.get("swing_clearance", 0.0) != 0.0 and (offset is None or target is None):
-            raise ValueError("rl.yaml: swing_clearance needs feet: ['swing_phase_offset', 'swing_target']")
+        if self.reward.weights.get("swing_clearance", 0.0) != 0.0 and offset is None:
+            raise ValueError("rl.yaml: swing_clearance needs feet.swing_phase_offset (rad)")
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
         if name not in self._kinds:
@@ -337,8 +331,7 @@ class TerrainEnvs:
             feet = {
                 "foot_contact": np.stack([t[0] for t in touch]),
                 "foot_stumble": np.stack([t[1] for t in touch]),
-                "foot_clearance": clearance, "foot_rise": rise, "rise_min": float(f.rise_min),
-                "clearance_margin": float(f.margin),
+                "foot_clearance": clearance, "foot_rise": rise,
             }  # fmt: skip
         h = st.pos[:, 2] - g[:, n_scan]
         term = [
@@ -349,15 +342,13 @@ class TerrainEnvs:
         yaw0 = np.array([e.yaw0 for e in envs])
         drift = wrap_angle(st.yaw - yaw0)
         prev = np.stack([e.prev_raw for e in envs])
-        e0 = envs[0]
         q = StepQuantities(
             v_heading=_heading_frame(st.lin_vel, st.yaw), w_body=st.gyro,
             gravity_body=projected_gravity(st.quat),
             command=np.array([[e.speed, 0.0, 0.0] for e in envs]),
             torques=np.stack([e.sim.data.actuator_force for e in envs]), action15=raw[:, self.idx],
-            prev_action15=prev[:, self.idx], terminated=terminated, sigma=e0.sigma,
-            v_start=_heading_frame(st.lin_vel, yaw0), yaw_drift=drift, heading_sigma=e0.heading_sigma,
-            swing_weight=swing, swing_target=e0.swing_target, **feet,
+            prev_action15=prev[:, self.idx], terminated=terminated,
+            v_start=_heading_frame(st.lin_vel, yaw0), yaw_drift=drift, swing_weight=swing, **feet,
         )  # fmt: skip
         rewards, _ = self.reward(q)
         truncated = np.zeros(len(envs), dtype=bool)

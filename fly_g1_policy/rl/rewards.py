@@ -1,14 +1,18 @@
-"""R1's reward terms, one function each, weighted by ``config/rl.yaml`` ``rewards`` (per policy call).
+"""R1's reward terms, one function each, configured by ``config/rl.yaml`` ``rewards`` (per policy call).
 
-Every term reads a :class:`StepQuantities` of the post-step state, of one env or of a batch of envs (a
-leading env axis); the total is sum(weight * term).
+Every term ``func(q, **params)`` reads a :class:`StepQuantities` of the post-step state, of one env or of
+a batch of envs (a leading env axis), and the parameters its config entry gives
+(``{weight, params}``: :class:`RewardTermCfg`); the total is sum(weight * func(q, **params)).
 The foot terms (``feet_stumble``, ``riser_clearance``, ``swing_clearance``) read
-:mod:`fly_g1_policy.rl.feet` quantities with the thresholds of ``rl.yaml`` ``feet``.
+:mod:`fly_g1_policy.rl.feet` quantities, found with the thresholds of ``rl.yaml`` ``feet``.
 """
 
 from __future__ import annotations
 
+import inspect
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +35,6 @@ class StepQuantities:
     action15: np.ndarray
     prev_action15: np.ndarray
     terminated: bool
-    sigma: float
     foot_contact: np.ndarray = field(default_factory=lambda: np.ones(2, dtype=bool))
     """(2,) bool per side (left, right): touching anything."""
     foot_stumble: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
@@ -40,42 +43,36 @@ class StepQuantities:
     """(2,) m: lowest foot point above the highest ground under it or just ahead of it."""
     foot_rise: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """(2,) m: ground just ahead of the foot minus the ground under it (a riser ahead when positive)."""
-    rise_min: float = 0.02
-    """m: a ``foot_rise`` above this is a riser to clear."""
-    clearance_margin: float = 0.03
-    """m: how far above the riser top a swing foot should be."""
     v_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """(3,) base linear velocity in the start-heading frame: world rotated by minus the episode's initial
     base yaw (m/s)."""
     yaw_drift: float = 0.0
     """rad, wrapped to [-pi, pi): base yaw now minus base yaw at the episode start."""
-    heading_sigma: float = 0.35
-    """rad: the width of the ``heading`` kernel."""
     swing_weight: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """(2,) per side in [0, 1]: how far into its swing the gait clock has the foot (1 at mid-swing)."""
-    swing_target: float = 0.05
-    """m: wanted clearance of a swinging foot above the highest ground under it or just ahead of it."""
 
 
-def _planar_tracking(v: np.ndarray, q: StepQuantities) -> np.ndarray:
+def _planar_tracking(v: np.ndarray, q: StepQuantities, sigma: float) -> np.ndarray:
     err = (v[..., 0] - q.command[..., 0]) ** 2 + (v[..., 1] - q.command[..., 1]) ** 2
-    return np.exp(-err / q.sigma**2)
+    return np.exp(-err / sigma**2)
 
 
-def tracking_lin_vel(q: StepQuantities) -> np.ndarray:
-    return _planar_tracking(q.v_heading, q)
+def tracking_lin_vel(q: StepQuantities, sigma: float) -> np.ndarray:
+    """exp(-|v_xy - v*|^2 / sigma^2) in the heading frame; ``sigma`` in m/s."""
+    return _planar_tracking(q.v_heading, q, sigma)
 
 
-def tracking_lin_vel_start(q: StepQuantities) -> np.ndarray:
-    """exp(-|v_xy - v*|^2 / sigma^2) in the start-heading frame: the command held along the direction the
-    episode started in, which is what the study's progress along x measures. Turning by an angle d costs
-    |v*| sin d sideways and |v*| (1 - cos d) forward, so it matters in proportion to the speed; standing
-    still earns what it earns in :func:`tracking_lin_vel`."""
-    return _planar_tracking(q.v_start, q)
+def tracking_lin_vel_start(q: StepQuantities, sigma: float) -> np.ndarray:
+    """exp(-|v_xy - v*|^2 / sigma^2) (``sigma`` in m/s) in the start-heading frame: the command held along
+    the direction the episode started in, which is what the study's progress along x measures. Turning by
+    an angle d costs |v*| sin d sideways and |v*| (1 - cos d) forward, so it matters in proportion to the
+    speed; standing still earns what it earns in :func:`tracking_lin_vel`."""
+    return _planar_tracking(q.v_start, q, sigma)
 
 
-def tracking_yaw_rate(q: StepQuantities) -> np.ndarray:
-    return np.exp(-((q.w_body[..., 2] - q.command[..., 2]) ** 2) / q.sigma**2)
+def tracking_yaw_rate(q: StepQuantities, sigma: float) -> np.ndarray:
+    """exp(-(w_z - w*)^2 / sigma^2); ``sigma`` in rad/s."""
+    return np.exp(-((q.w_body[..., 2] - q.command[..., 2]) ** 2) / sigma**2)
 
 
 def lin_vel_z(q: StepQuantities) -> np.ndarray:
@@ -105,24 +102,25 @@ def feet_stumble(q: StepQuantities) -> np.ndarray:
     return np.count_nonzero(q.foot_stumble, axis=-1).astype(float)
 
 
-def riser_clearance(q: StepQuantities) -> np.ndarray:
-    """Summed shortfall (m) of swing feet below ``clearance_margin`` over a riser just ahead; zero on
-    level ground, so it shapes only the steps that need a higher swing."""
+def riser_clearance(q: StepQuantities, rise_min: float, margin: float) -> np.ndarray:
+    """Summed shortfall (m) of swing feet below ``margin`` (m above the riser top) over a riser just ahead
+    (ground ahead higher than under the foot by more than ``rise_min``, m); zero on level ground, so it
+    shapes only the steps that need a higher swing."""
     swing = ~np.asarray(q.foot_contact, dtype=bool)
-    riser = np.asarray(q.foot_rise) > q.rise_min
+    riser = np.asarray(q.foot_rise) > rise_min
     clear = np.asarray(q.foot_clearance, dtype=float)
-    clear = np.where(np.isnan(clear), q.clearance_margin, clear)  # outside the domain: no shortfall
-    short = np.maximum(0.0, q.clearance_margin - clear)
+    clear = np.where(np.isnan(clear), margin, clear)  # outside the domain: no shortfall
+    short = np.maximum(0.0, margin - clear)
     return np.sum(np.where(swing & riser, short, 0.0), axis=-1)
 
 
-def swing_clearance(q: StepQuantities) -> np.ndarray:
-    """Swing-weighted shortfall (m) of each foot's clearance below ``swing_target``. The clearance is
+def swing_clearance(q: StepQuantities, target: float) -> np.ndarray:
+    """Swing-weighted shortfall (m) of each foot's clearance below ``target`` (m). The clearance is
     terrain-relative (above the highest ground under the foot or just ahead of its toe), so ahead of a
-    riser the target is the riser top plus ``swing_target``; on level ground it asks the usual swing."""
+    riser the target is the riser top plus ``target``; on level ground it asks the usual swing."""
     clear = np.asarray(q.foot_clearance, dtype=float)
-    clear = np.where(np.isnan(clear), q.swing_target, clear)  # outside the domain: no shortfall
-    return np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, q.swing_target - clear), axis=-1)
+    clear = np.where(np.isnan(clear), target, clear)  # outside the domain: no shortfall
+    return np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, target - clear), axis=-1)
 
 
 def heading_drift(q: StepQuantities) -> np.ndarray:
@@ -132,11 +130,11 @@ def heading_drift(q: StepQuantities) -> np.ndarray:
     return np.asarray(q.yaw_drift) ** 2
 
 
-def heading(q: StepQuantities) -> np.ndarray:
-    """exp(-yaw_drift^2 / heading_sigma^2): the bounded, positive form of :func:`heading_drift` (a penalty
-    that grows past what the tracking terms earn makes ending the episode early pay; a positive kernel
-    never does)."""
-    return np.exp(-(np.asarray(q.yaw_drift) ** 2) / q.heading_sigma**2)
+def heading(q: StepQuantities, sigma: float) -> np.ndarray:
+    """exp(-yaw_drift^2 / sigma^2) (``sigma`` in rad): the bounded, positive form of :func:`heading_drift`
+    (a penalty that grows past what the tracking terms earn makes ending the episode early pay; a positive
+    kernel never does)."""
+    return np.exp(-(np.asarray(q.yaw_drift) ** 2) / sigma**2)
 
 
 def alive(q: StepQuantities) -> np.ndarray:
@@ -160,14 +158,41 @@ TERMS = {
 FOOT_TERMS = ("feet_stumble", "riser_clearance", "swing_clearance")
 
 
-class Reward:
-    """The weighted sum of the configured terms; unknown names are a config error."""
+@dataclass(frozen=True)
+class RewardTermCfg:
+    """One weighted term: ``weight * func(q, **params)`` per call."""
 
-    def __init__(self, weights: dict[str, float]) -> None:
-        unknown = sorted(set(weights) - set(TERMS))
-        if unknown:
-            raise ValueError(f"rl.yaml rewards: unknown terms {unknown} (known: {sorted(TERMS)})")
-        self.weights = {k: float(v) for k, v in weights.items()}
+    func: Callable[..., np.ndarray]
+    weight: float
+    params: dict[str, float] = field(default_factory=dict)
+
+
+def reward_terms(config: Mapping[str, Any]) -> dict[str, RewardTermCfg]:
+    """The terms of ``rl.yaml`` ``rewards`` (name -> an entry with ``weight`` and ``params``), in config
+    order. A name :data:`TERMS` lacks, or params other than those the term's function takes, are errors."""
+    out = {}
+    for name, entry in config.items():
+        if name not in TERMS:
+            raise ValueError(f"rl.yaml rewards: unknown terms {[name]} (known: {sorted(TERMS)})")
+        func = TERMS[name]
+        want = [p for p in inspect.signature(func).parameters if p != "q"]
+        params = {k: float(v) for k, v in (entry.params or {}).items()}
+        if sorted(params) != sorted(want):
+            raise ValueError(f"rl.yaml rewards.{name}: params must be {want}, got {sorted(params)}")
+        out[name] = RewardTermCfg(func, float(entry.weight), params)
+    return out
+
+
+class Reward:
+    """The weighted sum of the configured terms."""
+
+    def __init__(self, terms: dict[str, RewardTermCfg]) -> None:
+        self.terms = terms
+
+    @property
+    def weights(self) -> dict[str, float]:
+        """Weight of each configured term."""
+        return {k: t.weight for k, t in self.terms.items()}
 
     @property
     def needs_feet(self) -> bool:
@@ -177,7 +202,7 @@ class Reward:
     def __call__(self, q: StepQuantities) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """(total, weighted value of each term with a nonzero weight): per env for quantities with a
         leading env axis, 0-d for one env's."""
-        parts = {k: w * TERMS[k](q) for k, w in self.weights.items() if w != 0.0}
+        parts = {k: t.weight * t.func(q, **t.params) for k, t in self.terms.items() if t.weight != 0.0}
         total = np.zeros(np.shape(q.terminated))
         for v in parts.values():
             total = total + v

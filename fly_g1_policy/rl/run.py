@@ -21,6 +21,7 @@ import torch
 
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import reference_model_file
+from fly_g1_policy.rl import legacy
 from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.env import CRITIC_EXTRAS
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
@@ -134,9 +135,18 @@ class RLTrainer:
             self._init_from_onnx(Path(init_from))
 
     # -- state ---------------------------------------------------------------------------------------
+    def _digests(self) -> set[str]:
+        """The config digests a resumable state.pt may carry: this config's, and the same config's in
+        the layout before reward terms carried their parameters (:mod:`fly_g1_policy.rl.legacy`)."""
+        old = legacy.downgrade(self.cfg_dict)
+        out = {self.digest}
+        if old is not None:
+            out.add(config_digest({k: v for k, v in old.items() if k != "iterations"}))
+        return out
+
     def _load(self, path: Path) -> None:
         blob = torch.load(path, map_location="cpu", weights_only=False)
-        if blob["digest"] != self.digest:
+        if blob["digest"] not in self._digests():
             raise RLError(f"{path} was made with another config (use --fresh to start over)")
         self.actor.load_state_dict(blob["actor"])
         self.critic.load_state_dict(blob["critic"])
@@ -165,7 +175,7 @@ class RLTrainer:
         if meta.get("fly_g1_kind") != "r1" or "provenance" not in meta:
             raise RLError(f"--init-from: {path} is not an exported R1 checkpoint")
         prov = json.loads(meta["provenance"])
-        changed = _config_changes(prov.get("config", {}), self.cfg_dict)
+        changed = _config_changes(legacy.upgrade(prov.get("config", {})), self.cfg_dict)
         fixed = [k for k in changed if _carried(k)]
         if fixed:
             raise RLError(

@@ -1,0 +1,36 @@
+"""R1 configs stored before reward terms carried their parameters still resume and continue."""
+
+from __future__ import annotations
+
+import json
+
+import onnx
+
+from fly_g1_policy.rl import legacy
+from fly_g1_policy.rl.run import _config_changes
+from fly_g1_sim.config import load_config
+
+
+def _shipped_config() -> dict:
+    meta = {p.key: p.value for p in onnx.load("models/r1.onnx").metadata_props}
+    return json.loads(meta["provenance"])["config"]
+
+
+def test_the_shipped_checkpoints_config_reads_as_rl_yaml() -> None:
+    old = _shipped_config()
+    assert legacy.is_legacy(old)
+    assert _config_changes(legacy.upgrade(old), load_config("rl")) == []
+
+
+def test_the_old_layout_round_trips() -> None:
+    old = _shipped_config()
+    assert legacy.downgrade(legacy.upgrade(old)) == old
+    for name in ("rl", "rl_smoke", "rl_stairs"):
+        cfg = load_config(name)
+        assert legacy.upgrade(legacy.downgrade(cfg)) == cfg, name
+
+
+def test_tracking_terms_with_different_sigmas_have_no_old_layout() -> None:
+    cfg = load_config("rl_smoke")
+    cfg["rewards"]["tracking_yaw_rate"]["params"]["sigma"] = 0.1
+    assert legacy.downgrade(cfg) is None
