@@ -4,8 +4,8 @@
 seed: 1
 teacher: reference            # controller kind that labels (make_controller); its raw 29 -> the 15 policy joints
 connectome: {}                # overrides merged over config/connectome.yaml (the smoke test uses a tiny core)
-core_init_seed: 0             # init_params seed (config/core.yaml init.seed for the shipped one)
-iterations: 105                # the shipped stage 1 ran these (then stage 2 took over, see train_takeover.yaml)
+core_init_seed: 0             # init_params seed (the shipped core: config/core.yaml init.seed)
+iterations: 105                # stage 1 of the shipped T_graph; stage 2: train_takeover.yaml
 max_wall_hours: 1.6           # stop (save, export) when this much wall time has been used in total
 workers: 2                    # rollout processes
 rollout:

@@ -1,7 +1,6 @@
 # Stage 4 of the shipped T_graph (issue 5): stage 3 plus phase sync. The walker's gait clock runs from the
-# episode start; under student control the body drifts against it and the labels disagree with the body
-# (measured on stage 3's student alone: MSE to the clock labels 0.033-0.039, to phase-synced labels
-# 0.012-0.024). Here the teacher's clock is re-set at every foot touchdown. Warm start: stage 3's best.
+# episode start; under student control the body drifts against it and the labels disagree with the body,
+# so the teacher's clock is re-set at every foot touchdown. Warm start: stage 3's best.
 seed: 4
 teacher: reference
 connectome: {}
@@ -11,7 +10,7 @@ lineage:                      # earlier stages, summarised in the exported prove
   - runs/t_graph/state.pt
   - runs/t_graph_takeover/state.pt
   - runs/t_graph_refine/state.pt
-iterations: 70                 # the shipped stage 4 ran these (best evaluation: iteration 40)
+iterations: 70
 max_wall_hours: 0.9
 workers: 2
 rollout:

@@ -1,19 +1,19 @@
 # Re-distillation of T_graph from the privileged reference R1 (issue 8, student part): the blind student
 # (zero depth, no height samples; the study's 82-dim observation) learns R1's actions on all seven terrains.
 # R1 keeps the walker's gait clock, so its clock is re-synchronised to the body at every touchdown (phase
-# sync, as in stage 4). Warm start: the shipped student (stage 4's best). Run: make train-student-r1
+# sync, as in stage 4). Warm start: the shipped student. Run: make train-student-r1
 # (this stage, then train_r1_focus.yaml). The stages and their teachers: docs/training.md.
 seed: 5
 teacher: r1
 connectome: {}
 core_init_seed: 0
-init_from: models/t_graph.onnx       # the shipped student = stage 4 best (runs/ are not committed)
+init_from: models/t_graph.onnx       # the shipped student (runs/ are not committed)
 lineage:
   - runs/t_graph/state.pt
   - runs/t_graph_takeover/state.pt
   - runs/t_graph_refine/state.pt
   - runs/t_graph_phase/state.pt
-iterations: 34                     # then stage 2: train_r1_focus.yaml
+iterations: 34                     # stage 2: train_r1_focus.yaml
 max_wall_hours: 1.5
 workers: 2
 rollout:

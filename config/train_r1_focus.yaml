@@ -1,8 +1,7 @@
-# Stage 2 of the student from R1 (issue 8): stage 1 (train_r1.yaml, runs/t_graph_r1) plus two changes.
-# 1. Terrain weights: stage 1 drew 30 % of its episodes on the stairs, where R1 itself fails 15 of 18
-#    study conditions (labels up to a fall), and 10 % on the uphill ramp, where R1 now passes 9/9 and the
-#    shipped student 2/9; here upstairs 0.2 -> 0.1, downstairs 0.1 -> 0.05, uphill 0.1 -> 0.2.
-# 2. The training evaluation runs off the study's conditions: yaw 0.025 (a validation offset,
+# Stage 2 of the student from R1 (issue 8): stage 1 (train_r1.yaml, runs/t_graph_r1) with
+# 1. terrain weights that draw fewer episodes on the stairs (where R1's own labels run up to a fall) and
+#    more on the uphill ramp;
+# 2. a training evaluation off the study's conditions: yaw 0.025 (a validation offset,
 #    config/validation.yaml) and validation seed 6000 on the random terrains. Which snapshot ships is
 #    decided by python -m fly_g1_policy.rl.select --controller t_graph, not by this evaluation.
 seed: 6

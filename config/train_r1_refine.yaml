@@ -1,8 +1,7 @@
-# Stage 3 of the student from R1 (issue 8): stage 2 (train_r1_focus.yaml, runs/t_graph_r1_focus, 60
-# iterations) with the learning rate 3e-4 -> 1e-4. At 3e-4 the student swung between consecutive saves:
-# stage 2's saves at iterations 45-80 passed 40, 29, 43, 52, 45, 27, 5 and 32 of the 84 validation
-# episodes (python -m fly_g1_policy.rl.select --controller t_graph); stage 2 ends at its best, 60.
-# Which snapshot ships is decided by rl.select again, not by the training evaluation.
+# Stage 3 of the student from R1 (issue 8): stage 2 (train_r1_focus.yaml, runs/t_graph_r1_focus) with a
+# lower learning rate (1e-4), so that consecutive saves differ less. Snapshots every snapshot_every
+# iterations; which one ships is decided by python -m fly_g1_policy.rl.select --controller t_graph, not by
+# the training evaluation.
 seed: 7
 teacher: r1
 connectome: {}

@@ -1,13 +1,12 @@
 # Stage 3 of the shipped T_graph (issue 5): the stage-2 takeover DAgger, warm-started from stage 2, with a
 # tighter takeover threshold (0.7: the teacher corrects smaller deviations), two learner passes per
-# iteration, a lower learning rate, and all nine flat-ground conditions as the evaluation set. Stage 2's
-# student walked 12 s alone but at ~45-60 % of the commanded speed.
+# iteration, a lower learning rate, and all nine flat-ground conditions as the evaluation set.
 seed: 3
 teacher: reference
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph_takeover/state.pt   # stage 2's final weights
-iterations: 36                 # the shipped stage 3 ran these (stopped for stage 4, train_phase.yaml)
+iterations: 36                 # stage 4: train_phase.yaml
 max_wall_hours: 1.05
 workers: 2
 rollout:

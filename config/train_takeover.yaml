@@ -1,13 +1,13 @@
 # Stage 2 of the shipped T_graph (issue 5): DAgger with teacher takeover, warm-started from stage 1
-# (config/train.yaml, the pure-mixing schedule, whose student alone fell within ~1-2.5 s once beta reached 0).
-# The student drives (beta = 0); when its raw action leaves the teacher's by more than takeover_threshold
-# (inf-norm) the teacher alone acts for takeover_calls calls, then hands back.
+# (config/train.yaml, the pure-mixing schedule). The student drives (beta = 0); when its raw action leaves
+# the teacher's by more than takeover_threshold (inf-norm, raw-action units) the teacher alone acts for
+# takeover_calls calls, then hands back.
 seed: 2
 teacher: reference
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph/state.pt      # stage 1's final weights
-iterations: 59                 # the shipped stage 2 ran these (stopped for stage 3, train_refine.yaml)
+iterations: 59                 # stage 3: train_refine.yaml
 max_wall_hours: 1.4
 workers: 2
 rollout:
