@@ -153,8 +153,8 @@ any, goes into config/models.yaml under ``models_key``)."""
 
 REFERENCE = "reference"
 """Alias of the study's reference: the kind named by config/models.yaml ``reference``."""
-CONTROLLERS = (*REGISTRY, REFERENCE)
-"""Every name :func:`make_controller` takes: the registry's kinds and :data:`REFERENCE`."""
+CONTROLLERS = ("t_graph", REFERENCE, *(n for n in REGISTRY if n != "t_graph"))
+"""Every name :func:`make_controller` takes: the deployed core, :data:`REFERENCE`, the other kinds."""
 REFERENCE_KINDS = tuple(n for n, s in REGISTRY.items() if s.reference)
 """Kinds config/models.yaml ``reference`` may name."""
 CHECKPOINT_KINDS = tuple(n for n, s in REGISTRY.items() if s.models_key is not None)
