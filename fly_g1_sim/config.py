@@ -1,4 +1,5 @@
-"""Locate and load the project's YAML configuration (one source of truth for every number).
+"""Locate and read the project's YAML configuration (one source of truth for every number); the typed
+loader over it is :mod:`fly_g1_sim.typed_config`.
 
 Search order for the configuration directory:
 1. ``$FLY_G1_CONFIG_DIR`` if set;
@@ -76,7 +77,9 @@ def resolve_base(data: dict[str, Any], origin: str, seen: tuple[str, ...] = ()) 
 
 
 def load_config(name: str) -> dict[str, Any]:
-    """Load ``config/<name>.yaml`` (a variant resolved over its ``base``) and return a fresh copy.
+    """Load ``config/<name>.yaml`` (a variant resolved over its ``base``) as a fresh plain mapping, not
+    validated: code reads configs through :func:`fly_g1_sim.typed_config.load` (the file's schema); this is
+    the raw mapping it validates.
 
     Raises ConfigError naming the file when it is missing or not a mapping.
     """

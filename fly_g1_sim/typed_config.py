@@ -30,7 +30,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from fly_g1_sim.config import ConfigError, _load_one, config_dir, repo_root, resolve_base
+from fly_g1_sim.config import ConfigError, config_dir, load_config, repo_root, resolve_base
 
 T = TypeVar("T")
 
@@ -70,8 +70,9 @@ def display_path(path: Path) -> str:
 
 
 def read_mapping(name_or_path: str | Path) -> tuple[dict[str, Any], str, str | None]:
-    """(merged mapping, file shown in errors, config name or None for a path) of a config name
-    (``config/<name>.yaml``) or a YAML file path; a variant is resolved over its ``base``."""
+    """(merged mapping, file shown in errors, the config name whose schema applies) of a config name
+    (``config/<name>.yaml``) or a YAML file path; a variant is resolved over its ``base``. For a path the
+    name is its ``base`` (a variant of a config file) or its file name without ``.yaml``."""
     text = str(name_or_path)
     if text.endswith((".yaml", ".yml")):
         path = Path(text)
@@ -83,20 +84,17 @@ def read_mapping(name_or_path: str | Path) -> tuple[dict[str, Any], str, str | N
             raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
         if not isinstance(data, dict):
             raise ConfigError(f"config file {path} must hold a mapping at top level")
-        return resolve_base(data, str(path)), display_path(path), None
-    import copy
-
-    data = copy.deepcopy(_load_one(text, (text,)))
-    return data, display_path(config_dir() / f"{text}.yaml"), text
+        name = data.get("base") if isinstance(data.get("base"), str) else path.stem
+        return resolve_base(data, str(path)), display_path(path), name
+    return load_config(text), display_path(config_dir() / f"{text}.yaml"), text
 
 
 def load(name_or_path: str | Path, schema: type[T] | None = None) -> T:
     """Load a config by name (``config/<name>.yaml``) or YAML path into an instance of ``schema`` (default:
-    the schema the file's name is declared with). Raises ConfigError naming the file and key path."""
+    the schema of the config it names or, for a path, of its ``base``). Raises ConfigError naming the file
+    and key path."""
     data, origin, name = read_mapping(name_or_path)
-    if schema is None:
-        schema = schema_for(name if name is not None else Path(str(name_or_path)).stem)
-    return build(schema, data, origin)
+    return build(schema if schema is not None else schema_for(name), data, origin)
 
 
 def build(schema: type[T], data: Any, origin: str, prefix: str = "") -> T:

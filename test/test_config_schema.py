@@ -126,6 +126,16 @@ def test_a_path_loads_with_the_schema_it_is_given(tmp_path: Path) -> None:
     assert cfg.iterations == load_config("rl_smoke")["iterations"]
 
 
+def test_a_variant_file_loads_with_its_bases_schema(tmp_path: Path) -> None:
+    path = tmp_path / "mine.yaml"
+    path.write_text("base: rl_smoke\niterations: 7\n")
+    cfg = typed_config.load(path)
+    assert isinstance(cfg, typed_config.schema_for("rl")) and cfg.iterations == 7
+    path.write_text("base: rl_smoke\niterationz: 7\n")
+    with pytest.raises(ConfigError, match=r"mine\.yaml: unknown key 'iterationz'"):
+        typed_config.load(path)
+
+
 def test_rules_across_fields_name_the_file() -> None:
     data = config.merge_config(load_config("train_smoke"), {"mixing": {"beta_end": 2.0}})
     with pytest.raises(ConfigError, match=r"train_smoke\.yaml: top level: mixing needs"):
