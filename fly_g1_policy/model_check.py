@@ -34,9 +34,9 @@ def t_graph_errors(path: str | Path) -> dict[str, float]:
 
 def t_graph_tolerance() -> float:
     """The checkpoint tolerance of config/core.yaml ``numerical_check``."""
-    from fly_g1_sim.config import load_config
+    from fly_g1_sim.typed_config import load
 
-    return float(load_config("core")["numerical_check"]["tolerance"])
+    return float(load("core").numerical_check.tolerance)
 
 
 def r1_errors(path: str | Path, samples: int = R1_SAMPLES, seed: int = R1_SEED) -> dict[str, float]:
@@ -51,6 +51,8 @@ def r1_errors(path: str | Path, samples: int = R1_SAMPLES, seed: int = R1_SEED) 
     from fly_g1_policy.reference import onnx_session
     from fly_g1_policy.rl.networks import WALKER_INPUTS, WalkerActor
     from fly_g1_policy.rl.residual import build_actor
+    from fly_g1_policy.schemas import RLResidual
+    from fly_g1_sim.typed_config import build
 
     model = onnx.load(str(path))
     arrays = {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
@@ -59,7 +61,9 @@ def r1_errors(path: str | Path, samples: int = R1_SAMPLES, seed: int = R1_SEED) 
     (inp,) = model.graph.input
     n_in = int(inp.type.tensor_type.shape.dim[1].dim_value)
     base = WalkerActor(n_in - WALKER_INPUTS)
-    actor = build_actor(cfg, HeightScan(), base)
+    spec = cfg.get("residual")
+    residual = None if spec is None else build(RLResidual, spec, f"{path}: provenance config", "residual")
+    actor = build_actor(residual, HeightScan(), base)
     state = actor.state_dict()
     actor.load_state_dict({k: torch.tensor(np.array(arrays[k])) for k in state})
     actor = actor.double().eval()

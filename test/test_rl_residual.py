@@ -17,7 +17,9 @@ from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.networks import Critic, WalkerActor, export_onnx
 from fly_g1_policy.rl.ppo import ACTING, PPO, Batch
 from fly_g1_policy.rl.residual import ResidualActor, build_actor
-from fly_g1_sim.config import ConfigError, load_config
+from fly_g1_policy.schemas import DistanceLevels, RLResidual
+from fly_g1_sim.config import ConfigError
+from fly_g1_sim.typed_config import build, load, replace
 
 RESIDUAL = {
     "hidden": [16, 8],
@@ -25,6 +27,11 @@ RESIDUAL = {
     "scale": 0.5,
     "gate": {"step_low": 0.07, "step_high": 0.09},
 }
+
+
+def _spec(section: dict) -> RLResidual:
+    """A config's ``residual`` section, built and checked as the typed loader does."""
+    return build(RLResidual, section, "test", "residual")
 
 
 def _base(n_scan: int = 187, seed: int = 0) -> WalkerActor:
@@ -61,7 +68,7 @@ def test_the_exported_residual_reproduces_the_plain_export_exactly(tmp_path: Pat
 
     base = _base()
     export_onnx(base, tmp_path / "plain.onnx", {}, ("obs", "action"))
-    export_onnx(build_actor({"residual": RESIDUAL}, HeightScan(), base), tmp_path / "res.onnx", {},
+    export_onnx(build_actor(_spec(RESIDUAL), HeightScan(), base), tmp_path / "res.onnx", {},
                 ("obs", "action"))  # fmt: skip
     plain, res = onnx_session(tmp_path / "plain.onnx", 1), onnx_session(tmp_path / "res.onnx", 1)
     assert [(i.name, i.shape) for i in res.get_inputs()] == [(i.name, i.shape) for i in plain.get_inputs()]
@@ -106,8 +113,8 @@ def _ppo(separate: bool) -> tuple[PPO, Batch]:
     """A PPO on a residual actor (4 scan inputs, no gate) and a fixed random batch."""
     actor = ResidualActor(_base(4), (16, 8), 0.5)
     critic = Critic(104 + 4, torch.zeros(100), torch.ones(100))
-    cfg = {**load_config("rl")["ppo"], "lr_bounds": [1e-3, 1e-3], "learning_rate": 1e-3, "epochs": 1}
-    cfg["critic_learning_rate"] = 1e-3 if separate else None
+    cfg = replace(load("rl").ppo, lr_bounds=[1e-3, 1e-3], learning_rate=1e-3, epochs=1,
+                  critic_learning_rate=1e-3 if separate else None)  # fmt: skip
     ppo = PPO(actor, critic, cfg)
     g = torch.Generator().manual_seed(1)
     n = 64
@@ -139,7 +146,7 @@ def test_the_optimisers_hold_no_base_parameter(separate: bool) -> None:
 def test_a_plain_config_builds_the_plain_actor(tmp_path: Path) -> None:
     from fly_g1_policy.rl.run import RLTrainer
 
-    assert type(build_actor(load_config("rl_smoke"), HeightScan())) is WalkerActor
+    assert type(build_actor(load("rl_smoke").residual, HeightScan())) is WalkerActor
     trainer = RLTrainer("rl_smoke", tmp_path)
     assert type(trainer.actor) is WalkerActor and trainer.residual_base is None
     assert "residual" not in trainer.provenance()
@@ -148,14 +155,14 @@ def test_a_plain_config_builds_the_plain_actor(tmp_path: Path) -> None:
 
 
 def test_a_residual_section_with_an_unknown_key_is_an_error() -> None:
-    with pytest.raises(ConfigError, match="unknown keys"):
-        build_actor({"residual": {**RESIDUAL, "width": 3}}, HeightScan())
+    with pytest.raises(ConfigError, match=r"unknown key 'residual\.width'"):
+        _spec({**RESIDUAL, "width": 3})
     with pytest.raises(ConfigError, match="step_low"):
-        build_actor({"residual": {**RESIDUAL, "gate": {"step_low": 0.1, "step_high": 0.05}}}, HeightScan())
+        build_actor(_spec({**RESIDUAL, "gate": {"step_low": 0.1, "step_high": 0.05}}), HeightScan())
 
 
 def test_fixed_levels_hold_their_terrains_through_reports_and_loads() -> None:
-    cfg = {**load_config("rl_smoke")["curriculum"], "fixed_levels": {"upstairs": 1}}
+    cfg = replace(load("rl_smoke").curriculum, fixed_levels={"upstairs": 1})
     cur = Curriculum(cfg)
     assert cur.level == {"flat": 0, "upstairs": 1}
     for _ in range(4):
@@ -165,12 +172,12 @@ def test_fixed_levels_hold_their_terrains_through_reports_and_loads() -> None:
     cur.load({"level": {"flat": 0, "upstairs": 0}, "recent": {"flat": [], "upstairs": [True]},
               "episodes": {"flat": 0, "upstairs": 9}})  # fmt: skip
     assert cur.level["upstairs"] == 1 and cur.recent["upstairs"] == []
-    dist = {**cfg, "distance": {"promote_distance": 2.4, "demote_fraction": 0.5}}
+    dist = replace(cfg, distance=DistanceLevels(promote_distance=2.4, demote_fraction=0.5))
     lv = EnvLevels(dist, (1, 3), {"flat": 1, "upstairs": 0}, 0.7, 12.0, seed=0)
     assert set(lv.table[:, :, 1].ravel()) == {1}
     assert lv.report(0, 0, "upstairs", 1, progress_m=0.0, speed=0.8) == 0
     with pytest.raises(ValueError, match="fixed_levels"):
-        Curriculum({**cfg, "fixed_levels": {"upstairs": 2}})
+        Curriculum(replace(cfg, fixed_levels={"upstairs": 2}))
 
 
 def _residual_config(tmp_path: Path, residual: dict | None = None) -> str:
@@ -197,7 +204,7 @@ def test_a_residual_run_puts_a_plain_checkpoint_in_its_frozen_base(tmp_path: Pat
     x = _inputs(16)
     assert torch.equal(res.actor(x), plain.actor(x))
     assert not torch.equal(plain.critic.net[0].weight, res.critic.net[0].weight)  # a new critic
-    assert res.ppo.lr == load_config("rl_smoke")["ppo"]["learning_rate"]
+    assert res.ppo.lr == load("rl_smoke").ppo.learning_rate
     assert res.lineage[-1]["residual_base"] is True and res.lineage[-1]["checkpoint"] == str(onnx)
     assert "residual" in res.lineage[-1]["changed"]
     prov = res.provenance()
@@ -250,9 +257,9 @@ def test_a_residual_smoke_run_resumes_and_exports_an_r1_controller(tmp_path: Pat
 
 
 def test_the_shipped_residual_config_holds_the_stairs_at_the_evaluation_rise() -> None:
-    cfg = load_config("rl_stairs_residual")
-    cur = cfg["curriculum"]
-    assert {cur["levels"][k] for k in cur["fixed_levels"].values()} == {1.0}
-    assert cur["weights"]["upstairs"] + cur["weights"]["downstairs"] >= 0.5 * sum(cur["weights"].values())
-    actor = build_actor(cfg, HeightScan())
+    cfg = load("rl_stairs_residual")
+    cur = cfg.curriculum
+    assert {cur.levels[k] for k in cur.fixed_levels.values()} == {1.0}
+    assert cur.weights["upstairs"] + cur.weights["downstairs"] >= 0.5 * sum(cur.weights.values())
+    actor = build_actor(cfg.residual, HeightScan())
     assert isinstance(actor, ResidualActor) and actor.gate_steps is not None

@@ -24,8 +24,6 @@ rise is seen while the robot is on the stairs.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import torch
 from torch import nn
@@ -33,14 +31,13 @@ from torch import nn
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.rl.networks import WALKER_INPUTS, WalkerActor
 from fly_g1_policy.rl.ppo import ACTING
+from fly_g1_policy.schemas import RLResidual
 from fly_g1_sim.config import ConfigError
 
 GATE_X_MIN = -0.3
 """m, yaw frame: the gate reads the scan rows from here (the trailing foot's riser) to the scan's front."""
 
 ACTIVATIONS = {"elu": nn.ELU, "silu": nn.SiLU}
-RESIDUAL_KEYS = {"hidden", "scale", "activation", "gate"}
-GATE_KEYS = {"step_low", "step_high"}
 
 
 def _adjacent_pairs(points: np.ndarray, x_min: float) -> tuple[np.ndarray, np.ndarray]:
@@ -129,26 +126,18 @@ class ResidualActor(nn.Module):
         return self.base(x) + self.residual(x) @ self.place
 
 
-def build_actor(cfg: dict[str, Any], scan: HeightScan, base: WalkerActor | None = None) -> nn.Module:
-    """The actor the RL config ``cfg`` asks for: ``base`` (an untrained :class:`WalkerActor` on ``scan``
-    when None) without a ``residual`` section, else a :class:`ResidualActor` on it."""
+def build_actor(spec: RLResidual | None, scan: HeightScan, base: WalkerActor | None = None) -> nn.Module:
+    """The actor an RL config's ``residual`` section ``spec`` asks for: ``base`` (an untrained
+    :class:`WalkerActor` on ``scan`` when None) without one, else a :class:`ResidualActor` on it."""
     base = base if base is not None else WalkerActor(scan.size)
-    spec = cfg.get("residual")
     if spec is None:
         return base
-    if not isinstance(spec, dict):
-        raise ConfigError(f"rl config: residual must be a mapping, got {spec!r}")
-    unknown = sorted(set(spec) - RESIDUAL_KEYS)
-    gate = spec.get("gate")
-    if gate is not None:
-        unknown += [f"gate.{k}" for k in sorted(set(gate) - GATE_KEYS)]
-    if unknown:
-        raise ConfigError(f"rl config: residual has unknown keys {unknown}")
+    gate = spec.gate
     return ResidualActor(
         base,
-        hidden=tuple(int(h) for h in spec["hidden"]),
-        scale=float(spec["scale"]),
-        activation=str(spec.get("activation", "elu")),
-        gate=None if gate is None else (float(gate["step_low"]), float(gate["step_high"])),
+        hidden=tuple(int(h) for h in spec.hidden),
+        scale=float(spec.scale),
+        activation=str(spec.activation),
+        gate=None if gate is None else (float(gate.step_low), float(gate.step_high)),
         scan=scan,
     )
