@@ -67,15 +67,12 @@ class TGraphController:
         self.tgraph = TGraph(checkpoint, reset_state_every_call=reset_state_every_call)
         self.labels = CoreLabels.from_metadata(self.tgraph.metadata)
         self.last_z = np.zeros(self.tgraph.metadata["sizes"]["n_z"], np.float32)
-        self.last_p: np.ndarray | None = None
 
     def reset(self) -> None:
         self.tgraph.reset()
         self.last_z[:] = 0.0
-        self.last_p = None
 
     def act(self, obs: Observation) -> ControllerOutput:
-        self.last_p = obs.p
         a, z = self.tgraph.step(obs.p)
         self.last_z = z
         raw = a.astype(np.float64)

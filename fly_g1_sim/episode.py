@@ -27,7 +27,6 @@ from fly_g1_sim.typed_config import load
 TERMINATION_DOMAIN = "domain"
 TERMINATION_HEIGHT = "height"
 TERMINATION_ORIENTATION = "orientation"
-TERMINATION_TYPES = (TERMINATION_DOMAIN, TERMINATION_HEIGHT, TERMINATION_ORIENTATION)
 
 
 @dataclass(frozen=True)

@@ -61,11 +61,10 @@ class PPO:
     """Actor, critic, the log standard deviation of the acting outputs and their Adam optimisers.
 
     With ``critic_learning_rate`` set, the critic has an optimiser of its own at that fixed rate and its
-    gradient is clipped on its own, so only the actor's step follows the KL-adapted rate. Without it (the
-    configs of runs 1-7), one optimiser holds all parameters at the adapted rate and one norm clips them
-    together: there the critic learns at the actor's rate (<= 1e-5) and, untrained at each ``--init-from``,
-    never fits (value loss ~240 on returns ~100), and the shared clip ties the actor's step to the
-    critic's gradient.
+    gradient is clipped on its own, so only the actor's step follows the KL-adapted rate. Without it, one
+    optimiser holds all parameters at the adapted rate and one norm clips them together, so the critic
+    learns at the actor's rate and the shared clip ties the actor's step to the critic's gradient
+    (docs/r1.md has the runs of both).
     """
 
     def __init__(self, actor: WalkerActor | torch.nn.Module, critic: Critic, cfg: PPOConfig) -> None:
@@ -80,7 +79,7 @@ class PPO:
         actor_params = [*trained, self.log_std]
         critic_params = [*critic.parameters()]
         self.critic_optimizer: torch.optim.Adam | None = None
-        if critic_lr is None:  # the parameter order of runs 1-7's state.pt optimiser states
+        if critic_lr is None:  # one optimiser; this parameter order is what stored states hold
             self.clip_groups = [[*trained, *critic_params, self.log_std]]
             self.optimizer = torch.optim.Adam(self.clip_groups[0], lr=self.lr)
         else:
