@@ -14,7 +14,10 @@ probes:
   yaw_offsets: [0.0]             # probe the intact nominal-yaw trajectories (21 runs)
   every: 50                      # calls: steps 0, 50, 100, ... (the study: 252 states, 1,512 calls)
   depth_value: 0.5               # magnitude of the depth substitutions (normalised units)
-workers: 2                       # headless back end: processes (0 = in-process)
+workers: 2                       # headless back end: processes (0 = in-process); --executor ray: CPUs of its head
+ray:                             # `fly-g1 study --executor ray` (docs/ray.md)
+  max_retries: 3                 # runs of a task whose worker or node died, after the first
+  object_store_mb: 256           # [MiB] object store of the head started for the study (results wait there)
 ros:                             # the ROS-graph back end (`fly-g1 study --backend ros`)
   episode_timeout: 300.0         # [s] wall time for one episode after the graph is up, else the run fails
   service_timeout: 60.0          # [s] per call of the study's client (step_simulation, probe), + 2 s per step

@@ -19,6 +19,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--checkpoint", default="", help="T_graph ONNX checkpoint (default: study.yaml / models.yaml)"
     )
     p.add_argument("--workers", type=int, help="headless worker processes (default: study.yaml workers)")
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="headless: a local process pool (default) or Ray tasks (fly_g1_study/ray_executor.py)",
+    )
+    p.add_argument(
+        "--address", default="", help="ray: HOST:PORT of a running cluster (default: start one on 127.0.0.1)"
+    )
     p.add_argument("--only", default="", help="run only planned runs whose id contains this text")
     p.add_argument("--fresh", action="store_true", help="delete the study directory first")
     p.add_argument("--no-progress", action="store_true")
@@ -30,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     from fly_g1_study.protocol import build_protocol, load_study_config, plan_runs, write_protocol
     from fly_g1_study.records import read_jsonl
 
+    if args.backend == "ros" and (args.executor != "local" or args.address):
+        raise ValueError("--executor / --address apply to the headless back end only")
     cfg = load_study_config(args.config)
     if args.checkpoint:
         cfg["controllers"]["t_graph"] = args.checkpoint
@@ -48,7 +59,21 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     interrupt_on_signals()  # SIGTERM too: the ROS back end's finally blocks stop the graph processes
     try:
-        if args.backend == "headless":
+        if args.backend == "headless" and args.executor == "ray":
+            from fly_g1_study.ray_executor import run_ray
+
+            run_ray(
+                runs,
+                out,
+                cfg["controllers"],
+                float(cfg["probes"]["depth_value"]),
+                address=args.address,
+                num_cpus=workers,
+                object_store_mb=int(cfg["ray"]["object_store_mb"]),
+                max_retries=int(cfg["ray"]["max_retries"]),
+                progress=not args.no_progress,
+            )
+        elif args.backend == "headless":
             run_headless(
                 runs,
                 out,

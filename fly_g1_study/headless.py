@@ -3,12 +3,16 @@ in worker processes, with the probes as counterfactual calls that leave the roll
 
 A run writes ``episodes/<run_id>.npz`` first, then its probe lines, then its row in ``results.jsonl``; a
 resumed study skips every run whose row exists (a run killed half-way is redone from the start).
+:func:`play_planned` is the one implementation of an episode: the local process pool runs it and writes
+the files in the worker (:func:`run_planned`); the Ray executor (:mod:`fly_g1_study.ray_executor`) runs it
+in a Ray task and writes the same files in the driver (:func:`write_episode`).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +73,7 @@ class StudyController:
 
 
 def _init_worker(controllers: dict[str, str]) -> None:
+    """Build this process's simulator, protocol and controller cache for ``controllers`` (kind -> file)."""
     from fly_g1_sim.episode import load_protocol
     from fly_g1_sim.robot import subtree_mass
     from fly_g1_sim.runner import Simulator
@@ -92,8 +97,24 @@ def _controller(kind: str, reset: bool) -> Any:
     return _WORKER[key]
 
 
-def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any]:
-    """Run one planned episode in this process and write its files; returns its row."""
+def ensure_worker(controllers: dict[str, str]) -> None:
+    """:func:`_init_worker` unless this process is already set up for the same ``controllers``."""
+    if _WORKER.get("checkpoints") != dict(controllers):
+        _WORKER.clear()
+        _init_worker(controllers)
+
+
+@dataclass(frozen=True)
+class PlayedEpisode:
+    """One played planned run, not yet written: its row (``io_s`` still 0), arrays and probe lines."""
+
+    row: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+    probes: list[dict[str, Any]]  # probe lines of probes.jsonl, run_id first
+
+
+def play_planned(run: PlannedRun, depth_value: float) -> PlayedEpisode:
+    """Run one planned episode in this process (set up by :func:`ensure_worker`); writes nothing."""
     from fly_g1_sim.runner import run_episode
     from fly_g1_sim.terrain import make_terrain
 
@@ -128,11 +149,6 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
             class_means=np.asarray(ctl.class_means),
             group_means=np.asarray(ctl.group_means),
         )
-    t_io = time.perf_counter()
-    save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
-    for p in ctl.probes:
-        append_jsonl(out / "probes.jsonl", {"run_id": run.run_id, **p})
-    io_s = time.perf_counter() - t_io
     m = rec.metrics
     row = {
         "run_id": run.run_id,
@@ -156,10 +172,41 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
         "wall_s": wall,
         "policy_s": ctl.policy_s,  # inside run_episode: the controller calls only (no logging, no probes)
         "probe_s": ctl.probe_s,
-        "io_s": io_s,  # episode file + probe lines (the row line is written by the caller)
+        "io_s": 0.0,  # episode file + probe lines, set by write_episode (the row line: by the caller)
         "probes": len(ctl.probes),
     }
-    return row
+    return PlayedEpisode(row, arrays, [{"run_id": run.run_id, **p} for p in ctl.probes])
+
+
+def write_episode(out: Path, played: PlayedEpisode) -> dict[str, Any]:
+    """Write the episode file and the probe lines of ``played`` (in that order); returns its row with
+    ``io_s`` (s) set. The caller appends the row to ``results.jsonl`` last."""
+    t_io = time.perf_counter()
+    save_episode(out / "episodes" / f"{played.row['run_id']}.npz", played.arrays)
+    for line in played.probes:
+        append_jsonl(out / "probes.jsonl", line)
+    return {**played.row, "io_s": time.perf_counter() - t_io}
+
+
+def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any]:
+    """Run one planned episode in this process and write its files; returns its row."""
+    return write_episode(out, play_planned(run, depth_value))
+
+
+def pending_runs(runs: list[PlannedRun], out: Path) -> list[PlannedRun]:
+    """The runs of ``runs`` without a row in ``results.jsonl``; drops their partial probe lines."""
+    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    todo = [r for r in runs if r.run_id not in done]
+    if todo:
+        drop_partial_probes(out, {r.run_id for r in todo})
+    return todo
+
+
+def progress_bar(total: int, todo: int, progress: bool) -> Any:
+    """The study's tqdm bar (runs done of ``total``, rate and ETA); silent unless ``progress``."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=total - todo, desc="study", unit="run", disable=not progress)
 
 
 def _task(args: tuple[PlannedRun, str, float]) -> dict[str, Any]:
@@ -175,15 +222,12 @@ def run_headless(
     workers: int,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run every planned run without a row in ``results.jsonl`` and append the rows as they finish."""
-    from tqdm import tqdm
-
-    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
-    todo = [r for r in runs if r.run_id not in done]
+    """Run every planned run without a row in ``results.jsonl`` in a local process pool of ``workers``
+    (0: in this process) and append the rows as they finish."""
+    todo = pending_runs(runs, out)
     if not todo:
         return []
-    drop_partial_probes(out, {r.run_id for r in todo})
-    bar = tqdm(total=len(runs), initial=len(runs) - len(todo), desc="study", unit="run", disable=not progress)
+    bar = progress_bar(len(runs), len(todo), progress)
     rows = []
     tasks = [(r, str(out), depth_value) for r in todo]
     try:

@@ -1,0 +1,147 @@
+"""A Ray cluster on this machine with every socket on 127.0.0.1: head and worker nodes as ``ray start
+--block`` processes (through :mod:`fly_g1_study.ray_node`), each in a process group of its own, and the
+driver's connection to a cluster.
+
+Every node starts with ``--node-ip-address=127.0.0.1``, no dashboard and no usage stats
+(``RAY_USAGE_STATS_ENABLED=0``). Stopping a node ends its ``ray start`` process (which stops the node's
+GCS, raylet, agents and workers), then whatever is left of its process group.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fly_g1_sim.config import repo_root
+
+LOOPBACK = "127.0.0.1"
+READY = "Ray runtime started"
+"""What ``ray start`` prints once its node is up."""
+
+
+def ray_env() -> dict[str, str]:
+    """This process's environment for a node: usage stats off, the checkout importable by Ray workers."""
+    env = dict(os.environ)
+    env["RAY_USAGE_STATS_ENABLED"] = "0"
+    path = env.get("PYTHONPATH", "")
+    env["PYTHONPATH"] = str(repo_root()) + (os.pathsep + path if path else "")
+    return env
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (the head's GCS port)."""
+    with socket.socket() as s:
+        s.bind((LOOPBACK, 0))
+        return int(s.getsockname()[1])
+
+
+def node_command(num_cpus: int, object_store_mb: int, head_port: int = 0, address: str = "") -> list[str]:
+    """``ray start --block`` of a head (``head_port`` > 0) or of a worker node joining ``address``."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "fly_g1_study.ray_node",
+        "start",
+        "--block",
+        f"--node-ip-address={LOOPBACK}",
+        "--disable-usage-stats",
+        f"--num-cpus={int(num_cpus)}",
+        f"--object-store-memory={int(object_store_mb) * 2**20}",
+    ]
+    if head_port:
+        return [*cmd, "--head", f"--port={int(head_port)}", "--include-dashboard=false"]
+    return [*cmd, f"--address={address}"]
+
+
+class RayNode:
+    """One ``ray start --block`` process (a head or a worker node) in its own process group."""
+
+    def __init__(self, cmd: list[str], log: Path) -> None:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        self.log = log
+        with log.open("ab") as f:
+            self.proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=f,
+                stderr=subprocess.STDOUT,
+                env=ray_env(),
+                cwd=repo_root(),
+                start_new_session=True,
+            )
+
+    def wait_ready(self, timeout: float = 120.0) -> None:
+        """Block until the node is up (``READY`` in its log); RuntimeError naming the log otherwise."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if READY in self.log.read_text(errors="replace"):
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.2)
+        self.stop()
+        raise RuntimeError(f"ray node did not start within {timeout:.0f} s; log: {self.log}")
+
+    def pids(self) -> list[int]:
+        """The node's processes now: the ``ray start`` process and its descendants."""
+        import psutil
+
+        try:
+            root = psutil.Process(self.proc.pid)
+            return [root.pid, *(p.pid for p in root.children(recursive=True))]
+        except psutil.NoSuchProcess:
+            return []
+
+    def kill(self) -> None:
+        """SIGKILL the node's process group at once (a node dying)."""
+        self._signal_group(signal.SIGKILL)
+        self.proc.wait()
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """SIGTERM the ``ray start`` process, wait up to ``timeout`` s, then SIGKILL the group's rest."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                pass
+        self._signal_group(signal.SIGKILL)
+        self.proc.wait()
+
+    def _signal_group(self, sig: int) -> None:
+        try:
+            os.killpg(self.proc.pid, sig)  # the group of this node only (start_new_session)
+        except ProcessLookupError:
+            pass
+
+
+def start_head(num_cpus: int, object_store_mb: int, log_dir: Path) -> tuple[RayNode, str]:
+    """Start a head node on a free loopback port; returns it and its address ``127.0.0.1:PORT``."""
+    port = free_port()
+    node = RayNode(node_command(num_cpus, object_store_mb, head_port=port), log_dir / "head.log")
+    node.wait_ready()
+    return node, f"{LOOPBACK}:{port}"
+
+
+def start_worker(address: str, num_cpus: int, object_store_mb: int, log_dir: Path, name: str) -> RayNode:
+    """Start a worker node joining the cluster at ``address``."""
+    node = RayNode(node_command(num_cpus, object_store_mb, address=address), log_dir / f"{name}.log")
+    node.wait_ready()
+    return node
+
+
+def connect(address: str) -> Any:
+    """Connect this process to the cluster at ``address`` as its driver (loopback kept as given)."""
+    from fly_g1_study.ray_node import keep_loopback
+
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    keep_loopback()
+    import ray
+
+    return ray.init(address=address, log_to_driver=False, configure_logging=False)

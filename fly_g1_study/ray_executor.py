@@ -1,0 +1,101 @@
+"""The Ray executor of the headless back end (``fly-g1 study --executor ray [--address HOST:PORT]``).
+
+Each planned run without a row is one Ray task that plays the episode with the local pool's
+:func:`fly_g1_study.headless.play_planned` and returns its row, arrays and probe lines; the driver alone
+writes them, with the local executor's :func:`fly_g1_study.headless.write_episode` (episode file, probe
+lines) and then the row, as each task finishes. A task whose worker or node dies is run again (Ray's
+``max_retries``); since nothing is written before its result reaches the driver, a retried run is written
+once. Without ``address`` a head node on 127.0.0.1 is started for the study and stopped after it.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from fly_g1_study.headless import (
+    PlayedEpisode,
+    ensure_worker,
+    pending_runs,
+    play_planned,
+    progress_bar,
+    write_episode,
+)
+from fly_g1_study.protocol import PlannedRun
+from fly_g1_study.ray_cluster import connect, start_head
+from fly_g1_study.records import append_jsonl
+
+
+def play_task(run: PlannedRun, depth_value: float, controllers: dict[str, str]) -> PlayedEpisode:
+    """The Ray task: set this worker up for ``controllers`` once, then play ``run`` (writes nothing)."""
+    ensure_worker(controllers)
+    return play_planned(run, depth_value)
+
+
+def absolute_checkpoints(controllers: dict[str, str]) -> dict[str, str]:
+    """Checkpoint paths that exist relative to this process's directory made absolute (Ray workers run in
+    other directories); others stay as given (resolved against the checkout by the controllers)."""
+    return {k: str(Path(v).resolve()) if v and Path(v).exists() else v for k, v in controllers.items()}
+
+
+def run_ray(
+    runs: list[PlannedRun],
+    out: Path,
+    controllers: dict[str, str],
+    depth_value: float,
+    address: str = "",
+    num_cpus: int = 2,
+    object_store_mb: int = 256,
+    max_retries: int = 3,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run every planned run without a row in ``results.jsonl`` as a Ray task (1 CPU each) on the
+    cluster at ``address``, or on a head node of ``num_cpus`` CPUs and ``object_store_mb`` MiB of object
+    store started for this call; append the rows as the tasks finish and return them."""
+    todo = pending_runs(runs, out)
+    if not todo:
+        return []
+    checkpoints = absolute_checkpoints(controllers)
+    logs = Path(tempfile.mkdtemp(prefix="fly_g1_ray_"))
+    head = None
+    rows: list[dict[str, Any]] = []
+    pending: dict[Any, PlannedRun] = {}
+    try:
+        if not address:
+            head, address = start_head(max(int(num_cpus), 1), object_store_mb, logs)
+        connect(address)
+        import ray
+
+        task = ray.remote(num_cpus=1, max_retries=int(max_retries))(play_task)
+        pending = {task.remote(r, depth_value, checkpoints): r for r in todo}
+        bar = progress_bar(len(runs), len(todo), progress)
+        try:
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                pending.pop(ref)
+                row = write_episode(out, ray.get(ref))
+                append_jsonl(out / "results.jsonl", row)
+                rows.append(row)
+                bar.update(1)
+        finally:
+            bar.close()
+    finally:
+        _shut_down(pending)
+        if head is not None:
+            head.stop()
+    shutil.rmtree(logs, ignore_errors=True)  # kept when the study failed: the nodes' logs
+    return rows
+
+
+def _shut_down(pending: dict[Any, PlannedRun]) -> None:
+    """Cancel the tasks still pending and disconnect this driver (if connected)."""
+    import sys
+
+    ray = sys.modules.get("ray")
+    if ray is None or not ray.is_initialized():
+        return
+    for ref in pending:
+        ray.cancel(ref, force=True)
+    ray.shutdown()
