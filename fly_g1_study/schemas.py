@@ -45,6 +45,16 @@ class RosLimits:
 
 
 @dataclass(frozen=True)
+class RayExecutor:
+    """``fly-g1 study --executor ray`` (docs/ray.md)."""
+
+    max_retries: int
+    """runs of a task whose worker or node died, after the first."""
+    object_store_mb: int
+    """MiB: object store of the head started for the study."""
+
+
+@dataclass(frozen=True)
 class StudyConfig:
     """``config/study.yaml``: the study's runs, probes and back ends."""
 
@@ -55,6 +65,7 @@ class StudyConfig:
     probes: Probes
     workers: int
     ros: RosLimits
+    ray: RayExecutor
 
 
 # -- analysis.yaml ---------------------------------------------------------------------------------------

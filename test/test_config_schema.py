@@ -10,6 +10,8 @@ from typing import Any
 import pytest
 import yaml
 
+import fly_g1_policy  # noqa: F401  (imported: registers the schemas of its config files)
+import fly_g1_study  # noqa: F401  (the same)
 from fly_g1_sim import config, typed_config
 from fly_g1_sim.config import ConfigError, load_config
 
