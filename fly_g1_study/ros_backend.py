@@ -79,6 +79,22 @@ class GraphProcess:
         return self.proc.returncode
 
 
+def start_process(
+    started: list[GraphProcess], cmd: list[str], env: dict[str, str], log_dir: Path, name: str
+) -> GraphProcess:
+    """Start ``cmd`` and append it to ``started`` with SIGINT and SIGTERM held back in between, so a stop
+    signal arriving while the process starts is raised only once the process is in ``started`` (whose
+    ``finally`` stops it) and never leaves it running."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        process = GraphProcess(cmd, env, log_dir, name)
+        started.append(process)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+    return process
+
+
 def _ros_env() -> dict[str, str]:
     env = os.environ.copy()
     if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env:
@@ -132,10 +148,13 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
     probe_s = 0.0
     start = time.perf_counter()
     try:
-        rec = GraphProcess(
-            ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", *custom], env, logs, "recorder"
+        rec = start_process(
+            started,
+            ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", *custom],
+            env,
+            logs,
+            "recorder",
         )
-        started.append(rec)
         if not rec.wait_text(("recording to",), 30):
             raise RuntimeError(f"recorder did not start: {rec.text()[-2000:]}")
         sim_args = _params(
@@ -149,10 +168,9 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
             wait_for_policy=60.0,
             wait_for_subscriber=str(limits.recorder_node),
         )
-        started.append(
-            GraphProcess(["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node")
+        sim = start_process(
+            started, ["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node"
         )
-        sim = started[-1]
         pol_args = _params(
             controller=run.controller,
             command_vx=run.speed,  # the command from call 0 on, also before the latched /cmd_vel arrives
@@ -160,14 +178,12 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
             substitution_depth=float(cfg.probes.depth_value),
             **({"checkpoint": ckpt} if ckpt else {}),
         )
-        started.append(
-            GraphProcess(["ros2", "run", "fly_g1_sim", "policy_node", *pol_args], env, logs, "policy_node")
+        start_process(
+            started, ["ros2", "run", "fly_g1_sim", "policy_node", *pol_args], env, logs, "policy_node"
         )
         if probed:
-            started.append(
-                GraphProcess(
-                    ["ros2", "run", "fly_g1_sim", "intervention_node"], env, logs, "intervention_node"
-                )
+            start_process(
+                started, ["ros2", "run", "fly_g1_sim", "intervention_node"], env, logs, "intervention_node"
             )
         client = GraphClient(int(env["ROS_DOMAIN_ID"]))
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())

@@ -70,6 +70,25 @@ def test_headless_and_ros_backends_write_the_same_record(
     assert r["probe_s"] > 0
 
 
+def _processes_in_domain(domain: str) -> list[str]:
+    """Command lines of this user's processes whose environment has ROS_DOMAIN_ID=``domain`` (every
+    process of the study's graph inherits it; the test process itself is left out)."""
+    import os
+
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        if int(pid) == os.getpid():
+            continue
+        try:
+            environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # gone, or another user's
+            continue
+        if f"ROS_DOMAIN_ID={domain}".encode() in environ:
+            found.append(f"{pid}: {cmdline.strip()}")
+    return found
+
+
 def test_sigterm_stops_a_ros_study_and_its_graph(ros_env, tmp_path: Path) -> None:
     """A study stopped with SIGTERM (e.g. a backgrounded one) exits 130 and leaves no graph process."""
     import signal
@@ -101,5 +120,5 @@ def test_sigterm_stops_a_ros_study_and_its_graph(ros_env, tmp_path: Path) -> Non
             proc.kill()
     assert proc.returncode == 130, err
     assert "the same command resumes" in err
-    left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
-    assert left.stdout.strip() == "", f"graph processes left running: {left.stdout}"
+    left = _processes_in_domain(ros_env["ROS_DOMAIN_ID"])
+    assert left == [], f"graph processes left running: {left}"
