@@ -18,6 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from fly_g1_study.digest import study_digests
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -35,14 +37,8 @@ def timed_study(out: Path, args: argparse.Namespace, *extra: str) -> float:
 
 
 def digest(study: Path) -> str:
-    """The ``all`` digest of ``scripts/study_digest.py``."""
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "study_digest.py"), str(study)],
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    return out.splitlines()[-1].split()[-1]
+    """The ``all`` digest of ``study`` (:func:`fly_g1_study.digest.study_digests`), 16 hex digits."""
+    return study_digests(study)["all"][:16]
 
 
 def main() -> int:

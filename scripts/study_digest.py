@@ -1,68 +1,31 @@
-"""sha256 digest of a study's records: every episode's arrays and every result and probe line.
+"""sha256 digest of a study's records (:mod:`fly_g1_study.digest`): ``python scripts/study_digest.py DIR``.
 
-Usage: ``python scripts/study_digest.py results/study`` prints one digest per part and one for all; two
-studies of the same runs agree exactly when their records are bit-identical. Lines are compared without
-their wall-clock fields (:data:`WALL_KEYS`), which differ from run to run.
+Prints one digest per part (episodes, each ``*.jsonl``) and one for all (16 hex digits each); two studies of
+the same runs agree exactly when their records are bit-identical.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import json
 import sys
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-WALL_KEYS = ("wall_s", "policy_s", "probe_s", "io_s", "elapsed_s", "started", "finished")
-
-
-def _clean(obj: object) -> object:
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in sorted(obj.items()) if k not in WALL_KEYS}
-    if isinstance(obj, list):
-        return [_clean(v) for v in obj]
-    return obj
-
-
-def digest_lines(path: Path) -> str:
-    """Digest of a JSON-lines file, each line without its wall-clock fields, in run-id order."""
-    h = hashlib.sha256()
-    lines = [json.loads(x) for x in path.read_text().splitlines() if x.strip()] if path.exists() else []
-    for row in sorted(lines, key=lambda r: json.dumps(_clean(r), sort_keys=True)):
-        h.update(json.dumps(_clean(row), sort_keys=True).encode())
-    return h.hexdigest()
-
-
-def digest_episodes(folder: Path) -> str:
-    """Digest of every ``episodes/*.npz``: file name, array names, dtypes, shapes and bytes."""
-    h = hashlib.sha256()
-    for f in sorted(folder.glob("*.npz")):
-        h.update(f.name.encode())
-        with np.load(f, allow_pickle=False) as z:
-            for k in sorted(z.files):
-                a = z[k]
-                h.update(f"{k}:{a.dtype}:{a.shape}".encode())
-                h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
+from fly_g1_study.digest import study_digests
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("study", type=Path, help="study directory (results.jsonl, probes, episodes/)")
     args = ap.parse_args(argv)
-    d = args.study
-    if not (d / "results.jsonl").is_file():
-        print(f"{d}: no results.jsonl (not a study directory)", file=sys.stderr)
+    if not (args.study / "results.jsonl").is_file():
+        print(f"{args.study}: no results.jsonl (not a study directory)", file=sys.stderr)
         return 2
-    parts = {"episodes": digest_episodes(d / "episodes")}
-    for f in sorted(d.glob("*.jsonl")):
-        parts[f.name] = digest_lines(f)
-    total = hashlib.sha256("".join(parts[k] for k in sorted(parts)).encode()).hexdigest()
-    for k in sorted(parts):
+    parts = study_digests(args.study)
+    for k in sorted(p for p in parts if p != "all"):
         print(f"{k:20s} {parts[k][:16]}")
-    print(f"{'all':20s} {total[:16]}")
+    print(f"{'all':20s} {parts['all'][:16]}")
     return 0
 
 

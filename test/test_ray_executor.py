@@ -16,6 +16,7 @@ import psutil
 import pytest
 
 from fly_g1_sim.typed_config import load, replace
+from fly_g1_study.digest import study_digests
 from fly_g1_study.headless import run_headless
 from fly_g1_study.protocol import plan_runs
 from fly_g1_study.records import read_jsonl
@@ -60,14 +61,8 @@ def cluster(request, tmp_path_factory) -> dict:
 
 
 def digest(study: Path) -> str:
-    """The ``all`` line of ``scripts/study_digest.py`` for ``study``."""
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "study_digest.py"), str(study)],
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    return next(line.split()[-1] for line in out.splitlines() if line.startswith("all"))
+    """The ``all`` digest of ``study`` (:func:`fly_g1_study.digest.study_digests`), 16 hex digits."""
+    return study_digests(study)["all"][:16]
 
 
 @pytest.fixture(scope="module")
