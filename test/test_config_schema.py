@@ -33,6 +33,16 @@ def _required_path(schema: type, data: dict[str, Any]) -> list[str]:
     raise AssertionError(f"{schema.__name__} has no required key")
 
 
+def _deepest_required(name: str) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+    """(the file's merged mapping, the key path of its deepest required key, the mapping holding it)."""
+    data = load_config(name)
+    path = _required_path(typed_config.schema_for(name), data)
+    section = data
+    for key in path[:-1]:
+        section = section[key]
+    return data, path, section
+
+
 def _write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str, data: dict[str, Any]) -> None:
     src = Path(__file__).resolve().parent.parent / "config"
     for p in src.glob("*.yaml"):
@@ -64,11 +74,7 @@ def test_every_shipped_config_loads_and_round_trips(name: str) -> None:
 def test_an_unknown_key_names_the_file_and_key(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    data = load_config(name)
-    path = _required_path(typed_config.schema_for(name), data)
-    section = data
-    for key in path[:-1]:
-        section = section[key]
+    data, path, section = _deepest_required(name)
     section["zz_unknown"] = 1
     _write(tmp_path, monkeypatch, name, data)
     dotted = ".".join([*path[:-1], "zz_unknown"])
@@ -80,11 +86,7 @@ def test_an_unknown_key_names_the_file_and_key(
 def test_a_missing_key_names_the_file_and_key(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    data = load_config(name)
-    path = _required_path(typed_config.schema_for(name), data)
-    section = data
-    for key in path[:-1]:
-        section = section[key]
+    data, path, section = _deepest_required(name)
     del section[path[-1]]
     _write(tmp_path, monkeypatch, name, data)
     with pytest.raises(ConfigError, match=rf"{name}\.yaml: missing key '{'.'.join(path)}'"):
