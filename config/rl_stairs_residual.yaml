@@ -10,6 +10,7 @@ residual:                        # fly_g1_policy.rl.residual: base + gate x scal
   gate:                          # residual weight from the scan's largest rise between x-adjacent points
     step_low: 0.07               # m: at or below, weight 0 (the base's action exactly)
     step_high: 0.09              # m: at or above, weight 1 (a 10 cm riser opens it fully)
+    rises_only: true             # only ground rising along +x opens it: descending stairs keep R1's action
 curriculum:
   weights:                       # fixed terrain sampling weights (normalised): 70 % of the episodes on stairs
     flat: 0.06

@@ -374,6 +374,8 @@ class RLResidualGate:
     """m: at or below, weight 0 (the base's action exactly)."""
     step_high: float
     """m: at or above, weight 1."""
+    rises_only: bool = False
+    """read only ground that rises along +x (a riser ahead); drops keep the base's action."""
 
 
 @dataclass(frozen=True)

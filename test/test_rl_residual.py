@@ -109,6 +109,16 @@ def test_the_gate_keeps_the_base_action_exactly_where_no_riser_is_seen() -> None
         assert same == (gate == 0.0), rise
 
 
+def test_a_rises_only_gate_opens_on_a_riser_ahead_and_stays_shut_on_a_drop() -> None:
+    scan = HeightScan()
+    actor = ResidualActor(_base(), (16, 8), 0.5, gate=(0.07, 0.09), scan=scan, rises_only=True)
+    _randomise(actor)
+    for rise, gate in ((0.10, 1.0), (0.08, 0.5), (-0.10, 0.0), (-0.20, 0.0)):
+        x = _scan_inputs(rise, scan)
+        assert float(actor.gate(x)[0]) == pytest.approx(gate, abs=1e-5), rise
+        assert torch.equal(actor(x), actor.base(x)) == (gate == 0.0), rise
+
+
 def _ppo(separate: bool) -> tuple[PPO, Batch]:
     """A PPO on a residual actor (4 scan inputs, no gate) and a fixed random batch."""
     actor = ResidualActor(_base(4), (16, 8), 0.5)

@@ -13,7 +13,8 @@ actor starts as the base exactly; ``scale``: the bound of the residual in raw ac
 
 Gate ``g`` (``residual.gate``; without it g = 1): a fixed function of the height scan,
 clip((s - step_low) / (step_high - step_low), 0, 1), where s (m) is the largest ground-height difference
-between scan points adjacent along x (0.1 m apart) on the rows at x >= :data:`GATE_X_MIN`. It is fixed,
+between scan points adjacent along x (0.1 m apart) on the rows at x >= :data:`GATE_X_MIN` (with
+``rises_only``, the largest rise along +x: descending stairs then keep the base's action). It is fixed,
 not learned, because its job is a guarantee: where the scan sees no riser the actor's output is R1's,
 bit for bit, whatever the residual has learned, so training on stairs cannot change R1 on flat ground,
 slopes (10 deg: 1.8 cm per 0.1 m) or rough ground (bumps of at most 6 cm) when step_low is above those.
@@ -71,9 +72,11 @@ class ResidualActor(nn.Module):
         activation: str = "elu",
         gate: tuple[float, float] | None = None,
         scan: HeightScan | None = None,
+        rises_only: bool = False,
     ) -> None:
         """``scale``: raw action units; ``gate``: (step_low, step_high) m, with ``scan`` the geometry of
-        the base's height-scan inputs (needed only with a gate)."""
+        the base's height-scan inputs (needed only with a gate); ``rises_only``: the gate reads only
+        ground that rises along +x (a riser ahead), so descending steps keep the base's action."""
         super().__init__()
         if activation not in ACTIVATIONS:
             raise ConfigError(f"residual.activation must be one of {sorted(ACTIVATIONS)}, got {activation}")
@@ -106,13 +109,16 @@ class ResidualActor(nn.Module):
             self.register_buffer("gate_b", torch.as_tensor(b + WALKER_INPUTS), persistent=False)
             self.scan_scale = float(scan.scale)
             self.gate_steps = (lo, hi)
+        self.rises_only = bool(rises_only)
 
     def gate(self, x: torch.Tensor) -> torch.Tensor:
         """(B,) in [0, 1]: the residual's weight from the height scan in ``x`` (1 without a gate)."""
         if self.gate_steps is None:
             return torch.ones(x.shape[0], dtype=x.dtype)
         lo, hi = self.gate_steps
-        step = (x[:, self.gate_a] - x[:, self.gate_b]).abs().amax(dim=1) / self.scan_scale
+        # scan entries are (pelvis_z - offset - ground) x scale: entry a minus the next one ahead is the rise
+        diff = x[:, self.gate_a] - x[:, self.gate_b]
+        step = (diff if self.rises_only else diff.abs()).amax(dim=1) / self.scan_scale
         return ((step - lo) / (hi - lo)).clamp(0.0, 1.0)
 
     def residual(self, x: torch.Tensor) -> torch.Tensor:
@@ -140,4 +146,5 @@ def build_actor(spec: RLResidual | None, scan: HeightScan, base: WalkerActor | N
         activation=str(spec.activation),
         gate=None if gate is None else (float(gate.step_low), float(gate.step_high)),
         scan=scan,
+        rises_only=gate is not None and bool(gate.rises_only),
     )
