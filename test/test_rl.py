@@ -281,7 +281,7 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     assert torch.allclose(cont.ppo.log_std, first.ppo.log_std)
     for key, value in first.critic.state_dict().items():  # the exported critic comes along
         assert torch.equal(value, cont.critic.state_dict()[key]), key
-    assert cont.warmup_until == 2 + rl_config().ppo.value_warmup
+    assert cont.warmup_until == 2  # a carried critic fits the actor: it moves at once
     with pytest.raises(RLError, match="another config in what its state means"):
         RLTrainer("rl", tmp_path / "c", init_from=onnx)
     import yaml
@@ -309,6 +309,7 @@ def test_a_run_continues_from_its_exported_checkpoint(tmp_path: Path) -> None:
     anew = RLTrainer("rl_smoke", tmp_path / "f", init_from=onnx)
     assert "critic_iteration" not in anew.lineage[-1]
     assert not torch.equal(first.critic.net[0].weight, anew.critic.net[0].weight)
+    assert anew.warmup_until == 2 + rl_config().ppo.value_warmup  # a new critic is fitted first
 
 
 def _ppo(separate: bool, lr: float = 1e-3):

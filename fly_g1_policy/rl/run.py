@@ -79,8 +79,9 @@ class RLTrainer:
         physics: str = "train",
     ) -> None:
         """``init_from``: an exported R1 ONNX (its provenance) to continue from when ``out`` has no state:
-        actor, noise, learning rate, curriculum and counters come from it, the critic is trained afresh
-        for ``value_warmup`` iterations (the way runs continue across machines: models/r1.onnx). With a
+        actor, noise, learning rate, curriculum and counters come from it, and the critic exported beside
+        it (``<stem>.critic.pt``) where there is one; a new critic (none beside it) is trained alone for
+        ``value_warmup`` iterations first (the way runs continue across machines: models/r1.onnx). With a
         ``residual`` section and a plain checkpoint, its actor becomes the frozen base of a new residual
         (zero at the start) that learns at the config's ``ppo.learning_rate`` with a new critic; only the
         noise, curriculum, counters and log come along as above.
@@ -228,7 +229,8 @@ class RLTrainer:
             self.ppo.lr = float(prov["learning_rate"])
             self.residual_base = prov.get("residual", {}).get("base") if was_residual else None
         critic = critic_file(path)
-        if critic.is_file() and not onto_base:  # the critic the run had at the export: no new start
+        carried = critic.is_file() and not onto_base
+        if carried:  # the critic the run had at the export: no new start
             blob = torch.load(critic, map_location="cpu", weights_only=True)
             self.critic.load_state_dict(blob["critic"])
             self.lineage[-1]["critic_iteration"] = int(blob["iteration"])
@@ -240,7 +242,8 @@ class RLTrainer:
             )  # fmt: skip
         self.iteration = int(prov["iteration"])
         self.counters = dict(prov["counters"])
-        self.warmup_until = self.iteration + int(self.cfg.ppo.value_warmup)
+        # only a new critic is fitted before the actor moves; a carried one already fits this actor
+        self.warmup_until = self.iteration + (0 if carried else int(self.cfg.ppo.value_warmup))
         self.log = _read_log(path.with_name(path.stem + ".log.csv"))
 
     def score(self) -> float:
