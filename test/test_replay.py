@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES
+from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_TARGETS
 from test_support.bagwait import wait_for_bag
 from test_support.episode_bag import truncate_half
 
@@ -27,7 +27,10 @@ def record_lockstep_episode(
         ["ros2", "bag", "record", "-a", "-o", str(bag), "--custom-data", f"controller={controller}", *extra],
         env,
     )
-    sim_args = ["mode:=lockstep", f"max_steps:={steps}", "lockstep_timeout:=5.0", "wait_for_policy:=60.0"]
+    sim_args = [
+        "mode:=lockstep", f"max_steps:={steps}", "lockstep_timeout:=5.0", "wait_for_policy:=60.0",
+        "start_paused:=true",
+    ]  # fmt: skip
     sim = procs.start(
         ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args", *[x for a in sim_args for x in ("-p", a)]],
         env,
@@ -37,6 +40,14 @@ def record_lockstep_episode(
     policy = procs.start(
         ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", f"controller:={controller}"], env
     )
+    # the sim steps only once the recorder takes the policy's targets too, so call 0's are in the bag
+    assert rec.wait_for_output(f"subscribed to {TOPIC_TARGETS} ", 60), rec.output() + policy.output()
+    unpause = subprocess.run(
+        [sys.executable, "-m", "fly_g1_sim.cli.ros2", "service", "call", "/sim_node/set_pause",
+         "std_srvs/srv/SetBool", "{data: false}"],
+        env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert unpause.returncode == 0, unpause.stdout + unpause.stderr
     assert sim.wait_for_output("episode over", 120), sim.output() + policy.output()
     counts = wait_for_bag(
         bag, lambda c: c.get(TOPIC_EVENTS, 0) >= 2 and c.get(TOPIC_JOINT_STATES, 0) > steps, 60
