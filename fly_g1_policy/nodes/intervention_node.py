@@ -32,7 +32,7 @@ from fly_g1_msgs.srv import Probe, Substitute
 from rclpy.client import Client
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 from fly_g1_policy import intervention_names as names
 from fly_g1_policy.intervention import Applied, InterventionError, valid_kinds, validate_request
@@ -40,7 +40,14 @@ from fly_g1_policy.intervention_events import Condition, InterventionEvent, Inte
 from fly_g1_sim.bridge import TOPIC_EVENTS, TOPIC_INTERVENTION, episode_event, stamp_to_sec
 from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters
-from fly_g1_sim.nodes.base import create_helper_node, declare_parameters, run_node, spin_with_helper, usage
+from fly_g1_sim.nodes.base import (
+    create_helper_node,
+    create_input_stats_service,
+    declare_parameters,
+    run_node,
+    spin_with_helper,
+    usage,
+)
 
 NAME = "intervention_node"
 PARAM_HELP = {
@@ -79,7 +86,7 @@ class InterventionNode(Node):
         self.create_service(Probe, names.SRV_PROBE, self._srv_probe)
         self.counters = InputCounters()
         self.counters.declare("motor_state_reset", "substitute", "probe")
-        self.create_service(Trigger, "~/input_stats", self._srv_stats)
+        create_input_stats_service(self, self.counters)
         self.get_logger().info(f"{NAME} started with {self.cfg}")
 
     # ------------------------------------------------------------------ forwarding
@@ -103,10 +110,6 @@ class InterventionNode(Node):
             res.success, res.message = False, error
         else:
             res.success, res.message = answer.success, answer.message
-        return res
-
-    def _srv_stats(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        res.success, res.message = True, self.counters.to_json()
         return res
 
     def _srv_reset(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:

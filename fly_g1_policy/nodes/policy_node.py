@@ -41,7 +41,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 from fly_g1_policy import intervention_names as names
 from fly_g1_policy.controllers import CONTROLLERS, make_controller
@@ -78,7 +78,13 @@ from fly_g1_sim.input_ranges import (
     check_unit_quaternion,
     input_ranges,
 )
-from fly_g1_sim.nodes.base import create_counted_subscription, declare_parameters, run_node, usage
+from fly_g1_sim.nodes.base import (
+    create_counted_subscription,
+    create_input_stats_service,
+    declare_parameters,
+    run_node,
+    usage,
+)
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import make_observation
 
@@ -167,7 +173,7 @@ class PolicyNode(Node):
         self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
         self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
         self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
-        self.create_service(Trigger, "~/input_stats", self._srv_stats)
+        create_input_stats_service(self, self.counters)
         source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
         self.get_logger().info(
             f"policy_node ready: controller={self.controller.name}"
@@ -187,10 +193,6 @@ class PolicyNode(Node):
             f"rejected {what} ({count} so far): {exc}",
             throttle_duration_sec=float(self.cfg["error_throttle"]),
         )
-
-    def _srv_stats(self, _req, res):
-        res.success, res.message = True, self.counters.to_json()
-        return res
 
     # ------------------------------------------------------------------ interventions
     def _no_interventions(self) -> str | None:

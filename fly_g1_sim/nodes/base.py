@@ -144,3 +144,15 @@ def create_counted_subscription(
         return node.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
     except UnsupportedEventTypeError:
         return node.create_subscription(msg_type, topic, callback, qos)
+
+
+def create_input_stats_service(node: Any, counters: Any) -> Any:
+    """``~/input_stats`` (std_srvs/srv/Trigger) on ``node``: answers ``counters.to_json()`` (the inputs
+    received and rejected per input, :class:`fly_g1_sim.input_ranges` counters)."""
+    from std_srvs.srv import Trigger
+
+    def answer(_req: Any, res: Any) -> Any:
+        res.success, res.message = True, counters.to_json()
+        return res
+
+    return node.create_service(Trigger, "~/input_stats", answer)

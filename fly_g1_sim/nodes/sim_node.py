@@ -49,7 +49,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 from fly_g1_sim.bridge import (
     TOPIC_CMD_VEL,
@@ -74,6 +74,7 @@ from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, r
 from fly_g1_sim.nodes.base import (
     create_counted_subscription,
     create_helper_node,
+    create_input_stats_service,
     declare_parameters,
     matched_by,
     run_node,
@@ -158,7 +159,7 @@ class SimNode(Node):
         )
         self.create_service(Reset, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/set_pause", self._srv_pause)
-        self.create_service(Trigger, "~/input_stats", self._srv_stats)
+        create_input_stats_service(self, self.counters)
         self.step_node = create_helper_node(self, "step")
         self.step_node.create_service(
             StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
@@ -295,10 +296,6 @@ class SimNode(Node):
             f"reset: terrain={self.sim.terrain.name} speed={req.speed} "
             f"yaw_offset={req.yaw_offset} seed={req.seed}"
         )
-        return res
-
-    def _srv_stats(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        res.success, res.message = True, self.counters.to_json()
         return res
 
     def _srv_pause(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
