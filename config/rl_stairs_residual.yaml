@@ -12,14 +12,15 @@ residual:                        # fly_g1_policy.rl.residual: base + gate x scal
     step_high: 0.09              # m: at or above, weight 1 (a 10 cm riser opens it fully)
     rises_only: true             # only ground rising along +x opens it: descending stairs keep R1's action
 curriculum:
-  weights:                       # fixed terrain sampling weights (normalised): 70 % of the episodes on stairs
-    flat: 0.06
-    rough: 0.06
-    uphill: 0.06
-    downhill: 0.04
-    upstairs: 0.45
-    downstairs: 0.25
-    discrete_steps: 0.08
+  weights:                       # fixed terrain sampling weights (normalised); the residual acts only where
+                                 # the gate opens (rises of 7-9 cm and more), so its samples are upstairs
+    flat: 0.03
+    rough: 0.03
+    uphill: 0.03
+    downhill: 0.02
+    upstairs: 0.75
+    downstairs: 0.04
+    discrete_steps: 0.10
   fixed_levels:                  # level indices held fixed (index 4 = difficulty 1.0: the evaluation's 10 cm)
     upstairs: 4
     downstairs: 4
