@@ -552,8 +552,8 @@ class InterventionConfig:
 
 
 _TRAIN_FILES = (
-    "train", "train_phase", "train_r1", "train_r1_focus", "train_r1_refine", "train_refine", "train_smoke",
-    "train_takeover",
+    "train", "train_phase", "train_r1", "train_r1_focus", "train_r1_refine", "train_r1_stairs",
+    "train_refine", "train_smoke", "train_takeover",
 )  # fmt: skip
 
 CONFIG_SCHEMAS: dict[str, type] = {
