@@ -11,6 +11,12 @@ An observation stamped earlier than the previous one (or at t = 0) starts a new 
 is reset (h = beta = 0, previous action 0). A privileged controller (r1, or reference when it means r1)
 also needs /fly_g1/odom (nav_msgs/Odometry, same stamp: the base pose) and the terrain named by the latest
 RESET event on /fly_g1/events; until both are there its observations are rejected.
+~/set_condition (fly_g1_msgs/srv/Reset: terrain (empty: the current one), speed, yaw_offset, seed) puts
+the next episode's condition in force at once: the command (speed, 0, 0) and, for a privileged
+controller, the terrain. A driver that calls it before sim_node's ~/reset makes every call of the new
+episode independent of the order in which /cmd_vel, /fly_g1/events and the observation arrive (they are
+separate topics); a bad request (unknown terrain, values outside input_ranges) is refused and changes
+nothing.
 Malformed messages and values outside config/robot.yaml input_ranges (commands, joint positions and
 velocities, gyro, quaternions, odometry, Substitute calls) are rejected with a message naming field, value
 and range, counted per input and logged (throttled); the node keeps running. ~/input_stats
@@ -34,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
-from fly_g1_msgs.srv import Probe, Substitute
+from fly_g1_msgs.srv import Probe, Reset, Substitute
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -78,6 +84,7 @@ from fly_g1_sim.input_ranges import (
     check_unit_quaternion,
     input_ranges,
 )
+from fly_g1_sim.lockstep import episode_terrain, reset_problems
 from fly_g1_sim.nodes.base import (
     create_counted_subscription,
     create_input_stats_service,
@@ -87,6 +94,7 @@ from fly_g1_sim.nodes.base import (
 )
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import make_observation
+from fly_g1_sim.terrain import terrain_names
 
 NAME = "policy_node"
 PARAM_HELP = {
@@ -128,7 +136,13 @@ class PolicyNode(Node):
         self.ranges = input_ranges()
         self.counters = InputCounters()
         self.counters.declare(
-            TOPIC_JOINT_STATES, TOPIC_IMU, TOPIC_CMD_VEL, "observation", "motor_state_reset", "substitute"
+            TOPIC_JOINT_STATES,
+            TOPIC_IMU,
+            TOPIC_CMD_VEL,
+            "observation",
+            "motor_state_reset",
+            "substitute",
+            "~/set_condition",
         )
         self._seen_cmd: dict[tuple[int, int], None] = {}  # (source stamp, sequence) of recent /cmd_vel
         self.pub_targets = self.create_publisher(JointTargets, TOPIC_TARGETS, 10)
@@ -173,6 +187,7 @@ class PolicyNode(Node):
         self.create_service(SetBool, names.POLICY_SRV_MOTOR_STATE_RESET, self._srv_reset)
         self.create_service(Substitute, names.POLICY_SRV_SUBSTITUTE, self._srv_substitute)
         self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
+        self.create_service(Reset, "~/set_condition", self._srv_set_condition)
         create_input_stats_service(self, self.counters)
         source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
         self.get_logger().info(
@@ -254,6 +269,26 @@ class PolicyNode(Node):
         res.kinds = list(deltas)
         res.delta = [float(v) for v in deltas.values()]
         res.message = f"probe at the inputs of call {res.step} (eq. 5, raw action inf-norm)"
+        return res
+
+    def _srv_set_condition(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
+        """The next episode's condition: command (speed [m/s], 0, 0) and, privileged, the terrain."""
+        self.counters.received("~/set_condition")
+        terrain = req.terrain or (self.terrain.name if self.terrain is not None else "")
+        problems = reset_problems(terrain or terrain_names()[0], req.speed, req.yaw_offset, self.ranges)
+        if self.privileged and not terrain:
+            problems.append("a privileged controller needs the terrain (empty: none known yet)")
+        if problems:
+            self.counters.rejected("~/set_condition")
+            res.success, res.message = False, "; ".join(problems) + "; nothing changed"
+            return res
+        if self.privileged:
+            self.terrain = episode_terrain(terrain, int(req.seed))
+        self.command = np.array([float(req.speed), 0.0, 0.0])
+        res.success = True
+        res.message = f"condition: command {self._command_text()}" + (
+            f", terrain {terrain} (seed {req.seed})" if self.privileged else ""
+        )
         return res
 
     def _on_cmd(self, msg, info) -> None:
@@ -354,6 +389,7 @@ class PolicyNode(Node):
         if self._last_stamp is None or t <= 0.0 or t < self._last_stamp:
             self.controller.reset()
             self.prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
+            self._pending.clear()  # halves left from the previous episode never pair with this one's
         self._last_stamp = t
         step = round(t * self.hz)
         obs = make_observation(step, t, reading, self.command.copy(), self.prev_raw, **extra)
