@@ -164,17 +164,21 @@ def load_study_dir(root: Path) -> StudyData:
 
 
 def load_bags(paths: Iterable[Path]) -> StudyData:
-    """Bags of single episodes (one per path), converted to rows and arrays."""
-    from fly_g1_study.bag_episode import read_bag_episode
+    """Bags of one or more episodes each, every episode converted to a row and its arrays (an episode
+    that cannot be read is an error naming it)."""
+    from fly_g1_study.bag_episode import read_bag_episodes
 
     rows, arrays = [], {}
     paths = list(paths)
     for path in paths:
-        row, arr = read_bag_episode(path)
-        if any(r["run_id"] == row["run_id"] for r in rows):
-            row["run_id"] = f"{row['run_id']}#{len(rows)}"
-        rows.append(row)
-        arrays[row["run_id"]] = arr
+        for episode in read_bag_episodes(path):
+            if isinstance(episode, Exception):
+                raise episode
+            row, arr = episode
+            if any(r["run_id"] == row["run_id"] for r in rows):
+                row["run_id"] = f"{row['run_id']}#{len(rows)}"
+            rows.append(row)
+            arrays[row["run_id"]] = arr
     root = paths[0].parent if paths else Path(".")
     return StudyData("bags", root, rows, [], {}, arrays)
 

@@ -1,19 +1,24 @@
-"""One recorded episode bag -> a study row and the episode arrays of :mod:`fly_g1_study.records`.
+"""Recorded episode bags -> study rows and the episode arrays of :mod:`fly_g1_study.records`.
 
-A bag of one episode (``ros2 bag record`` of the running graph) holds: /joint_states (29 positions,
-velocities, efforts; stamp = sim time, state k at step round(stamp x 50 Hz)), /fly_g1/odom (base pose,
-twist in the body frame), /fly_g1/joint_targets (targets of call ``step``), /fly_g1/core_state (t_graph
-only: class/group means, ``z_norm``, action of call ``step``) and /fly_g1/events (the RESET event with the
-condition, then the final TERMINATION / SUCCESS / INSUFFICIENT_PROGRESS event). The controller comes from
-``custom_data`` in metadata.yaml (``controller``, ``reset_h``), defaulting to ``t_graph`` if core states were
-recorded, else ``reference``.
+A bag (``ros2 bag record`` of the running graph) holds one episode or several episodes of one live graph
+(the study's ROS back end: a graph per group of runs, ``~/reset`` between episodes). Per episode:
+/joint_states (29 positions, velocities, efforts; stamp = sim time, state k at step round(stamp x 50 Hz)),
+/fly_g1/odom (base pose, twist in the body frame), /fly_g1/joint_targets (targets of call ``step``),
+/fly_g1/core_state (t_graph only: class/group means, ``z_norm``, action of call ``step``) and
+/fly_g1/events (the RESET event with the condition, then the final TERMINATION / SUCCESS /
+INSUFFICIENT_PROGRESS event). The controller comes from ``custom_data`` in metadata.yaml (``controller``,
+``reset_h``), defaulting to ``t_graph`` if core states were recorded, else ``reference``.
 
+:func:`split_episodes` cuts a bag's messages into its episodes (rules there); :func:`read_bag_episodes`
+turns each into (row, arrays), :func:`read_bag_episode` reads a bag of exactly one episode.
 Arrays not in a bag (``observation``) are NaN-filled; the bag's z record is ``z_norm`` (S,), not ``z``.
 Metrics are recomputed from the states with :func:`fly_g1_sim.episode.episode_metrics`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +26,9 @@ import numpy as np
 
 from fly_g1_sim import joints
 from fly_g1_sim.bag.episode_events import (
+    ENDINGS,
+    RESET,
     TERMINATION,
-    episode_span,
     incomplete_reason,
     intervention_label,
     intervention_periods,
@@ -57,46 +63,156 @@ def _dense(by_step: dict[int, np.ndarray], n: int, width: int, what: str, where:
     return np.stack([np.asarray(by_step[k], dtype=np.float64).reshape(width) for k in range(n)])
 
 
-def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """(row, arrays) of the single-episode bag at ``path``; RecordError naming the bag when incomplete."""
+STREAMS = (TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS, TOPIC_CORE_STATE)
+"""The per-call topics, each published by one node once per observation or call."""
+
+
+@dataclass
+class EpisodeMessages:
+    """The decoded messages of one episode of a bag: its events (the RESET first) and, per per-call
+    topic (:data:`STREAMS`), the messages by policy step (the last one recorded at a step wins)."""
+
+    events: list[Any]
+    by_step: dict[str, dict[int, Any]] = field(default_factory=lambda: {t: {} for t in STREAMS})
+
+    @property
+    def reset(self) -> Any:
+        return self.events[0]
+
+    @property
+    def end(self) -> Any | None:
+        """The first final event, or None when the bag ends before the episode does."""
+        return next((e for e in self.events if e.kind in ENDINGS), None)
+
+
+def message_step(topic: str, msg: Any, hz: float) -> int:
+    """The policy step of a per-call message: the observation's stamp x ``hz`` for /joint_states and
+    /fly_g1/odom, the call's ``step`` field for /fly_g1/joint_targets and /fly_g1/core_state."""
+    if topic in (TOPIC_JOINT_STATES, TOPIC_ODOM):
+        return stamp_step(msg.header.stamp, hz)
+    return int(msg.step)
+
+
+def split_episodes(
+    messages: Iterable[tuple[str, Any]], where: str | Path, hz: float = 50.0
+) -> list[EpisodeMessages]:
+    """Cut a bag's decoded messages ``(topic, message)``, in bag order, into its episodes.
+
+    Rules: each RESET event on /fly_g1/events starts the next episode; every other event belongs to the
+    episode of the latest RESET before it (events before the first RESET are dropped). A per-call topic has
+    one publisher, whose messages the recorder receives and writes in publication order, and within an
+    episode its steps never go down (observation 0 may be sent more than once), so the topic's n-th run of
+    non-decreasing steps is episode n's, whatever the order across topics. RecordError naming ``where``
+    when the bag holds no RESET, when a topic has more runs than there are episodes, or when a run reaches
+    past the final step of its episode (a run matched to the wrong episode).
+    """
+    episodes: list[EpisodeMessages] = []
+    runs: dict[str, list[dict[int, Any]]] = {t: [] for t in STREAMS}
+    last: dict[str, int] = {}
+    for topic, msg in messages:
+        if topic == TOPIC_EVENTS:
+            if msg.kind == RESET:
+                episodes.append(EpisodeMessages([msg]))
+            elif episodes:
+                episodes[-1].events.append(msg)
+            continue
+        if topic not in runs:
+            continue
+        step = message_step(topic, msg, hz)
+        if topic not in last or step < last[topic]:
+            runs[topic].append({})
+        last[topic] = step
+        runs[topic][-1][step] = msg
+    if not episodes:
+        raise records.RecordError(f"bag {where}: no RESET event on {TOPIC_EVENTS}")
+    for topic, topic_runs in runs.items():
+        if len(topic_runs) > len(episodes):
+            raise records.RecordError(
+                f"bag {where}: {topic} holds {len(topic_runs)} episodes, "
+                f"{TOPIC_EVENTS} {len(episodes)} RESET events"
+            )
+        for k, run in enumerate(topic_runs):
+            end = episodes[k].end
+            if end is not None and max(run) > int(end.step):
+                raise records.RecordError(
+                    f"bag {where}: {topic} of episode {k} reaches step {max(run)}, past its end at {end.step}"
+                )
+            episodes[k].by_step[topic] = run
+    return episodes
+
+
+def _decoded(path: Path, decode: Any, hz: float) -> tuple[dict[str, str], list[EpisodeMessages], list[str]]:
+    """(custom_data, episodes, problems of the bag's files) of the bag at ``path``."""
+    from fly_g1_sim.bag import BagError
+    from fly_g1_sim.bag.reader import open_bag
+
+    types = {
+        TOPIC_EVENTS: "EpisodeEvent",
+        TOPIC_JOINT_STATES: "JointState",
+        TOPIC_ODOM: "Odometry",
+        TOPIC_TARGETS: "JointTargets",
+        TOPIC_CORE_STATE: "CoreState",
+    }
+    try:
+        bag = open_bag(path)
+        scans: list = []
+        messages = ((m.topic, decode(types[m.topic], m.data)) for m in bag.messages(set(types), scans))
+        episodes = split_episodes(messages, path, hz)
+        custom = bag.custom_data
+    except BagError as exc:
+        raise records.RecordError(str(exc)) from exc
+    return custom, episodes, [f"{s.path.name}: {s.problem}" for s in scans if s.problem]
+
+
+def read_bag_episodes(
+    path: str | Path, hz: float = 50.0
+) -> list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError]:
+    """Per episode of the bag at ``path``, in order: (row, arrays), or the RecordError of an episode that
+    cannot be read (a step missing inside it); RecordError for the whole bag when it cannot be split."""
     try:
         decode = MessageDecoder()
     except ImportError as exc:
         raise records.RecordError(str(exc)) from exc
-    from fly_g1_sim.bag import BagError
-    from fly_g1_sim.bag.reader import open_bag
-
     path = Path(path)
-    try:
-        bag = open_bag(path)
-        custom = bag.custom_data
-        events, js, od, tg, cs = [], {}, {}, {}, {}
-        topics = {TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS, TOPIC_CORE_STATE}
-        scans: list = []
-        for msg in bag.messages(topics, scans):
-            if msg.topic == TOPIC_EVENTS:
-                events.append(decode("EpisodeEvent", msg.data))
-            elif msg.topic == TOPIC_JOINT_STATES:
-                m = decode("JointState", msg.data)
-                js[stamp_step(m.header.stamp, hz)] = m
-            elif msg.topic == TOPIC_ODOM:
-                m = decode("Odometry", msg.data)
-                od[stamp_step(m.header.stamp, hz)] = m
-            elif msg.topic == TOPIC_TARGETS:
-                m = decode("JointTargets", msg.data)
-                tg[int(m.step)] = np.asarray(m.position)
-            else:
-                m = decode("CoreState", msg.data)
-                cs[int(m.step)] = m
-        reset, end = episode_span(events, path)
-    except BagError as exc:
-        raise records.RecordError(str(exc)) from exc
+    custom, episodes, problems = _decoded(path, decode, hz)
+    out: list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError] = []
+    for k, ep in enumerate(episodes):
+        where = f"{path} (episode {k})" if len(episodes) > 1 else str(path)
+        try:
+            out.append(_episode(ep, custom, problems, Path(where), path, hz))
+        except records.RecordError as exc:
+            out.append(exc)
+    return out
+
+
+def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """(row, arrays) of the single-episode bag at ``path``; RecordError naming the bag when it holds more
+    episodes or its episode is incomplete inside."""
+    episodes = read_bag_episodes(path, hz)
+    if len(episodes) != 1:
+        raise records.RecordError(f"bag {path}: holds {len(episodes)} episodes (RESET events), not one")
+    (episode,) = episodes
+    if isinstance(episode, records.RecordError):
+        raise episode
+    return episode
+
+
+def _episode(
+    ep: EpisodeMessages, custom: dict[str, str], problems: list[str], where: Path, bag: Path, hz: float
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """(row, arrays) of one split episode; ``problems``: what the bag's files report, for an episode
+    the bag ends inside."""
+    js, od = ep.by_step[TOPIC_JOINT_STATES], ep.by_step[TOPIC_ODOM]
+    tg = {k: np.asarray(m.position) for k, m in ep.by_step[TOPIC_TARGETS].items()}
+    cs = ep.by_step[TOPIC_CORE_STATE]
+    reset, end, events = ep.reset, ep.end, ep.events
+    path = where  # names the episode in errors
     if end is not None:
         steps, incomplete = int(end.step), ""
     else:
         per_call = (tg, cs) if cs else (tg,)
         steps = recorded_steps(set(js) & set(od), *per_call)
-        incomplete = incomplete_reason(steps, (f"{s.path.name}: {s.problem}" for s in scans if s.problem))
+        incomplete = incomplete_reason(steps, problems)
         if steps < 1:
             raise records.RecordError(f"bag {path}: holds no complete policy call ({incomplete})")
     n = steps + 1
@@ -158,7 +274,7 @@ def read_bag_episode(path: str | Path, hz: float = 50.0) -> tuple[dict[str, Any]
     intervention = intervention_label(
         periods, custom.get("reset_h", "false").lower() == "true", custom.get("intervention", "")
     )
-    row = _row(path, controller, intervention, reset, end, arrays, steps, incomplete)
+    row = _row(bag, controller, intervention, reset, end, arrays, steps, incomplete)
     row["interventions"] = [str(p) for p in periods]
     return row, arrays
 
