@@ -141,6 +141,29 @@ def test_lockstep_drops_and_counts_an_answer_to_another_observation() -> None:
     assert verdict is TargetsVerdict.STALE and core.stale == 1 and not np.all(core.targets == 0.3)
 
 
+@pytest.mark.parametrize("ended", [True, False], ids=["after_the_end", "mid_episode"])
+def test_after_a_reset_no_targets_of_the_previous_episode_are_taken(ended: bool) -> None:
+    """Reused across episodes (the study's live graph): an answer to an observation of episode k that
+    arrives after the reset to episode k+1 is stale, the spawn targets are held until call 0 of the new
+    episode is answered, and that answer drives its first step."""
+    core, _ = make_core()
+    for _ in range(core.max_steps if ended else 2):
+        assert answer(core, 0.3) is TargetsVerdict.ACCEPTED
+        core.advance()
+    late = (core.step, core.obs_stamp)  # the previous episode's last observation
+    assert core.done is ended
+    core.reset(TERRAIN, 0.8, 0.05, 0)
+    spawn = core.targets.copy()
+    assert not core.answered() and not np.all(spawn == 0.3)
+    stale = core.stale
+    assert core.on_targets(*late, np.full(29, 0.3), None, None) is TargetsVerdict.STALE
+    assert core.stale == stale + 1 and np.array_equal(core.targets, spawn) and not core.answered()
+    assert answer(core, 0.4) is TargetsVerdict.ACCEPTED and core.answered()
+    steps_before = len(core.sim.stepped_with)
+    core.advance()
+    assert np.all(core.sim.stepped_with[steps_before] == 0.4) and core.step == 1
+
+
 def test_realtime_accepts_targets_of_any_observation() -> None:
     core, _ = make_core(lockstep=False)
     core.advance()
