@@ -1,22 +1,42 @@
-"""The ROS-graph back end of the study: each planned run as a live lockstep graph, one bag per episode.
+"""The ROS-graph back end of the study: one live lockstep graph per group of runs, reset between episodes.
 
-Per run: ``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node``
-(lockstep, paused, the run's condition, exits when the episode ends) -> ``policy_node`` (the run's controller;
-the motor-state reset on from the first call for reset runs; substitution depth = the study's probe depth)
-and, for probed runs (``probe_every`` > 0), ``intervention_node``. Once the recorder has subscribed to every
-topic of the graph, the study's own client (:mod:`fly_g1_study.ros_client`, no ``ros2`` CLI per call) has
-the paused sim send observation 0 once the recorder's subscriptions are matched (sim_node
-``wait_for_subscriber``), waits for call 0 and advances the sim, never un-paused, with ``~/step_simulation``:
-all calls in one block, or for a probed run in blocks of ``probe_every`` calls, calling
-``/fly_g1/intervention/probe`` right after each call t = 0, probe_every, ... (the inputs of call t, as the
-headless probe at step t). policy_node starts with the run's command (``command_vx``), so no call depends on
-when the latched /cmd_vel arrives. When the sim exits, the policy, intervention node and recorder are stopped
-with SIGINT (every started process is stopped, also on failure); the bag is converted into the study's row and
-episode arrays (:mod:`fly_g1_study.bag_episode`), the probe lines are appended to ``probes.jsonl`` and
-then the row to ``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs
-without a row). Every process runs in this environment (source env.sh: loopback-only DDS profile) with
-``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits, the settle time before
-step 0 and the retries of a run whose bag came out incomplete: study.yaml ``ros``.
+Groups: the planned runs without a row, grouped (in plan order) by what a graph fixes when it starts: the
+controller (and its checkpoint) and the motor-state reset flag (:func:`plan_graphs`; the study's groups:
+T_graph intact, the reference, T_graph reset). Per group one graph:
+``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node`` (lockstep,
+paused, the first run's condition, ``publish_tf`` false: the records need no /tf) -> ``policy_node``
+(the group's controller, ``command_vx`` of the first run, the motor-state reset on from the first call
+for reset runs, substitution depth = the study's probe depth) and, where a run of the group is probed,
+``intervention_node`` (idle during the other runs: probes are counterfactual and change no state). Once
+the recorder has subscribed to every topic of the graph, the study's own client
+(:mod:`fly_g1_study.ros_client`, no ``ros2`` CLI per call) drives the episodes one after another:
+for every run after the first, ``/policy_node/set_condition`` (the run's command and, for a privileged
+controller, terrain: in force before the sim publishes anything of the new episode, so no call depends on
+the order in which /cmd_vel, /fly_g1/events and observation 0 arrive) and then ``/sim_node/reset``; each
+episode is advanced, never un-paused, with ``~/step_simulation`` (all calls in one block, or for a
+probed run in blocks of ``probe_every`` calls with ``/fly_g1/intervention/probe`` right after each call
+t = 0, probe_every, ...: the headless probes) until the sim reports it over.
+
+No message of one episode reaches the next: policy_node starts a new episode (controller state, previous
+action, half-paired observations) on every t = 0 observation; sim_node's lockstep core drops targets that
+do not answer the current observation (:class:`fly_g1_sim.lockstep.TargetsVerdict` STALE: the answer to
+the previous episode's last observation arriving after the reset) and after ``~/reset`` holds the spawn
+targets until call 0 of the new episode is answered; the bag is cut into episodes per topic
+(:func:`fly_g1_study.bag_episode.split_episodes`), and every episode's condition must match its run.
+
+Bags and records: one bag per graph, ``bags/<group>-<NN>`` (NN: the next free number; a bag that no row
+refers to is left by a graph that did not finish and is removed when the study resumes). When the graph
+has stopped (every process with SIGINT, also on failure and on SIGINT/SIGTERM of the study) the bag is
+read and per finished episode, in plan order, the episode arrays go to ``episodes/<run>.npz``, the probe
+lines to ``probes.jsonl`` and then the row (``bag``, ``bag_episode``: its index in the bag) to
+``results.jsonl`` (the headless order; a resumed study first drops the probe lines of runs without a
+row). A graph that fails or is interrupted still writes its finished episodes before the error goes on,
+so a resumed study reruns only the runs without a row. A run whose episode came out incomplete in the
+bag (a recorder subscription matched late under heavy CPU load; the lockstep episode is deterministic,
+so a redo records the same episode) is redone in a new graph, up to study.yaml ``ros.retries`` times.
+Every process runs in this environment (source env.sh: loopback-only DDS profile) with
+``ROS_DOMAIN_ID`` from ``FLY_G1_STUDY_DOMAIN`` (default: the current one). Time limits and the settle
+time before the first step: study.yaml ``ros``.
 """
 
 from __future__ import annotations
@@ -28,6 +48,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -112,41 +133,68 @@ def _params(**kw: Any) -> list[str]:
     return out
 
 
-def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """Run one planned run through the live graph; writes its bag and episode file.
+SRV_SIM_RESET = "/sim_node/reset"
+SRV_POLICY_CONDITION = "/policy_node/set_condition"
 
-    Args:
-        run: the planned run (``probe_every`` > 0: probed through intervention_node).
-        out: the study directory.
-        cfg: the study config (controllers, probes.depth_value, ros.episode_timeout / service_timeout).
 
-    Returns:
-        The run's row and its probe lines (``{"run_id", "step", "kinds", "delta"}``, step order).
-    """
-    from fly_g1_study.bag_episode import read_bag_episode
+def group_name(run: PlannedRun) -> str:
+    """The graph group of ``run``: its controller and intervention (motor-state reset or intact)."""
+    return f"{run.controller}-{run.intervention}"
+
+
+def plan_graphs(runs: list[PlannedRun]) -> list[list[PlannedRun]]:
+    """``runs`` grouped by :func:`group_name`, groups in order of their first run, runs in plan order."""
+    groups: dict[str, list[PlannedRun]] = {}
+    for run in runs:
+        groups.setdefault(group_name(run), []).append(run)
+    return list(groups.values())
+
+
+def next_bag(bags: Path, group: str) -> Path:
+    """``bags/<group>-<NN>`` with NN one more than the highest number in use (01 for the first)."""
+    used = [int(p.name.rsplit("-", 1)[1]) for p in bags.glob(f"{group}-[0-9][0-9]*") if p.is_dir()]
+    return bags / f"{group}-{max(used, default=0) + 1:02d}"
+
+
+def remove_unreferenced_bags(out: Path, rows: list[dict[str, Any]]) -> None:
+    """Remove the bags under ``out/bags`` that no row of ``rows`` refers to (left by a graph that did not
+    finish; its runs have no row and are redone)."""
+    bags = out / "bags"
+    if not bags.is_dir():
+        return
+    used = {str(r.get("bag", "")) for r in rows}
+    for bag in bags.iterdir():
+        if bag.is_dir() and str(bag.relative_to(out)) not in used:
+            shutil.rmtree(bag)
+
+
+class Finished:
+    """A driven episode of a graph: its run, probe lines, probe wall [s] and episode wall [s]."""
+
+    def __init__(self, run: PlannedRun, probes: list[dict[str, Any]], probe_s: float, wall_s: float) -> None:
+        self.run, self.probes, self.probe_s, self.wall_s = run, probes, probe_s, wall_s
+
+
+def _drive(runs: list[PlannedRun], bag: Path, cfg: StudyConfig, logs: Path, finished: list[Finished]) -> None:
+    """Start the group's graph recording to ``bag``, drive ``runs`` through it (appending each to
+    ``finished`` once its episode is over) and stop every process, also on failure."""
+    from fly_g1_msgs.srv import Reset
+
     from fly_g1_study.ros_client import GraphClient, drive_episode
 
     env = _ros_env()
     limits = cfg.ros
-    episode_timeout, call_timeout = float(limits.episode_timeout), float(limits.service_timeout)
-    checkpoint = str(cfg.controllers.get(run.controller, ""))
-    bag = out / "bags" / run.run_id
-    if bag.exists():
-        shutil.rmtree(bag)  # a run that did not finish is redone
-    bag.parent.mkdir(parents=True, exist_ok=True)
-    reset = run.intervention == "reset"
-    probed = run.probe_every > 0
+    call_timeout = float(limits.service_timeout)
+    first = runs[0]
+    reset = first.intervention == "reset"
     calls = load_protocol().policy_calls
-    ckpt = checkpoint_identity(run.controller, checkpoint)["path"] if run.controller == "t_graph" else ""
-    logs = Path(tempfile.mkdtemp(prefix=f"fly_g1_{run.run_id}_"))
-    custom = [f"controller={run.controller}", f"reset_h={str(reset).lower()}"] + (
+    checkpoint = str(cfg.controllers.get(first.controller, ""))
+    ckpt = checkpoint_identity(first.controller, checkpoint)["path"] if first.controller == "t_graph" else ""
+    custom = [f"controller={first.controller}", f"reset_h={str(reset).lower()}"] + (
         [f"checkpoint={ckpt}"] if ckpt else []
     )
     started: list[GraphProcess] = []
     client: GraphClient | None = None
-    probes: list[dict[str, Any]] = []
-    probe_s = 0.0
-    start = time.perf_counter()
     try:
         rec = start_process(
             started,
@@ -159,21 +207,19 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
             raise RuntimeError(f"recorder did not start: {rec.text()[-2000:]}")
         sim_args = _params(
             mode="lockstep",
-            terrain=run.terrain,
-            speed=run.speed,
-            yaw_offset=run.yaw_offset,
+            terrain=first.terrain,
+            speed=first.speed,
+            yaw_offset=first.yaw_offset,
             max_steps=calls,
-            exit_when_done=True,
             start_paused=True,
+            publish_tf=False,
             wait_for_policy=60.0,
             wait_for_subscriber=str(limits.recorder_node),
         )
-        sim = start_process(
-            started, ["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node"
-        )
+        start_process(started, ["ros2", "run", "fly_g1_sim", "sim_node", *sim_args], env, logs, "sim_node")
         pol_args = _params(
-            controller=run.controller,
-            command_vx=run.speed,  # the command from call 0 on, also before the latched /cmd_vel arrives
+            controller=first.controller,
+            command_vx=first.speed,  # the first episode's command from call 0 on (later ones: set_condition)
             motor_state_reset=reset,
             substitution_depth=float(cfg.probes.depth_value),
             **({"checkpoint": ckpt} if ckpt else {}),
@@ -181,20 +227,28 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
         start_process(
             started, ["ros2", "run", "fly_g1_sim", "policy_node", *pol_args], env, logs, "policy_node"
         )
-        if probed:
+        if any(r.probe_every > 0 for r in runs):
             start_process(
                 started, ["ros2", "run", "fly_g1_sim", "intervention_node"], env, logs, "intervention_node"
             )
         client = GraphClient(int(env["ROS_DOMAIN_ID"]))
-        topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if run.controller == "t_graph" else ())
+        topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if first.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
         time.sleep(float(limits.settle))  # margin for the policy's publishers to match the recorder
-        probes, probe_s = drive_episode(client, calls, call_timeout, run.probe_every)
-        try:
-            sim.proc.wait(episode_timeout)
-        except subprocess.TimeoutExpired as exc:
-            raise RuntimeError(f"{run.run_id}: episode did not end within {episode_timeout:g} s") from exc
+        for k, run in enumerate(runs):
+            t0 = time.perf_counter()
+            if k > 0:
+                req = Reset.Request(terrain=run.terrain, speed=run.speed, yaw_offset=run.yaw_offset, seed=0)
+                for srv in (SRV_POLICY_CONDITION, SRV_SIM_RESET):  # the policy first: see the module rules
+                    res = client.call(Reset, srv, req, call_timeout)
+                    if not res.success:
+                        raise RuntimeError(f"{run.run_id}: {srv} refused: {res.message}")
+            probes, probe_s = drive_episode(
+                client, calls, call_timeout, run.probe_every, float(limits.episode_timeout)
+            )
+            finished.append(Finished(run, probes, probe_s, time.perf_counter() - t0))
+        time.sleep(float(limits.settle))  # the recorder takes the last episode's final messages
     except (RuntimeError, TimeoutError) as exc:
         exc.add_note(f"logs of the graph's processes: {logs}")
         raise
@@ -203,66 +257,117 @@ def run_one(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any
             client.close()
         for p in reversed(started):
             p.stop()
-    wall = time.perf_counter() - start
+
+
+def _record(out: Path, bag: Path, finished: list[Finished], write: Callable[..., None]) -> list[PlannedRun]:
+    """Read ``bag`` and ``write`` (run, row, arrays, probe lines) every finished episode, in order; the
+    runs whose episode could not be read (RecordError), for a redo."""
+    from fly_g1_study.bag_episode import read_bag_episodes
+
+    if not finished:
+        return []
     try:
-        row, arrays = read_bag_episode(bag)
+        episodes = read_bag_episodes(bag)
     except RecordError as exc:
-        raise RecordError(f"{run.run_id}: {exc} (logs in {logs})") from exc
-    shutil.rmtree(logs, ignore_errors=True)
-    save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
-    row.update(extra_measures(arrays, row["forward_displacement"], robot_mass(), robot_params().policy_hz))
-    row.update(
-        run_id=run.run_id,
-        controller=run.controller,
-        intervention=run.intervention,
-        backend="ros",
-        wall_s=wall,
-        probe_s=probe_s,  # wall of the probe service calls (inside wall_s)
-        probes=len(probes),
-        bag=str(bag.relative_to(out)),
-        terrain_seed=row.get("terrain_seed") or None,  # 0 in the reset event = the evaluation instance
-    )
-    return row, [{"run_id": run.run_id, **p} for p in probes]
-
-
-def _run_with_retries(run: PlannedRun, out: Path, cfg: StudyConfig) -> tuple[dict[str, Any], list[dict]]:
-    """:func:`run_one`, redone up to study.yaml ``ros.retries`` times when its bag is incomplete (a recorder
-    subscription that matched its publisher only after the first messages, seen under heavy CPU load; the
-    lockstep episode is deterministic, so a redo records the same episode). The row counts ``attempts``."""
-    retries = int(cfg.ros.retries)
-    for attempt in range(1, retries + 2):
-        try:
-            row, probe_lines = run_one(run, out, cfg)
-        except RecordError as exc:
-            if attempt > retries:
-                raise
-            print(f"{run.run_id}: {exc}; redoing the run ({attempt} of {retries} retries)", file=sys.stderr)
+        print(f"{bag.name}: {exc}", file=sys.stderr)
+        return [f.run for f in finished]
+    failed = []
+    for k, f in enumerate(finished):
+        got = episodes[k] if k < len(episodes) else RecordError(f"bag {bag}: no episode {k}")
+        if not isinstance(got, RecordError) and got[0]["run_id"] != f.run.run_id:
+            got = RecordError(f"bag {bag}: episode {k} is {got[0]['run_id']}, expected {f.run.run_id}")
+        if isinstance(got, RecordError):
+            print(f"{f.run.run_id}: {got}", file=sys.stderr)
+            failed.append(f.run)
             continue
-        row["attempts"] = attempt
-        return row, probe_lines
-    raise AssertionError("unreachable")
+        row, arrays = got
+        row.update(
+            extra_measures(arrays, row["forward_displacement"], robot_mass(), robot_params().policy_hz)
+        )
+        row.update(
+            run_id=f.run.run_id,
+            controller=f.run.controller,
+            intervention=f.run.intervention,
+            backend="ros",
+            wall_s=f.wall_s,  # reset to the end of the episode (the graph's start-up is not in it)
+            probe_s=f.probe_s,  # wall of the probe service calls (inside wall_s)
+            probes=len(f.probes),
+            bag=str(bag.relative_to(out)),
+            bag_episode=k,
+            terrain_seed=row.get("terrain_seed") or None,  # 0 in the reset event = the evaluation instance
+        )
+        write(f.run, row, arrays, [{"run_id": f.run.run_id, **p} for p in f.probes])
+    return failed
+
+
+def run_graph(
+    runs: list[PlannedRun], out: Path, cfg: StudyConfig, write: Callable[..., None]
+) -> list[PlannedRun]:
+    """Run ``runs`` (one group of :func:`plan_graphs`) through one live graph and one bag, then ``write``
+    (run, row, arrays, probe lines) each finished episode; returns the runs to redo (episode incomplete in
+    the bag). A failure or interrupt of the graph still writes the episodes finished before it, then goes
+    on."""
+    bag = next_bag(out / "bags", group_name(runs[0]))
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    logs = Path(tempfile.mkdtemp(prefix=f"fly_g1_{bag.name}_"))
+    finished: list[Finished] = []
+    try:
+        _drive(runs, bag, cfg, logs, finished)
+    except BaseException:
+        try:
+            _record(out, bag, finished, write)
+        except Exception as exc:  # the graph's own error is the one to report
+            print(f"{bag.name}: finished episodes not recorded: {exc}", file=sys.stderr)
+        raise
+    failed = _record(out, bag, finished, write)
+    if not failed:
+        shutil.rmtree(logs, ignore_errors=True)
+    else:
+        print(f"logs of the graph's processes: {logs}", file=sys.stderr)
+    return failed
 
 
 def run_ros(
     runs: list[PlannedRun], out: Path, cfg: StudyConfig, progress: bool = True
 ) -> list[dict[str, Any]]:
-    """Run every planned run without a row in ``results.jsonl``, one after another; per run its probe
-    lines go to ``probes.jsonl`` before its row goes to ``results.jsonl``."""
+    """Run every planned run without a row in ``results.jsonl``, a live graph per group of
+    :func:`plan_graphs`; per run its episode file, then its probe lines (``probes.jsonl``), then its row
+    (``results.jsonl``). Returns the new rows."""
     from tqdm import tqdm
 
-    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    old = read_jsonl(out / "results.jsonl")
+    done = {r["run_id"] for r in old}
     todo = [r for r in runs if r.run_id not in done]
     if todo:
         drop_partial_probes(out, {r.run_id for r in todo})
-    rows = []
+    remove_unreferenced_bags(out, old)
+    rows: list[dict[str, Any]] = []
+    retries = int(cfg.ros.retries)
     with tqdm(
         total=len(runs), initial=len(runs) - len(todo), desc="study (ros)", unit="run", disable=not progress
     ) as bar:
-        for run in todo:
-            row, probe_lines = _run_with_retries(run, out, cfg)
+        attempt = 1
+
+        def write(run: PlannedRun, row: dict[str, Any], arrays: dict, probe_lines: list[dict]) -> None:
+            save_episode(out / "episodes" / f"{run.run_id}.npz", arrays)
             for line in probe_lines:
                 append_jsonl(out / "probes.jsonl", line)
+            row["attempts"] = attempt
             append_jsonl(out / "results.jsonl", row)
             rows.append(row)
             bar.update(1)
+
+        for group in plan_graphs(todo):
+            for attempt in range(1, retries + 2):
+                group = run_graph(group, out, cfg, write)
+                if not group:
+                    break
+                if attempt > retries:
+                    raise RecordError(
+                        f"{[r.run_id for r in group]}: episodes incomplete after {retries} retries"
+                    )
+                print(
+                    f"{len(group)} runs incomplete in the bag; redoing them ({attempt} of {retries} retries)",
+                    file=sys.stderr,
+                )
     return rows

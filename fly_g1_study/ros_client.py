@@ -105,7 +105,7 @@ def probe_blocks(every: int, calls: int) -> list[tuple[int, int]]:
 
 
 def drive_episode(
-    client: GraphClient, calls: int, timeout: float, probe_every: int = 0
+    client: GraphClient, calls: int, timeout: float, probe_every: int = 0, episode_timeout: float = 0.0
 ) -> tuple[list[dict[str, Any]], float]:
     """Run a paused lockstep sim_node's episode through its ``calls`` policy calls with
     ``~/step_simulation``; with ``probe_every`` > 0, probe right after each call t = 0, probe_every, ...
@@ -116,7 +116,10 @@ def drive_episode(
     has matched), the probe (must report step t), then ``~/step_simulation`` with the block's calls. The
     sim is never un-paused, so call 0 is made once per observation 0 sent (un-pausing would re-send it). A
     call that ends the episode (termination) ends the driving; the probe of a step the episode did not
-    reach is not made (headless makes no call there either).
+    reach is not made (headless makes no call there either). At the end the sim must report the episode
+    over (RuntimeError otherwise); every call waits at most ``timeout`` seconds (a block of n calls
+    ``timeout`` + 2 s per call), all of them together at most ``episode_timeout`` seconds (0: no bound),
+    else TimeoutError.
 
     Returns:
         The probe lines ``{"step", "kinds", "delta"}`` in step order (kinds in KINDS order, delta = raw
@@ -126,22 +129,33 @@ def drive_episode(
 
     from fly_g1_policy.intervention_names import SRV_PROBE
 
+    end = time.monotonic() + episode_timeout if episode_timeout > 0 else float("inf")
+
+    def call(srv_type: Any, name: str, request: Any, wait: float) -> Any:
+        left = end - time.monotonic()
+        if left <= 0:
+            raise TimeoutError(f"episode did not end within {episode_timeout:g} s")
+        return client.call(srv_type, name, request, min(wait, left))
+
     lines: list[dict[str, Any]] = []
     probe_s = 0.0
     for t, n in probe_blocks(probe_every or calls, calls):
-        res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
+        res = call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
         if not res.success:
             if "episode is over" in res.message:
                 break  # terminated at the end of the previous block
             raise RuntimeError(f"sim_node at step {t}: {res.message}")
         if probe_every:
             t0 = time.perf_counter()
-            pr = client.call(Probe, SRV_PROBE, Probe.Request(), timeout)
+            pr = call(Probe, SRV_PROBE, Probe.Request(), timeout)
             probe_s += time.perf_counter() - t0
             if not pr.success or int(pr.step) != t:
                 raise RuntimeError(f"probe at step {t} failed or misaligned: step {pr.step}, {pr.message}")
             lines.append({"step": t, "kinds": list(pr.kinds), "delta": [float(d) for d in pr.delta]})
-        res = client.call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=n), timeout + 2.0 * n)
+        res = call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=n), timeout + 2.0 * n)
         if not res.success:
-            break  # the episode ended inside the block (the sim exits on its own)
+            break  # the episode ended inside the block
+    res = call(StepSimulation, SRV_STEP, StepSimulation.Request(steps=0), timeout)
+    if res.success or "episode is over" not in res.message:
+        raise RuntimeError(f"the episode is not over after {calls} calls: {res.message}")
     return lines, probe_s
