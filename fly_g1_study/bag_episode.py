@@ -141,6 +141,14 @@ def split_episodes(
     return episodes
 
 
+def _lean(msg: Any) -> Any:
+    """``msg`` without its joint names (not part of the record; a group bag's episodes stay in memory
+    until the bag is split)."""
+    if hasattr(msg, "name") and isinstance(msg.name, list | tuple):
+        msg.name = []
+    return msg
+
+
 def _decoded(path: Path, decode: Any, hz: float) -> tuple[dict[str, str], list[EpisodeMessages], list[str]]:
     """(custom_data, episodes, problems of the bag's files) of the bag at ``path``."""
     from fly_g1_sim.bag import BagError
@@ -156,7 +164,7 @@ def _decoded(path: Path, decode: Any, hz: float) -> tuple[dict[str, str], list[E
     try:
         bag = open_bag(path)
         scans: list = []
-        messages = ((m.topic, decode(types[m.topic], m.data)) for m in bag.messages(set(types), scans))
+        messages = ((m.topic, _lean(decode(types[m.topic], m.data))) for m in bag.messages(set(types), scans))
         episodes = split_episodes(messages, path, hz)
         custom = bag.custom_data
     except BagError as exc:

@@ -49,6 +49,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +64,16 @@ from fly_g1_study.schemas import StudyConfig
 REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
 
 
+HELD_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+"""Held back in the study process while a graph process starts (:func:`start_process`)."""
+
+
+def _unblock_held_signals() -> None:
+    """In the child between fork and exec: a signal mask is inherited across exec, and a process started
+    with SIGINT held back would ignore the SIGINT that :meth:`GraphProcess.stop` sends."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
+
+
 class GraphProcess:
     """A started ROS process with its log file; :meth:`stop` is idempotent and always reaps it."""
 
@@ -71,7 +82,12 @@ class GraphProcess:
         self.log = log_dir / f"{name}.log"
         self._file = self.log.open("w")
         self.proc = subprocess.Popen(
-            cmd, env=env, stdout=self._file, stderr=subprocess.STDOUT, start_new_session=True
+            cmd,
+            env=env,
+            stdout=self._file,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=_unblock_held_signals,
         )
 
     def text(self) -> str:
@@ -105,14 +121,13 @@ def start_process(
 ) -> GraphProcess:
     """Start ``cmd`` and append it to ``started`` with SIGINT and SIGTERM held back in between, so a stop
     signal arriving while the process starts is raised only once the process is in ``started`` (whose
-    ``finally`` stops it) and never leaves it running."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    ``finally`` stops it) and never leaves it running; the process itself starts with them unblocked."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
     try:
         process = GraphProcess(cmd, env, log_dir, name)
         started.append(process)
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
     return process
 
 
@@ -168,11 +183,17 @@ def remove_unreferenced_bags(out: Path, rows: list[dict[str, Any]]) -> None:
             shutil.rmtree(bag)
 
 
+@dataclass(frozen=True)
 class Finished:
-    """A driven episode of a graph: its run, probe lines, probe wall [s] and episode wall [s]."""
+    """A driven episode of a graph."""
 
-    def __init__(self, run: PlannedRun, probes: list[dict[str, Any]], probe_s: float, wall_s: float) -> None:
-        self.run, self.probes, self.probe_s, self.wall_s = run, probes, probe_s, wall_s
+    run: PlannedRun
+    probes: list[dict[str, Any]]
+    """Probe lines ``{"step", "kinds", "delta"}`` in step order."""
+    probe_s: float
+    """Wall seconds of the probe calls."""
+    wall_s: float
+    """Wall seconds from the reset (the graph's start-up for the first episode excluded) to the end."""
 
 
 def _drive(runs: list[PlannedRun], bag: Path, cfg: StudyConfig, logs: Path, finished: list[Finished]) -> None:

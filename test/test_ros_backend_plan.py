@@ -120,3 +120,24 @@ def test_a_resumed_study_reruns_only_the_runs_without_a_row(
     assert [r["run_id"] for r in read_jsonl(tmp_path / "results.jsonl")] == order
     assert read_jsonl(tmp_path / "probes.jsonl") == []
     assert sorted(p.name for p in (tmp_path / "bags").iterdir()) == ["reference-intact-01"]
+
+
+def test_a_graph_process_stops_on_sigint_not_by_kill(tmp_path: Path) -> None:
+    """start_process holds SIGINT/SIGTERM back in the study process only: the child must still take the
+    SIGINT of stop() (an inherited mask would leave every stop to the SIGKILL after the grace)."""
+    import signal
+    import sys
+    import time
+
+    started: list[ros_backend.GraphProcess] = []
+    code = "import time; print('up', flush=True); time.sleep(60)"
+    try:
+        proc = ros_backend.start_process(started, [sys.executable, "-c", code], {}, tmp_path, "sleeper")
+        assert proc.wait_text(("up",), 30), proc.text()
+        t0 = time.monotonic()
+        rc = proc.stop(grace=20.0)
+        assert rc != -signal.SIGKILL and time.monotonic() - t0 < 10.0, (rc, proc.text())
+        assert "KeyboardInterrupt" in proc.text()
+    finally:
+        for p in started:
+            p.stop(grace=1.0)
