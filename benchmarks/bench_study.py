@@ -6,9 +6,10 @@ floor: every recorded episode re-stepped open loop from its recorded targets (sa
 on one core, scaled by the number of workers. Run: ``python benchmarks/bench_study.py [--checkpoint FILE]
 [--workers N]``.
 
-``--backend ros`` runs ``fly-g1 study --backend ros`` (one live lockstep graph per episode, ~10 s each)
-and prints its wall time, simulated time (policy calls / 50 Hz) and real-time factor (simulated / wall,
-also over the summed per-run walls, process start-up to stop), successes per controller, probe states,
+``--backend ros`` runs ``fly-g1 study --backend ros`` (one live lockstep graph per group of runs, reset
+between episodes) and prints its wall time, simulated time (policy calls / 50 Hz) and real-time factor
+(simulated / wall, also over the summed per-run walls, reset to the end of the episode: the graphs'
+start-up is not in them), successes per controller, probe states,
 and, against ``--compare DIR`` (default: results/study, the headless study), whether the rows and probe
 lines agree. ``--out DIR`` keeps (and resumes) the study directory; ``--existing`` only summarises it
 (its total wall is then not measured: give it with ``--wall S``, e.g. from the ``fly-g1 study`` line).
@@ -74,7 +75,7 @@ def ros_study(args: argparse.Namespace) -> int:
             f"wall {wall:.1f} s for {t['sim_s']:.1f} s simulated: real-time factor {t['sim_s'] / wall:.2f}x"
         )
     print(
-        f"summed per-run walls (process start-up to stop): {t['run_wall_s']:.1f} s, "
+        f"summed per-run walls (reset to the end of the episode): {t['run_wall_s']:.1f} s, "
         f"{t['run_wall_s'] / max(t['runs'], 1):.1f} s per run, real-time factor {t['run_rtf']:.2f}x; "
         f"runs redone after an incomplete bag: {t['retried']}"
     )

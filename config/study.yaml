@@ -19,8 +19,8 @@ ray:                             # `fly-g1 study --executor ray` (docs/ray.md)
   max_retries: 3                 # runs of a task whose worker or node died, after the first
   object_store_mb: 256           # [MiB] object store of the head started for the study (results wait there)
 ros:                             # the ROS-graph back end (`fly-g1 study --backend ros`)
-  episode_timeout: 300.0         # [s] wall time for one episode after the graph is up, else the run fails
+  episode_timeout: 300.0         # [s] wall time for one episode (reset to its end), else the graph fails
   service_timeout: 60.0          # [s] per call of the study's client (step_simulation, probe), + 2 s per step
   recorder_node: recorder_node   # node name of `ros2 bag record`: sim_node sends step 0 once it has matched it
-  settle: 0.5                    # [s] after the recorder has subscribed to every topic, before step 0
-  retries: 2                     # redo a run whose bag is incomplete (late subscription match under load)
+  settle: 0.5                    # [s] after the recorder has subscribed to every topic (and after the last episode)
+  retries: 2                     # redo in a new graph a run whose episode came out incomplete (late match under load)

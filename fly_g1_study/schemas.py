@@ -35,12 +35,12 @@ class Probes:
 @dataclass(frozen=True)
 class RosLimits:
     episode_timeout: float
-    """s of wall time for one episode once the graph is up."""
+    """s of wall time for one episode, reset to its end."""
     service_timeout: float
     """s per service call of the study's client (+ 2 s per step)."""
     recorder_node: str
     settle: float
-    """s after the recorder has subscribed to every topic, before step 0."""
+    """s after the recorder has subscribed to every topic, before step 0, and after the last episode."""
     retries: int
 
 
