@@ -1,7 +1,8 @@
-"""ROS loop throughput and timing of sim_node: lockstep with a trivial responder, and realtime jitter.
+"""ROS throughput: sim_node's lockstep loop and realtime jitter, and the ROS study back end.
 
-Usage: ``source env.sh && python benchmarks/bench_ros.py [--steps 600] [--realtime-s 10]
-[--publish-tf true|false|both] [--repeat N]``. Prints the machine, then
+Usage: ``source env.sh && python benchmarks/bench_ros.py [--parts loop,study] [--steps 600]
+[--realtime-s 10] [--publish-tf true|false|both] [--repeat N] [--study-only TEXT] [--domain N]``.
+Prints the machine, then (``--parts``, default all) ``loop``:
 
 (a) lockstep: sim_node (``mode:=lockstep``) answered by the trivial responder policy (hold targets, one
     JointTargets per /joint_states, test_support.rosclient.Responder) running in a separate process:
@@ -12,14 +13,27 @@ Usage: ``source env.sh && python benchmarks/bench_ros.py [--steps 600] [--realti
     matters for the deadline; target p99 < 2 ms), and the inter-arrival period error of /joint_states
     at a subscriber in this process (includes DDS delivery and the subscriber's executor).
 
+and ``study``:
+
+(c) the study's planned runs whose id contains ``--study-only`` (default ``flat``: 9 T_graph intact, 3
+    of them probed, 9 reference and 3 T_graph reset runs, the shipped checkpoints), first headless in
+    one process (``fly-g1 study --workers 0``, the baseline), then through the ROS back end (``fly-g1
+    study --backend ros``: one live lockstep graph per group, reset between episodes): per back end
+    the episodes, simulated time (policy calls / 50 Hz), wall of the whole command (start-up, graph
+    start-up and bag reading included), real-time factor (simulated / wall) and episodes per wall
+    second, the ROS back end's factor over its summed episode walls (reset to the end of the episode),
+    the ratio ROS / headless, and whether the ROS records agree with the headless ones
+    (:func:`fly_g1_study.compare.compare_dirs`: exact keys, derived measures, probe lines).
+
 ``--publish-tf`` sets sim_node's ``publish_tf`` (default true, sim_node's own default: /tf every call and
 the latched /tf_static, /robot_description and terrain markers); ``both`` runs (a) and (b) with false and
 true alternately, ``--repeat`` times each, and prints every run and the change of the medians from false to
 true (the cost of the visualisation topics).
 
-Both runs use ``end_on_termination:=false`` so physics runs every period (the hold targets tip the robot
-over at ~1.4 s). Every process runs on a random ROS_DOMAIN_ID with the loopback-only Fast DDS profile,
-like the tests' ``ros_env`` fixture, and is always stopped.
+(a) and (b) use ``end_on_termination:=false`` so physics runs every period (the hold targets tip the robot
+over at ~1.4 s). Every process runs on ROS_DOMAIN_ID ``--domain`` (default a random one) with the
+loopback-only Fast DDS profile, like the tests' ``ros_env`` fixture, and is always stopped (the study's
+graphs by the back end itself).
 """
 
 from __future__ import annotations
@@ -30,7 +44,10 @@ import os
 import platform
 import random
 import re
+import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -47,9 +64,10 @@ STATS = re.compile(
 )
 
 
-def ros_env() -> dict[str, str]:
+def ros_env(domain: int = 0) -> dict[str, str]:
+    """This environment on ROS_DOMAIN_ID ``domain`` (0: a random one) with the loopback-only profile."""
     env = os.environ.copy()
-    env["ROS_DOMAIN_ID"] = str(random.randint(1, 101))
+    env["ROS_DOMAIN_ID"] = str(domain or random.randint(1, 101))
     env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ROOT / "ros" / "fastdds_loopback.xml")
     env["FASTDDS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
     for var in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
@@ -222,6 +240,53 @@ def bench_realtime(
     return out
 
 
+def timed_study(out: Path, env: dict[str, str], only: str, *extra: str) -> float:
+    """Wall seconds of ``fly-g1 study --out out --only only [extra]`` (no progress bar)."""
+    cmd = [sys.executable, "-m", "fly_g1_study.main", "study", "--out", str(out), "--only", only, *extra]
+    start = time.perf_counter()
+    subprocess.run([*cmd, "--no-progress"], env=env, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def bench_study(env: dict[str, str], only: str) -> None:
+    """Prints (c)."""
+    from fly_g1_study.compare import compare_dirs, timing
+    from fly_g1_study.records import read_jsonl
+
+    study_env = dict(env, FLY_G1_STUDY_DOMAIN=env["ROS_DOMAIN_ID"])
+    with tempfile.TemporaryDirectory(prefix="fly_g1_bench_study_") as tmp:
+        walls = {
+            "headless": timed_study(Path(tmp) / "headless", study_env, only, "--workers", "0"),
+            "ros": timed_study(Path(tmp) / "ros", study_env, only, "--backend", "ros"),
+        }
+        rows = {name: read_jsonl(Path(tmp) / name / "results.jsonl") for name in walls}
+        agree = compare_dirs(Path(tmp) / "ros", Path(tmp) / "headless")
+        bags = len({r["bag"] for r in rows["ros"]})
+    print(f"(c) study runs containing '{only}', headless in one process, then the ROS back end:")
+    rtf = {}
+    for name, wall in walls.items():
+        t = timing(rows[name])
+        rtf[name] = t["sim_s"] / wall
+        print(
+            f"    {name:<8}: {t['runs']} episodes, {t['calls']} calls = {t['sim_s']:.1f} s simulated, wall "
+            f"{wall:.1f} s: real-time factor {rtf[name]:.2f}x, {t['runs'] / wall:.3f} episodes/s"
+        )
+    t = timing(rows["ros"])
+    verdict = "meets" if rtf["ros"] >= 5.0 else "MISSES"
+    print(
+        f"    ros: {bags} graphs (one bag each); over its summed episode walls {t['run_wall_s']:.1f} s "
+        f"(reset to end) {t['run_rtf']:.2f}x; whole command {rtf['ros']:.2f}x ({verdict} the >= 5x target), "
+        f"{rtf['ros'] / rtf['headless']:.2f} of headless"
+    )
+    r, p = agree["rows"], agree["probes"]
+    print(
+        f"    ros vs headless records: {r['matched']} rows matched, exact keys differ in "
+        f"{len(r['exact_differ'])}, derived measures in {len(r['close_differ'])}, unmatched "
+        f"{len(r['only_a'])} / {len(r['only_b'])}; probe lines {p['lines_a']} vs {p['lines_b']}, "
+        f"{p['identical']} identical"
+    )
+
+
 def compare(runs: dict[bool, list[dict[str, float]]]) -> None:
     """The medians over the runs with publish_tf false and true, and the change from false to true."""
     print(f"publish_tf false -> true, medians of {len(runs[False])} and {len(runs[True])} runs:")
@@ -238,34 +303,47 @@ def compare(runs: dict[bool, list[dict[str, float]]]) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--parts", default="loop,study", help="comma-separated: loop ((a) and (b)), study ((c))"
+    )
     parser.add_argument("--steps", type=int, default=600, help="lockstep policy periods (default 600)")
     parser.add_argument("--realtime-s", type=float, default=10.0, help="realtime run length (default 10 s)")
     parser.add_argument(
         "--publish-tf", choices=("true", "false", "both"), default="true", help="sim_node's publish_tf"
     )
     parser.add_argument("--repeat", type=int, default=1, help="runs per publish_tf value (default 1)")
+    parser.add_argument(
+        "--study-only", default="flat", help="(c): the planned runs whose id contains this (default flat)"
+    )
+    parser.add_argument("--domain", type=int, default=0, help="ROS_DOMAIN_ID (default: a random one)")
     parser.add_argument("--responder", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.responder:
         return run_responder(args.steps, timeout=30 + args.steps * 0.05)
+    parts = set(args.parts.split(","))
+    if not parts <= {"loop", "study"}:
+        parser.error(f"--parts: unknown {sorted(parts - {'loop', 'study'})}")
     print(f"machine: {machine()}")
-    env = ros_env()
+    env = ros_env(args.domain)
     print(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, profile {env['FASTRTPS_DEFAULT_PROFILES_FILE']}")
     for var in ("ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
         os.environ[var] = env[var]  # this process's own participant (b) joins the same domain
-    values = {"true": [True], "false": [False], "both": [False, True]}[args.publish_tf]
-    runs: dict[bool, list[dict[str, float]]] = {False: [], True: []}
-    group = ProcessGroup()
-    try:
-        for _ in range(args.repeat):
-            for publish_tf in values:  # alternating, so a change of the machine's load hits both alike
-                figures = bench_lockstep(group, env, args.steps, publish_tf)
-                figures.update(bench_realtime(group, env, args.realtime_s, publish_tf))
-                runs[publish_tf].append(figures)
-    finally:
-        group.stop_all()
-    if args.publish_tf == "both":
-        compare(runs)
+    if "loop" in parts:
+        values = {"true": [True], "false": [False], "both": [False, True]}[args.publish_tf]
+        runs: dict[bool, list[dict[str, float]]] = {False: [], True: []}
+        group = ProcessGroup()
+        try:
+            for _ in range(args.repeat):
+                for publish_tf in values:  # alternating, so a change of the machine's load hits both alike
+                    figures = bench_lockstep(group, env, args.steps, publish_tf)
+                    figures.update(bench_realtime(group, env, args.realtime_s, publish_tf))
+                    runs[publish_tf].append(figures)
+        finally:
+            group.stop_all()
+        if args.publish_tf == "both":
+            compare(runs)
+    if "study" in parts:
+        bench_study(env, args.study_only)
     return 0
 
 

@@ -178,3 +178,37 @@ def test_privileged_r1_waits_for_terrain_then_acts(ros_env, procs, r1_checkpoint
         step = send_with_odom()
         assert node.answered(step), proc.output()
         assert not any(m.step == blind for m in node.targets.messages)
+
+
+def test_set_condition_puts_command_and_terrain_in_force_at_once(ros_env, procs, r1_checkpoint) -> None:
+    """~/set_condition (the study's live graph calls it before sim_node's ~/reset): a bad request changes
+    nothing; a good one gives a privileged controller its terrain without any RESET event."""
+    from fly_g1_msgs.srv import Reset
+    from nav_msgs.msg import Odometry
+
+    from fly_g1_sim.bridge import TOPIC_ODOM
+    from test_support.rosclient import RosClient
+
+    proc = procs.start_node(
+        "policy_node", ros_env, "policy_node ready", controller="r1", checkpoint=str(r1_checkpoint),
+        error_throttle=0.0,
+    )  # fmt: skip
+    with RosClient(ros_env) as ros:
+        pub_odom = ros.publisher(TOPIC_ODOM, Odometry)
+        node = Policy(ros, proc)
+        assert ros.wait_for_subscribers(TOPIC_ODOM, timeout=20), proc.output()
+        srv = "/policy_node/set_condition"
+        bad = ros.call(Reset, srv, Reset.Request(terrain="lava", speed=0.3), timeout=15)
+        assert (
+            not bad.success and "unknown terrain 'lava'" in bad.message and "nothing changed" in bad.message
+        )
+        assert not ros.call(Reset, srv, Reset.Request(speed=0.3), timeout=15).success  # r1 needs a terrain
+        res = ros.call(Reset, srv, Reset.Request(terrain="upstairs", speed=0.3, yaw_offset=0.05), timeout=15)
+        assert res.success and "linear.x 0.3 m/s" in res.message and "terrain upstairs" in res.message, res
+        odom = Odometry()
+        js, _ = observation((node.step + 1) * PERIOD)
+        odom.header.stamp = js.header.stamp
+        odom.pose.pose.position.z = 0.78
+        odom.pose.pose.orientation.w = 1.0
+        pub_odom.publish(odom)
+        assert node.answered(node.send()), proc.output()
