@@ -48,9 +48,14 @@ def _fake_episode(run) -> tuple[dict, dict]:
 
 
 @pytest.fixture
-def no_measures(monkeypatch):
+def no_measures(monkeypatch, tmp_path: Path):
+    """No measures from fake arrays, and the graphs' log folders under ``tmp_path``."""
+    import tempfile
+
     monkeypatch.setattr(ros_backend, "extra_measures", lambda *a: {})
     monkeypatch.setattr(ros_backend, "robot_mass", lambda: 35.0)
+    mkdtemp = tempfile.mkdtemp
+    monkeypatch.setattr(tempfile, "mkdtemp", lambda **kw: mkdtemp(dir=tmp_path))
 
 
 @pytest.mark.parametrize("stop", [KeyboardInterrupt, RuntimeError], ids=["interrupt", "failure"])
