@@ -21,7 +21,9 @@ No message of one episode reaches the next: policy_node starts a new episode (co
 action, half-paired observations) on every t = 0 observation; sim_node's lockstep core drops targets that
 do not answer the current observation (:class:`fly_g1_sim.lockstep.TargetsVerdict` STALE: the answer to
 the previous episode's last observation arriving after the reset) and after ``~/reset`` holds the spawn
-targets until call 0 of the new episode is answered; the bag is cut into episodes per topic
+targets until call 0 of the new episode is answered (an answer to the previous episode's observation 0,
+which carries the same step and stamp, cannot arrive then: the policy's answers reach the sim in the order
+sent, and its answer to observation 1 came after them); the bag is cut into episodes per topic
 (:func:`fly_g1_study.bag_episode.split_episodes`), and every episode's condition must match its run.
 
 Bags and records: one bag per graph, ``bags/<group>-<NN>`` (NN: the next free number; a bag that no row
