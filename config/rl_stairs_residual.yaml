@@ -1,8 +1,10 @@
-# A residual policy on the frozen R1 for the stairs:
+# A residual policy on the frozen R1 for the stairs (docs/r1.md; make train-r1 runs its three stages):
 #   python -m fly_g1_policy.rl --config rl_stairs_residual --init-from models/r1.onnx --out runs/r1_residual
-# --init-from a plain R1 puts its actor in the frozen base; only the residual and the noise are trained.
+# --init-from a plain R1 (models/r1_base.onnx) puts its actor in the frozen base; --init-from a residual R1
+# (models/r1.onnx) continues its residual. Only the residual and the noise are trained.
 # A variant of rl_stairs.yaml (base) that changes only what is listed here.
 base: rl_stairs
+snapshot_every: 30               # iterations between state copies in <out>/snapshots/ (rl.select candidates)
 residual:                        # fly_g1_policy.rl.residual: base + gate x scale x tanh(MLP) on 15 outputs
   hidden: [128, 64]              # widths of the residual MLP (its last layer starts at zero)
   activation: elu                # elu | silu

@@ -406,6 +406,8 @@ class RLConfig:
     ppo: PPOConfig
     save_every: int
     threads: int
+    snapshot_every: int = 0
+    """Iterations between copies of state.pt as snapshots/state-<iteration>.pt (0: none), at saves."""
     feet: RLFeet | None = None
     residual: RLResidual | None = None
 
@@ -566,6 +568,8 @@ CONFIG_SCHEMAS: dict[str, type] = {
     "rl_smoke": RLConfig,
     "rl_stairs": RLConfig,
     "rl_stairs_residual": RLConfig,
+    "rl_stairs_residual_mixed": RLConfig,
+    "rl_stairs_residual_open": RLConfig,
     **dict.fromkeys(_TRAIN_FILES, TrainConfig),
     "validation": ValidationConfig,
     "validation_stairs": ValidationConfig,

@@ -390,3 +390,21 @@ def test_the_one_optimiser_layout_keeps_the_parameter_order_of_older_states() ->
     expected = [*ppo.actor.parameters(), *ppo.critic.parameters(), ppo.log_std]
     got = ppo.optimizer.param_groups[0]["params"]
     assert len(got) == len(expected) and all(a is b for a, b in zip(got, expected, strict=True))
+
+
+@pytest.mark.slow
+def test_snapshots_are_state_copies_at_their_period_and_outside_the_digest(tmp_path: Path) -> None:
+    from fly_g1_policy.rl.run import RLError, RLTrainer
+
+    cfg = tmp_path / "snap.yaml"
+    cfg.write_text("base: rl_smoke\nsave_every: 1\nsnapshot_every: 2\n")
+    run = RLTrainer(str(cfg), tmp_path / "run", iterations=3)
+    run.train(progress=False)
+    snaps = sorted(p.name for p in (tmp_path / "run" / "snapshots").iterdir())
+    assert snaps == ["state-00002.pt"]
+    assert torch.load(tmp_path / "run" / "snapshots" / snaps[0], weights_only=False)["iteration"] == 2
+    cfg.write_text("base: rl_smoke\nsave_every: 1\nsnapshot_every: 0\n")
+    assert RLTrainer(str(cfg), tmp_path / "run").resumed
+    cfg.write_text("base: rl_smoke\nsave_every: 2\nsnapshot_every: 3\n")
+    with pytest.raises(RLError, match="multiple of save_every"):
+        RLTrainer(str(cfg), tmp_path / "other")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,9 @@ class RLTrainer:
             self.cfg = replace(self.cfg, physics=contract)
         elif physics != "train":
             raise RLError(f"physics must be train or contract, got '{physics}'")
+        every, save = int(self.cfg.snapshot_every), int(self.cfg.save_every)
+        if every < 0 or (every > 0 and every % save != 0):
+            raise RLError(f"snapshot_every must be 0 or a multiple of save_every ({save}), got {every}")
         self.cfg_dict = to_dict(self.cfg)
         """The config as a plain mapping: what state.pt and the exported provenance store and compare."""
         self.iterations = int(iterations if iterations is not None else self.cfg.iterations)
@@ -120,7 +124,7 @@ class RLTrainer:
                 self.curriculum.level, protocol.success_factor, float(self.cfg.episode.duration_s),
                 int(self.cfg.seed),
             )  # fmt: skip
-        self.digest = config_digest({k: v for k, v in self.cfg_dict.items() if k != "iterations"})
+        self.digest = _run_digest(self.cfg_dict)
         self.iteration = 0
         self.warmup_until = int(self.cfg.ppo.value_warmup)
         self.counters = {
@@ -156,7 +160,7 @@ class RLTrainer:
         old = legacy.downgrade(self.cfg_dict)
         out = {self.digest}
         if old is not None:
-            out.add(config_digest({k: v for k, v in old.items() if k != "iterations"}))
+            out.add(_run_digest(old))
         return out
 
     def _load(self, path: Path) -> None:
@@ -275,6 +279,10 @@ class RLTrainer:
         tmp = self.out / "state.tmp"
         torch.save(blob, tmp)
         os.replace(tmp, self.out / "state.pt")
+        every = int(self.cfg.snapshot_every)
+        if every > 0 and self.iteration % every == 0:
+            (self.out / "snapshots").mkdir(exist_ok=True)
+            shutil.copyfile(self.out / "state.pt", self.out / "snapshots" / f"state-{self.iteration:05d}.pt")
         write_csv(self.out / "log.csv", self.log)
         from fly_g1_policy.rl.curves import plot_rl_curves
 
@@ -457,6 +465,16 @@ class RLTrainer:
         )
         write_csv(path.with_name(path.stem + ".log.csv"), self.log)
         return path
+
+
+RUN_LENGTH_KEYS = ("iterations", "snapshot_every")
+"""Config keys that set how long a run goes and what it keeps, not what it learns: outside the digest, so
+a run can be extended or snapshotted without losing its state."""
+
+
+def _run_digest(cfg: dict[str, Any]) -> str:
+    """The digest that a resumable state.pt and an export carry: the config less :data:`RUN_LENGTH_KEYS`."""
+    return config_digest({k: v for k, v in cfg.items() if k not in RUN_LENGTH_KEYS})
 
 
 def critic_file(checkpoint: Path) -> Path:
