@@ -21,3 +21,13 @@ sim_node:
     error_throttle: 2.0       # [s] minimum interval between repeated bad-input error logs
     publish_tf: true          # /tf every call; latched /tf_static, /robot_description, /fly_g1/terrain (MarkerArray)
     viewer: false             # open MuJoCo's passive viewer on the live simulation (needs a display)
+    # perturbation of every episode (fly_g1_sim/perturbation.py, docs/sweep.md); the defaults change nothing
+    push_impulse: 0.0         # [N s] push on the pelvis (0 = none)
+    push_direction: 0.0       # [rad] push direction in the heading frame (0 forward, pi/2 left)
+    push_time: 2.0            # [s] after the reset: the push's first policy call (20 ms grid)
+    push_duration: 0.1        # [s] the push force acts this long (whole calls, at least one)
+    payload_mass: 0.0         # [kg] added to the torso body
+    friction_scale: 1.0       # factor on the terrain's friction
+    motor_strength: 1.0       # factor on every servo's kp, kd and torque limit
+    obs_noise_std: 0.0        # Gaussian noise std in units of the observation p on /imu and /joint_states
+    obs_latency: 0            # policy calls /imu and /joint_states lag behind the state (0 or 1)

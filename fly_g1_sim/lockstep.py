@@ -34,6 +34,7 @@ from fly_g1_sim.episode import Protocol, is_success
 from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputRanges, MessageError, check
 from fly_g1_sim.interface import targets_from_action15
+from fly_g1_sim.perturbation import Perturbation
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import TerrainInstance, make_terrain, terrain_names
 
@@ -112,6 +113,7 @@ class LockstepCore:
         max_steps: policy periods per episode (0 = unlimited).
         end_on_termination: whether a termination ends the episode (else it is announced and the sim runs on).
         paused: start paused.
+        perturbation: what every episode is perturbed by (:mod:`fly_g1_sim.perturbation`; None: nothing).
     """
 
     def __init__(
@@ -124,8 +126,10 @@ class LockstepCore:
         max_steps: int,
         end_on_termination: bool,
         paused: bool,
+        perturbation: Perturbation | None = None,
     ) -> None:
         self.sim, self.protocol, self.out = sim, protocol, out
+        self.perturbation = perturbation or Perturbation()
         self.lockstep, self.max_steps, self.end_on_termination = lockstep, max_steps, end_on_termination
         self.paused = paused
         self.pending_steps = 0
@@ -150,8 +154,9 @@ class LockstepCore:
 
     # ------------------------------------------------------------------ episode
     def reset(self, terrain: TerrainInstance, speed: float, yaw: float, seed: int) -> None:
-        """Start an episode on ``terrain`` at command ``speed`` [m/s], yaw offset ``yaw`` [rad]."""
-        self.sim.reset(terrain, speed=speed, yaw=yaw, seed=seed)
+        """Start an episode on ``terrain`` at command ``speed`` [m/s], yaw offset ``yaw`` [rad], seed
+        ``seed`` (terrain instance and observation noise), under the core's perturbation."""
+        self.sim.reset(terrain, speed=speed, yaw=yaw, seed=seed, perturbation=self.perturbation)
         self.sim.set_gains()
         self.speed, self.yaw_offset, self.seed = speed, yaw, seed
         self.step = 0
@@ -166,9 +171,10 @@ class LockstepCore:
         self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
         self.answer = None
         self.out.command(speed)
-        self.out.event(
-            EpisodeEvent.RESET, f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}"
-        )
+        reason = f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}"
+        if not self.perturbation.is_none:
+            reason += f" perturbation: {self.perturbation.describe()}"
+        self.out.event(EpisodeEvent.RESET, reason)
         self.publish_observation()
         self.out.terrain()
 

@@ -6,7 +6,10 @@ One policy call (eq. 4 of the study)::
 
 :class:`Simulator` owns ``(model, data)`` for one terrain and is what the ROS ``sim_node`` wraps;
 :func:`run_episode` runs one protocol condition and returns an :class:`EpisodeRecord` with every step.
-Termination and metrics follow :mod:`fly_g1_sim.episode` and are evaluated on post-step states.
+Termination and metrics follow :mod:`fly_g1_sim.episode` and are evaluated on post-step states. An
+episode may be perturbed (:mod:`fly_g1_sim.perturbation`): the simulator applies the perturbation given
+to :meth:`Simulator.reset`, so every caller (runner, study and sweep workers, sim_node) shares one
+implementation.
 
 Record layout: *state* arrays have ``steps + 1`` rows (row 0 is the spawn state, row t+1 the state after
 call t); *call* arrays have ``steps`` rows (the observation, action and targets of call t, and the actuator
@@ -34,6 +37,14 @@ from fly_g1_sim.episode import (
 )
 from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.interface import SensorReader, SensorReading, build_observation
+from fly_g1_sim.perturbation import (
+    ModelNominal,
+    ObservationChannel,
+    Perturbation,
+    Sensed,
+    apply_to_model,
+    push_force,
+)
 from fly_g1_sim.robot import ModelIndex, RobotParams, build_model, robot_params, spawn
 from fly_g1_sim.terrain import TerrainInstance, make_terrain
 
@@ -107,14 +118,19 @@ class ModelCache:
         self.max_models = int(max_models)
         self.per_simulator = int(per_simulator)
         """How many (model, data) pairs each simulator using this cache keeps."""
-        self._models: dict[tuple[str, int | None], mujoco.MjModel] = {}
+        self._models: dict[tuple[str, int | None], tuple[mujoco.MjModel, ModelNominal]] = {}
 
     def model(self, terrain: TerrainInstance) -> mujoco.MjModel:
+        return self.entry(terrain)[0]
+
+    def entry(self, terrain: TerrainInstance) -> tuple[mujoco.MjModel, ModelNominal]:
+        """The compiled model of ``terrain`` and its unperturbed values."""
         key = (terrain.name, terrain.seed)
         if key not in self._models:
             while self.max_models and len(self._models) >= self.max_models:
                 self._models.pop(next(iter(self._models)))
-            self._models[key] = build_model(terrain, self.params)[0]
+            model = build_model(terrain, self.params)[0]
+            self._models[key] = (model, ModelNominal.of(model))
         return self._models[key]
 
 
@@ -123,6 +139,8 @@ class Simulator:
 
     ``step(targets)`` holds the 29 targets for ``substeps`` physics steps in one ``mj_step`` call.
     Compiled models are cached per (terrain name, seed), so ``reset`` on a known terrain is cheap.
+    ``reset(..., perturbation=...)`` sets the episode's perturbation (:mod:`fly_g1_sim.perturbation`);
+    :meth:`sensed` is what the controller's input of the current call is built from.
     """
 
     def __init__(
@@ -133,10 +151,14 @@ class Simulator:
         self.params = params or robot_params()
         self._shared = models
         self._max_models = models.per_simulator if models is not None else 0
-        self._models: dict[tuple[str, int | None], tuple[mujoco.MjModel, mujoco.MjData]] = {}
+        self._models: dict[tuple[str, int | None], tuple[mujoco.MjModel, mujoco.MjData, ModelNominal]] = {}
         self.command = np.zeros(3)
         self.seed: int | None = None
+        self.perturbation = Perturbation()
+        self.calls = 0
+        """Policy calls stepped since the last reset."""
         self._load(terrain)
+        self._begin_episode()
 
     def _load(self, terrain: TerrainInstance) -> None:
         key = (terrain.name, terrain.seed)
@@ -144,12 +166,13 @@ class Simulator:
             while self._max_models and len(self._models) >= self._max_models:
                 self._models.pop(next(iter(self._models)))
             if self._shared is None:
-                self._models[key] = build_model(terrain, self.params)
+                model, data = build_model(terrain, self.params)
+                self._models[key] = (model, data, ModelNominal.of(model))
             else:
-                model = self._shared.model(terrain)
-                self._models[key] = (model, mujoco.MjData(model))
+                model, nominal = self._shared.entry(terrain)
+                self._models[key] = (model, mujoco.MjData(model), nominal)
         self.terrain = terrain
-        self.model, self.data = self._models[key]
+        self.model, self.data, self._nominal = self._models[key]
         self.index = ModelIndex.from_model(self.model, self.params)
         self._reader = SensorReader(self.model, self.params)
         self._state_size = mujoco.mj_stateSize(self.model, STATE_SPEC)
@@ -166,23 +189,68 @@ class Simulator:
         speed: float = 0.0,
         yaw: float = 0.0,
         seed: int | None = None,
+        perturbation: Perturbation | None = None,
     ) -> None:
-        """Spawn on ``terrain`` (default: the current one) with command (speed, 0, 0) and base yaw ``yaw``.
+        """Spawn on ``terrain`` (default: the current one) with command (speed, 0, 0) and base yaw ``yaw``,
+        perturbed by ``perturbation`` (None: none) for this episode.
 
-        ``seed`` is recorded for stochastic extensions; the spawn itself is deterministic.
+        ``seed`` seeds the episode's observation noise; the spawn itself is deterministic.
         """
         if terrain is not None and (terrain.name, terrain.seed) != (self.terrain.name, self.terrain.seed):
             self._load(terrain)
         self.command = np.array([float(speed), 0.0, 0.0])
         self.seed = seed
+        self.perturbation = perturbation or Perturbation()
+        apply_to_model(self.model, self.data, self._nominal, self.perturbation)
+        if self.perturbation.motor_strength != 1.0:
+            self.set_gains()
         spawn(self.model, self.data, self.terrain, yaw=yaw, params=self.params, index=self.index)
+        self._begin_episode()
+
+    def _begin_episode(self) -> None:
+        """Per-episode state of the perturbation: call count, push window, observation channel."""
+        p, prm = self.perturbation, self.params
+        self.calls = 0
+        self._push_start, self._push_calls = p.push_calls(prm.policy_hz)
+        self._push = p.push_impulse > 0.0
+        self._push_world: np.ndarray | None = None
+        self._channel = ObservationChannel(p, self.seed, prm.ang_vel_scale, prm.joint_vel_scale)
+        self._sensed: tuple[int, Sensed] | None = None
 
     def step(self, targets29: np.ndarray) -> None:
-        """Hold joint targets (29,) rad, SDK order, for ``substeps`` physics steps."""
+        """Hold joint targets (29,) rad, SDK order, for ``substeps`` physics steps (with the push's force
+        while it acts)."""
         self.data.ctrl[:] = targets29
         if self.model.opt.timestep != self.params.timestep:  # a model shared across timesteps (ModelCache)
             self.model.opt.timestep = self.params.timestep
+        if self._push:
+            self._set_push_force()
         mujoco.mj_step(self.model, self.data, nstep=self.params.substeps)
+        self.calls += 1
+
+    def _set_push_force(self) -> None:
+        """The pelvis's applied force for call ``calls``: the push inside its window, else zero."""
+        k = self.calls - self._push_start
+        body = self.index.pelvis_body
+        if 0 <= k < self._push_calls:
+            if self._push_world is None:  # direction: the heading at the push's first call
+                period = self.params.substeps * self.params.timestep
+                self._push_world = push_force(self.perturbation, self.base_quat(), self._push_calls, period)
+            self.data.xfrc_applied[body, :3] = self._push_world
+        else:
+            self.data.xfrc_applied[body, :] = 0.0
+
+    def sensed(self) -> Sensed:
+        """What the controller's input of the current call is built from: the sensor reading and the
+        privileged base pose, through the episode's noise and latency. Without either it reads the current
+        state; with them the channel advances once per call (repeated reads at one call give the same
+        object; :meth:`restore_state` does not rewind it)."""
+        if self._channel.passthrough:
+            return Sensed(self.sensors(), self.base_pos(), self.base_quat())
+        if self._sensed is None or self._sensed[0] != self.calls:
+            true = Sensed(self.sensors(), self.base_pos(), self.base_quat())
+            self._sensed = (self.calls, self._channel(true))
+        return self._sensed[1]
 
     def sensors(self) -> SensorReading:
         """IMU and joint-state quantities of the current state."""
@@ -220,9 +288,13 @@ class Simulator:
         return check_termination(self.height_above_ground(), roll, pitch, protocol)
 
     def set_gains(self, kp: np.ndarray | None = None, kd: np.ndarray | None = None) -> None:
-        """Servo gains (29,) SDK order for the following steps; None restores the configured gains."""
+        """Servo gains (29,) SDK order for the following steps, times the episode's motor strength; None
+        restores the configured gains."""
         kp = self.params.kp if kp is None else np.asarray(kp, dtype=np.float64)
         kd = self.params.kd if kd is None else np.asarray(kd, dtype=np.float64)
+        s = self.perturbation.motor_strength
+        if s != 1.0:
+            kp, kd = kp * s, kd * s
         m = self.model
         m.actuator_gainprm[:, 0] = kp  # actuators are in SDK order (ctrl = q*)
         m.actuator_biasprm[:, 1] = -kp
@@ -334,9 +406,11 @@ def make_observation(
 
 def observe(sim: Simulator, step: int, prev_raw_action: np.ndarray) -> Observation:
     """The controller input of call ``step`` from ``sim``'s current state, privileged fields included
-    (base pose, ground query): for training loops that drive a :class:`Simulator` directly."""
+    (base pose, ground query; through the episode's noise and latency, :meth:`Simulator.sensed`): for
+    training loops that drive a :class:`Simulator` directly."""
+    seen = sim.sensed()
     return make_observation(
-        step, sim.time, sim.sensors(), sim.command.copy(), prev_raw_action, sim.base_pos(), sim.base_quat(),
+        step, sim.time, seen.reading, sim.command.copy(), prev_raw_action, seen.base_pos, seen.base_quat,
         sim.terrain.ground_height,
     )  # fmt: skip
 
@@ -350,6 +424,8 @@ def run_episode(
     simulator: Simulator | None = None,
     protocol: Protocol | None = None,
     max_calls: int | None = None,
+    perturbation: Perturbation | None = None,
+    seed: int | None = None,
 ) -> EpisodeRecord:
     """Run one condition: spawn, reset the controller, call it up to ``protocol.policy_calls`` times.
 
@@ -360,12 +436,15 @@ def run_episode(
         yaw_offset: initial base yaw (rad).
         simulator: reused (and reset) if given, else created.
         max_calls: stop earlier (smoke tests); success then needs the full protocol length anyway.
+        perturbation: what the episode is perturbed by (None: nothing; :mod:`fly_g1_sim.perturbation`).
+            The record's ``observation`` rows are the controller's (perturbed) input.
+        seed: the episode seed (observation noise).
     """
     if isinstance(terrain, str):
         terrain = make_terrain(terrain)
     protocol = protocol or load_protocol()
     sim = simulator or Simulator(terrain)
-    sim.reset(terrain, speed=speed, yaw=yaw_offset)
+    sim.reset(terrain, speed=speed, yaw=yaw_offset, seed=seed, perturbation=perturbation)
     controller.reset()
     n = protocol.policy_calls if max_calls is None else min(max_calls, protocol.policy_calls)
     nj = joints.NUM_JOINTS
@@ -401,21 +480,17 @@ def run_episode(
 
     record_state(0)
     condition = f"terrain={terrain.name} speed={speed} yaw={yaw_offset}"
+    if not sim.perturbation.is_none:
+        condition += f" perturbation: {sim.perturbation.describe()}"
     events = [Event(EpisodeEvent.RESET, 0, float(d.time), condition)]
     prev_raw = np.zeros(joints.NUM_POLICY_JOINTS)
     term_type: str | None = None
     term_time: float | None = None
     steps = 0
     for t in range(n):
+        seen = sim.sensed()
         obs = make_observation(
-            t,
-            float(d.time),
-            sim.sensors(),
-            command,
-            prev_raw,
-            base_pos[t].copy(),
-            base_quat[t].copy(),
-            ground,
+            t, float(d.time), seen.reading, command, prev_raw, seen.base_pos, seen.base_quat, ground
         )
         out = controller.act(obs)
         sim.step(out.targets)

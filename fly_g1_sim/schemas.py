@@ -253,6 +253,16 @@ class SimParams:
     error_throttle: float
     publish_tf: bool
     viewer: bool
+    push_impulse: float = 0.0
+    """N s; this and the following: :class:`fly_g1_sim.perturbation.Perturbation`."""
+    push_direction: float = 0.0
+    push_time: float = 2.0
+    push_duration: float = 0.1
+    payload_mass: float = 0.0
+    friction_scale: float = 1.0
+    motor_strength: float = 1.0
+    obs_noise_std: float = 0.0
+    obs_latency: int = 0
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,9 @@ class FakeSim:
         self.stepped_with: list[np.ndarray] = []
         self.gains: list[tuple] = []
 
-    def reset(self, terrain, speed: float, yaw: float, seed: int) -> None:
+    def reset(self, terrain, speed: float, yaw: float, seed: int, perturbation=None) -> None:
         self.terrain, self.time, self.x, self.steps = terrain, 0.0, 0.0, 0
+        self.perturbation = perturbation
 
     def set_gains(self, kp=None, kd=None) -> None:
         self.gains.append((kp, kd))

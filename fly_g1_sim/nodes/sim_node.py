@@ -28,6 +28,8 @@ issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
 previous ones and count a missed deadline) and realtime (50 Hz against the wall clock; logs achieved rate,
 period-error p50/p99 and missed deadlines).
+Perturbation (push_impulse ... obs_latency, fly_g1_sim.perturbation, docs/sweep.md): applied to every
+episode (each reset); /imu and /joint_states carry the noised and delayed reading, /fly_g1/odom the truth.
 Visualisation (publish_tf, fly_g1_sim.nodes.scene_publisher): /tf every call after the observation
 (tf2_msgs/TFMessage, world -> pelvis and every link), latched /tf_static, /robot_description (the URDF) and
 /fly_g1/terrain (visualization_msgs/MarkerArray); docs/visualisation.md.
@@ -70,6 +72,7 @@ from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters, check_int, input_ranges
 from fly_g1_sim.joints import SDK_JOINT_NAMES
+from fly_g1_sim.perturbation import perturbation_from_mapping
 from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, reset_problems
 from fly_g1_sim.nodes.base import (
     create_counted_subscription,
@@ -108,6 +111,15 @@ PARAM_HELP = {
     "error_throttle": "[s] throttle of bad-input error logs",
     "publish_tf": "publish /tf, /tf_static, /robot_description and /fly_g1/terrain markers",
     "viewer": "open MuJoCo's viewer on the live simulation (logs and runs on without a display)",
+    "push_impulse": "[N s] perturbation (every episode, docs/sweep.md): push on the pelvis (0 = none)",
+    "push_direction": "[rad] push direction in the heading frame (0 forward, pi/2 left)",
+    "push_time": "[s] push start after the reset (20 ms call grid)",
+    "push_duration": "[s] push force duration (whole calls, at least one)",
+    "payload_mass": "[kg] added to the torso body",
+    "friction_scale": "factor on the terrain friction (> 0)",
+    "motor_strength": "factor on every servo's kp, kd and torque limit (> 0)",
+    "obs_noise_std": "Gaussian noise std in observation units on /imu and /joint_states (>= 0)",
+    "obs_latency": "policy calls /imu and /joint_states lag behind the state (0 or 1)",
 }
 
 
@@ -133,6 +145,7 @@ class SimNode(Node):
         if self.cfg["mode"] not in ("realtime", "lockstep"):
             raise ValueError(f"parameter mode must be 'realtime' or 'lockstep', got '{self.cfg['mode']}'")
         self.lockstep = self.cfg["mode"] == "lockstep"
+        perturbation = perturbation_from_mapping(self.cfg)  # ValueError naming the parameter and its range
         self.sim = Simulator(episode_terrain(self.cfg["terrain"], int(self.cfg["seed"])))
         self.period = 1.0 / self.sim.params.policy_hz
         jr = self.sim.model.jnt_range[[self.sim.model.joint(n).id for n in SDK_JOINT_NAMES]]
@@ -178,6 +191,7 @@ class SimNode(Node):
             max_steps=int(self.cfg["max_steps"]),
             end_on_termination=bool(self.cfg["end_on_termination"]),
             paused=bool(self.cfg["start_paused"]),
+            perturbation=perturbation,
         )
         with self._cond:
             self.core.reset(
@@ -189,7 +203,7 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node ready: mode={self.cfg['mode']} terrain={self.sim.terrain.name} "
             f"speed={self.core.speed} yaw={self.core.yaw_offset} mass={subtree_mass(self.sim.model):.3f} kg "
-            f"paused={self.core.paused}"
+            f"paused={self.core.paused} perturbation={perturbation.describe()}"
         )
         self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
         self._thread.start()
@@ -209,7 +223,7 @@ class SimNode(Node):
         self.pub_cmd.publish(cmd)
 
     def observation(self) -> None:
-        reading = self.sim.sensors()
+        reading = self.sim.sensed().reading  # the episode's noise and latency; odometry stays ground truth
         t = self.sim.time
         js = JointState()
         sec_to_stamp(t, js.header.stamp)
