@@ -72,7 +72,6 @@ from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters, check_int, input_ranges
 from fly_g1_sim.joints import SDK_JOINT_NAMES
-from fly_g1_sim.perturbation import perturbation_from_mapping
 from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, reset_problems
 from fly_g1_sim.nodes.base import (
     create_counted_subscription,
@@ -84,6 +83,7 @@ from fly_g1_sim.nodes.base import (
     spin_with_helper,
     usage,
 )
+from fly_g1_sim.perturbation import perturbation_from_mapping
 from fly_g1_sim.robot import subtree_mass
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import terrain_names
