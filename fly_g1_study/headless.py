@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -95,6 +96,11 @@ def _controller(kind: str, reset: bool) -> Any:
             kind, _WORKER["checkpoints"].get(kind, ""), reset_state_every_call=reset
         )
     return _WORKER[key]
+
+
+def worker_controller(kind: str) -> Any:
+    """This worker's intact controller ``kind`` (built once per process)."""
+    return _controller(kind, False)
 
 
 def ensure_worker(controllers: dict[str, str]) -> None:
@@ -202,11 +208,32 @@ def pending_runs(runs: list[PlannedRun], out: Path) -> list[PlannedRun]:
     return todo
 
 
-def progress_bar(total: int, todo: int, progress: bool) -> Any:
+def progress_bar(total: int, todo: int, progress: bool, desc: str = "study") -> Any:
     """The study's tqdm bar (runs done of ``total``, rate and ETA); silent unless ``progress``."""
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=total - todo, desc="study", unit="run", disable=not progress)
+    return tqdm(total=total, initial=total - todo, desc=desc, unit="run", disable=not progress)
+
+
+def map_local(
+    task: Callable[[Any], Any],
+    items: Iterable[Any],
+    on_result: Callable[[Any], None],
+    workers: int,
+    initializer: Callable[..., None],
+    initargs: tuple[Any, ...],
+) -> None:
+    """Run ``task`` on every item in a spawned process pool of ``workers`` set up by ``initializer``
+    (0: in this process, after ``initializer``), calling ``on_result`` here as each finishes (any order)."""
+    if workers > 0:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(workers, initializer=initializer, initargs=initargs) as pool:
+            for result in pool.imap_unordered(task, list(items)):
+                on_result(result)
+    else:
+        initializer(*initargs)
+        for item in items:
+            on_result(task(item))
 
 
 def _task(args: tuple[PlannedRun, str, float]) -> dict[str, Any]:
@@ -228,23 +255,16 @@ def run_headless(
     if not todo:
         return []
     bar = progress_bar(len(runs), len(todo), progress)
-    rows = []
+    rows: list[dict[str, Any]] = []
+
+    def done(row: dict[str, Any]) -> None:
+        append_jsonl(out / "results.jsonl", row)
+        rows.append(row)
+        bar.update(1)
+
     tasks = [(r, str(out), depth_value) for r in todo]
     try:
-        if workers > 0:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_init_worker, initargs=(controllers,)) as pool:
-                for row in pool.imap_unordered(_task, tasks):
-                    append_jsonl(out / "results.jsonl", row)
-                    rows.append(row)
-                    bar.update(1)
-        else:
-            _init_worker(controllers)
-            for t in tasks:
-                row = _task(t)
-                append_jsonl(out / "results.jsonl", row)
-                rows.append(row)
-                bar.update(1)
+        map_local(_task, tasks, done, workers, _init_worker, (controllers,))
     finally:
         bar.close()
     return rows

@@ -3,6 +3,7 @@
 fly-g1 episode [--controller t_graph|reference|hold] [--terrain T] [--speed V] [--yaw Y] [--reset-h]
 fly-g1 components [--checkpoint FILE]
 fly-g1 terrains
+fly-g1 sweep CONFIG [--executor local|ray] [--address HOST:PORT] ...                    (see --help)
 fly-g1 train [--config train] [--out runs/t_graph] [--export models/t_graph.onnx] ...   (see --help)
 """
 
@@ -88,6 +89,12 @@ def _study(args) -> int:
     return run(args)
 
 
+def _sweep(args) -> int:
+    from fly_g1_study.sweep_cli import run
+
+    return run(args)
+
+
 def _train(args) -> int:
     from fly_g1_policy.train.__main__ import main as train_main
 
@@ -160,6 +167,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     study_arguments(st)
     st.set_defaults(func=_study)
+    from fly_g1_study.sweep_cli import __doc__ as sweep_doc
+    from fly_g1_study.sweep_cli import add_arguments as sweep_arguments
+
+    sw = sub.add_parser(
+        "sweep",
+        help="perturbation sweep: success and E_v against push, payload, friction, strength, noise, latency",
+        description=sweep_doc.split("\n\n")[1],
+    )
+    sweep_arguments(sw)
+    sw.set_defaults(func=_sweep)
     tr = sub.add_parser(
         "train",
         help="distil T_graph from the reference walker (python -m fly_g1_policy.train)",

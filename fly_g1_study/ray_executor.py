@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -58,38 +59,66 @@ def run_ray(
     if not todo:
         return []
     checkpoints = absolute_checkpoints(controllers)
+    rows: list[dict[str, Any]] = []
+    bar = progress_bar(len(runs), len(todo), progress)
+
+    def done(played: PlayedEpisode) -> None:
+        row = write_episode(out, played)
+        append_jsonl(out / "results.jsonl", row)
+        rows.append(row)
+        bar.update(1)
+
+    try:
+        map_ray(
+            play_task,
+            [(r, depth_value, checkpoints) for r in todo],
+            done,
+            address=address,
+            num_cpus=num_cpus,
+            object_store_mb=object_store_mb,
+            max_retries=max_retries,
+        )
+    finally:
+        bar.close()
+    return rows
+
+
+def map_ray(
+    task: Callable[..., Any],
+    calls: list[tuple[Any, ...]],
+    on_result: Callable[[Any], None],
+    address: str = "",
+    num_cpus: int = 2,
+    object_store_mb: int = 256,
+    max_retries: int = 3,
+) -> None:
+    """Run ``task(*args)`` for each ``args`` of ``calls`` as a Ray task (1 CPU, ``max_retries`` reruns
+    when its worker or node dies) on the cluster at ``address``, or on a head node of ``num_cpus`` CPUs and
+    ``object_store_mb`` MiB started for this call and stopped after it; ``on_result`` gets each task's
+    result in the driver as it finishes (any order). On an error the pending tasks are cancelled."""
     logs = Path(tempfile.mkdtemp(prefix="fly_g1_ray_"))
     head = None
-    rows: list[dict[str, Any]] = []
-    pending: dict[Any, PlannedRun] = {}
+    pending: dict[Any, tuple[Any, ...]] = {}
     try:
         if not address:
             head, address = start_head(max(int(num_cpus), 1), object_store_mb, logs)
         connect(address)
         import ray
 
-        task = ray.remote(num_cpus=1, max_retries=int(max_retries))(play_task)
-        pending = {task.remote(r, depth_value, checkpoints): r for r in todo}
-        bar = progress_bar(len(runs), len(todo), progress)
-        try:
-            while pending:
-                (ref,), _ = ray.wait(list(pending), num_returns=1)
-                pending.pop(ref)
-                row = write_episode(out, ray.get(ref))
-                append_jsonl(out / "results.jsonl", row)
-                rows.append(row)
-                bar.update(1)
-        finally:
-            bar.close()
+        remote = ray.remote(num_cpus=1, max_retries=int(max_retries))(task)
+        pending = {remote.remote(*args): args for args in calls}
+        while pending:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            pending.pop(ref)
+            on_result(ray.get(ref))
     finally:
         _shut_down(pending)
         if head is not None:
             head.stop()
-    shutil.rmtree(logs, ignore_errors=True)  # kept when the study failed: the nodes' logs
-    return rows
+    shutil.rmtree(logs, ignore_errors=True)  # kept when the run failed: the nodes' logs
 
 
-def _shut_down(pending: dict[Any, PlannedRun]) -> None:
+def _shut_down(pending: dict[Any, Any]) -> None:
     """Cancel the tasks still pending and disconnect this driver (if connected)."""
     import sys
 

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 # -- study.yaml ------------------------------------------------------------------------------------------
 
@@ -164,7 +164,102 @@ class PaperValuesConfig:
     conditions: list[list[str | float]]
 
 
+# -- sweep.yaml ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepTerrain:
+    """One terrain of a sweep: fixed seeds and/or random ones drawn from the sweep's seed."""
+
+    name: str
+    seeds: list[int] = field(default_factory=lambda: [0])
+    """Fixed terrain seeds (0 = the evaluation instance of config/terrains.yaml)."""
+    random_seeds: int = 0
+    """How many further seeds to draw (unseen instances)."""
+
+    def check(self) -> None:
+        if self.random_seeds < 0:
+            raise ValueError(f"random_seeds must be >= 0, got {self.random_seeds}")
+        if not self.seeds and not self.random_seeds:
+            raise ValueError(f"terrain '{self.name}' has no seeds and no random_seeds")
+
+
+@dataclass(frozen=True)
+class SweepPush:
+    """How the push kind is applied (its sizes are ``perturbations.push_impulse``)."""
+
+    directions: list[float] = field(default_factory=lambda: [0.0])
+    """rad in the heading frame (0 forward, pi/2 left); each push size runs in each direction."""
+    time: float = 3.0
+    """s after the start."""
+    duration: float = 0.1
+    """s the force acts."""
+
+
+@dataclass(frozen=True)
+class SweepPerturbations:
+    """Levels per perturbation kind (fly_g1_sim.perturbation.Perturbation fields); one kind is varied at
+    a time, the others at their defaults. A kind left out (or empty) is not swept."""
+
+    push_impulse: list[float] = field(default_factory=list)
+    """N s."""
+    payload_mass: list[float] = field(default_factory=list)
+    """kg on the torso."""
+    friction_scale: list[float] = field(default_factory=list)
+    """factor on the terrain friction."""
+    motor_strength: list[float] = field(default_factory=list)
+    """factor on kp, kd and torque limits."""
+    obs_noise_std: list[float] = field(default_factory=list)
+    """std in units of the observation p."""
+    obs_latency: list[int] = field(default_factory=list)
+    """policy calls (0 or 1)."""
+    push: SweepPush = field(default_factory=SweepPush)
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """``config/sweep.yaml``: ``fly-g1 sweep`` (docs/sweep.md)."""
+
+    output: str
+    """sweep directory (relative to the checkout)."""
+    controllers: dict[str, str]
+    """controller kind -> checkpoint ("" = config/models.yaml)."""
+    terrains: list[SweepTerrain]
+    speeds: list[float]
+    """m/s."""
+    yaw_offsets: list[float]
+    """rad."""
+    perturbations: SweepPerturbations
+    repeats: int = 1
+    """episodes per condition and level, each with its own episode seed (observation noise)."""
+    seed: int = 0
+    """draws the random terrain seeds and the episode seeds."""
+    policy_calls: int | None = None
+    """calls per episode (None: config/protocol.yaml's); success needs this many without termination and
+    success_factor x speed x duration of forward progress."""
+    baseline: bool = True
+    """also run every condition unperturbed (the baseline of every kind's curve)."""
+    workers: int = 2
+    """local process pool (0 = in-process); --executor ray: CPUs of the head started for the sweep."""
+    ray: RayExecutor = field(default_factory=lambda: RayExecutor(max_retries=3, object_store_mb=256))
+    bootstrap: int = 2000
+    """bootstrap resamples of the E_v confidence interval."""
+    confidence: float = 0.95
+
+    def check(self) -> None:
+        if self.repeats < 1:
+            raise ValueError(f"repeats must be >= 1, got {self.repeats}")
+        if self.policy_calls is not None and self.policy_calls < 1:
+            raise ValueError(f"policy_calls must be >= 1, got {self.policy_calls}")
+        if not 0.0 < self.confidence < 1.0:
+            raise ValueError(f"confidence must be in (0, 1), got {self.confidence}")
+        if not (self.controllers and self.terrains and self.speeds and self.yaw_offsets):
+            raise ValueError("controllers, terrains, speeds and yaw_offsets must not be empty")
+
+
 CONFIG_SCHEMAS: dict[str, type] = {
+    "sweep": SweepConfig,
+    "sweep_smoke": SweepConfig,
     "study": StudyConfig,
     "analysis": AnalysisConfig,
     "paper_values": PaperValuesConfig,
