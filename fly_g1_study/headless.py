@@ -80,6 +80,7 @@ def _init_worker(controllers: dict[str, str]) -> None:
     from fly_g1_sim.runner import Simulator
     from fly_g1_sim.terrain import make_terrain
 
+    _WORKER.clear()  # controllers cached for other checkpoints must not serve these
     _WORKER["checkpoints"] = dict(controllers)
     _WORKER["sim"] = Simulator(make_terrain("flat"))
     _WORKER["mass"] = subtree_mass(_WORKER["sim"].model)

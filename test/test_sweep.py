@@ -143,3 +143,19 @@ def test_a_resumed_sweep_refuses_another_plan(tmp_path: Path) -> None:
 def test_smoke_config_is_a_variant_of_the_shipped_sweep() -> None:
     text = (config_dir() / f"{SMOKE}.yaml").read_text()
     assert "base: sweep" in text
+
+
+@pytest.mark.ray
+@pytest.mark.slow
+def test_a_sweep_on_ray_writes_the_local_sweeps_rows(tmp_path: Path) -> None:
+    """A head of 1 CPU started on 127.0.0.1 for the sweep and stopped after it (fly_g1_study.ray_executor)."""
+    pytest.importorskip("ray")
+    local, ray = tmp_path / "local", tmp_path / "ray"
+    assert sweep_main([SMOKE, "--out", str(local), "--no-progress"]) == 0
+    assert sweep_main([SMOKE, "--out", str(ray), "--no-progress", "--executor", "ray", "--workers", "1"]) == 0
+
+    def rows(out: Path) -> dict[str, dict]:
+        return {r["run_id"]: {k: v for k, v in r.items() if k != "wall_s"} for r in _results(out)}
+
+    assert rows(ray) == rows(local)
+    assert (ray / "table.csv").read_text() == (local / "table.csv").read_text()
