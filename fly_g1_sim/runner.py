@@ -194,7 +194,8 @@ class Simulator:
         """Spawn on ``terrain`` (default: the current one) with command (speed, 0, 0) and base yaw ``yaw``,
         perturbed by ``perturbation`` (None: none) for this episode.
 
-        ``seed`` seeds the episode's observation noise; the spawn itself is deterministic.
+        ``seed`` seeds the episode's observation noise; the spawn itself is deterministic. A model shared
+        through a :class:`ModelCache` carries the perturbation of the latest reset of any simulator using it.
         """
         if terrain is not None and (terrain.name, terrain.seed) != (self.terrain.name, self.terrain.seed):
             self._load(terrain)

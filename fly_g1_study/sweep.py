@@ -41,6 +41,8 @@ KINDS: tuple[str, ...] = (
 """Perturbation kinds a sweep varies (fields of Perturbation), in the order of its plan."""
 BASELINE = "none"
 """Kind of the unperturbed runs."""
+MAX_MODELS = 8
+"""Compiled terrain models (and terrain instances) a sweep worker keeps."""
 UNITS: dict[str, str] = {
     "push_impulse": "N s",
     "payload_mass": "kg",
@@ -160,13 +162,20 @@ def pending(runs: list[SweepRun], out: Path) -> list[SweepRun]:
 
 def play_sweep_run(run: SweepRun, policy_calls: int | None) -> dict[str, Any]:
     """Play one run in this worker (set up by :func:`fly_g1_study.headless.ensure_worker`); its row."""
-    from fly_g1_sim.runner import run_episode
+    from fly_g1_sim.robot import robot_params
+    from fly_g1_sim.runner import ModelCache, Simulator, run_episode
     from fly_g1_sim.terrain import make_terrain
     from fly_g1_study.headless import _WORKER, worker_controller
 
-    terrains = _WORKER.setdefault("sweep_terrains", {})
+    if "sweep_sim" not in _WORKER:  # compiled models bounded: a sweep may visit many random terrain seeds
+        cache = ModelCache(robot_params(), max_models=MAX_MODELS)
+        _WORKER["sweep_sim"] = Simulator(make_terrain("flat"), models=cache)
+        _WORKER["sweep_terrains"] = {}
+    terrains = _WORKER["sweep_terrains"]
     key = (run.terrain, run.terrain_seed)
     if key not in terrains:
+        while len(terrains) >= MAX_MODELS:
+            terrains.pop(next(iter(terrains)))
         terrains[key] = make_terrain(run.terrain, run.terrain_seed or None)
     protocol = _WORKER["protocol"]
     if policy_calls is not None:  # a shorter episode: success needs proportionally less progress
@@ -178,7 +187,7 @@ def play_sweep_run(run: SweepRun, policy_calls: int | None) -> dict[str, Any]:
         terrains[key],
         run.speed,
         run.yaw_offset,
-        simulator=_WORKER["sim"],
+        simulator=_WORKER["sweep_sim"],
         protocol=protocol,
         perturbation=run.perturbation,
         seed=run.seed,
