@@ -456,3 +456,28 @@ def test_sigint_shuts_down_cleanly(ros_env, procs):
     sim.proc.send_signal(signal.SIGINT)
     assert sim.proc.wait(timeout=10) == 0, sim.output()
     assert "Traceback" not in sim.output(), sim.output()
+
+
+# ---------------------------------------------------------------------------------------------- perturbation
+def test_perturbation_parameters_apply_at_every_reset_and_a_bad_one_stops_the_node(ros_env, procs, ros):
+    from fly_g1_msgs.msg import EpisodeEvent
+    from fly_g1_msgs.srv import Reset
+
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/events", EpisodeEvent, latched_qos())
+    sim = start_sim(procs, ros_env, mode="lockstep", start_paused=True, payload_mass=5.0, obs_latency=1)
+    assert "perturbation=payload_mass=5.0 obs_latency=1" in sim.output(), sim.output()
+    mass = re.search(r"mass=([0-9.]+) kg", sim.output())
+    assert mass and float(mass.group(1)) == pytest.approx(34.343 + 5.0, abs=1e-3), sim.output()
+    connect(ros, sim, "/fly_g1/events")
+    res = ros.call(Reset, f"{NODE}/reset", reset_request("rough", 0.5, 0.0), timeout=20)
+    assert res.success, res.message
+    assert ros.wait_until(lambda: resets(events) >= 2, timeout=10), sim.output()
+    reasons = [e.reason for e in events.messages if e.kind == EpisodeEvent.RESET]
+    assert all("perturbation: payload_mass=5.0 obs_latency=1" in r for r in reasons), reasons
+    bad = procs.start(
+        ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args", "-p", "friction_scale:=-1.0"], ros_env
+    )
+    bad.proc.wait(timeout=30)
+    assert "perturbation 'friction_scale' must be in (0.0, 10.0], got -1.0" in bad.output(), bad.output()
