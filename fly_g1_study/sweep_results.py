@@ -179,13 +179,24 @@ def write_figures(table: list[dict[str, Any]], out: Path) -> dict[str, Path]:
 
 
 def tolerated(table: list[dict[str, Any]], controller: str, kind: str, threshold: float = 0.5) -> str:
-    """The levels of ``kind`` (baseline included) at which ``controller`` succeeds in at least
-    ``threshold`` of the runs, as "min-max unit" (or "none")."""
-    ok = [r["level"] for r in curve(table, controller, kind) if r["success_rate"] >= threshold]
-    if not ok:
+    """The unbroken range of levels of ``kind`` around its neutral level (the baseline) at each of which
+    ``controller`` succeeds in at least ``threshold`` of the runs, as "low-high unit"; "none" when the
+    baseline itself fails."""
+    rows = curve(table, controller, kind)
+    levels = [r["level"] for r in rows]
+    neutral = neutral_level(kind)
+    if neutral not in levels:
         return "none"
+    ok = [r["success_rate"] >= threshold for r in rows]
+    i = j = levels.index(neutral)
+    if not ok[i]:
+        return "none"
+    while i > 0 and ok[i - 1]:
+        i -= 1
+    while j < len(rows) - 1 and ok[j + 1]:
+        j += 1
     unit = UNITS.get(kind, "")
-    return f"{min(ok):g}-{max(ok):g} {unit}" if min(ok) != max(ok) else f"{ok[0]:g} {unit}"
+    return f"{levels[i]:g}-{levels[j]:g} {unit}" if i != j else f"{levels[i]:g} {unit}"
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -216,8 +227,8 @@ def write_report(
         for r in table
     ]
     intro = (
-        f"{sum(r['runs'] for r in table)} runs; {facts.get('summary', '')}. Levels tolerated: those at "
-        "which at least half of the runs succeed (baseline included)."
+        f"{sum(r['runs'] for r in table)} runs; {facts.get('summary', '')}. Levels tolerated: the unbroken "
+        "range around the unperturbed baseline in which every level succeeds in at least half of its runs."
     )
     md = ["# fly_g1 perturbation sweep", "", intro, "", "## Levels tolerated", "", _md_table(head, survive)]
     md += ["", "## Table", "", _md_table(detail_head, detail), "", "## Figures", ""]

@@ -110,6 +110,21 @@ def test_payload_adds_its_mass_to_the_torso_and_the_total(sim) -> None:
     assert subtree_mass(sim.model) == total
 
 
+def test_a_payload_at_reset_gives_the_model_compiled_with_that_mass() -> None:
+    from fly_g1_sim.robot import build_spec
+
+    terrain = make_terrain("flat")
+    spec = build_spec(terrain, None, False)
+    spec.body("torso_link").mass += 2.5
+    compiled = spec.compile()
+    s = Simulator(terrain)
+    s.reset(perturbation=Perturbation(payload_mass=2.5))
+    for name in dir(compiled):
+        value = getattr(compiled, name)
+        if not name.startswith("_") and isinstance(value, np.ndarray):
+            np.testing.assert_allclose(getattr(s.model, name), value, rtol=1e-9, atol=1e-12, err_msg=name)
+
+
 def test_friction_scale_multiplies_the_terrain_geoms_friction_only() -> None:
     s = Simulator(make_terrain("upstairs"))
     ground = s.model.geom_bodyid == 0

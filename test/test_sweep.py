@@ -159,3 +159,19 @@ def test_a_sweep_on_ray_writes_the_local_sweeps_rows(tmp_path: Path) -> None:
 
     assert rows(ray) == rows(local)
     assert (ray / "table.csv").read_text() == (local / "table.csv").read_text()
+
+
+def test_tolerated_levels_are_the_unbroken_range_around_the_baseline() -> None:
+    from fly_g1_study.sweep_results import tolerated
+
+    def row(kind: str, level: float, rate: float) -> dict:
+        return {"controller": "c", "kind": kind, "level": level, "success_rate": rate}
+
+    table = [row(BASELINE, 0.0, 1.0)] + [
+        row("friction_scale", lv, r)
+        for lv, r in ((0.2, 0.0), (0.5, 1.0), (0.75, 0.6), (1.5, 0.4), (2.0, 1.0))
+    ]
+    table += [row("payload_mass", 5.0, 0.0)]
+    assert tolerated(table, "c", "friction_scale") == "0.5-1 x nominal"  # 2.0 succeeds, but beyond a gap
+    assert tolerated(table, "c", "payload_mass") == "0 kg"
+    assert tolerated([row(BASELINE, 0.0, 0.0), row("payload_mass", 5.0, 1.0)], "c", "payload_mass") == "none"
