@@ -20,10 +20,10 @@ policy_calls: null                 # per episode; null = config/protocol.yaml (6
 baseline: true                     # also run every condition unperturbed
 perturbations:                     # fly_g1_sim/perturbation.py: levels per kind
   push_impulse: [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0]   # [N s] on the pelvis (robot ~34 kg)
-  payload_mass: [2.5, 5.0, 10.0, 15.0, 20.0]                  # [kg] on the torso
-  friction_scale: [0.1, 0.2, 0.3, 0.5, 0.75, 1.5, 2.0]        # x the terrain's friction (0.8)
-  motor_strength: [0.5, 0.6, 0.7, 0.8, 0.9, 1.2]             # x every servo's kp, kd and torque limit
-  obs_noise_std: [0.01, 0.02, 0.05, 0.1, 0.2]               # std in units of the observation p
+  payload_mass: [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 5.0]           # [kg] on the torso
+  friction_scale: [0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.5, 2.0]   # x the terrain's friction (0.8)
+  motor_strength: [0.8, 0.85, 0.9, 0.95, 1.05, 1.1, 1.2]     # x every servo's kp, kd and torque limit
+  obs_noise_std: [0.005, 0.01, 0.02, 0.03, 0.05, 0.1]       # std in units of the observation p
   obs_latency: [1]                                           # [policy calls] of the sensor input
   push:
     directions: [0.0, 1.5707963, 3.1415927, -1.5707963]      # [rad] forward, left, backward, right
