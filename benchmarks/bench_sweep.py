@@ -1,4 +1,4 @@
-"""A perturbation sweep of at least 1,000 episodes (config/sweep.yaml plans 1,272) and its episodes per
+"""A perturbation sweep of at least 1,000 episodes (config/sweep.yaml plans 1,392) and its episodes per
 second, on the local process pool (default) or Ray.
 
 Prints the machine and its load, then: episodes, policy calls and simulated time, the wall of the runs
