@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast fuzz lint format bench train train-r1 train-student-r1 study lock clean
+.PHONY: help setup demo test test-fast fuzz lint format bench train train-r1 train-r1-base train-student-r1 study lock clean
 
 help:
 	@echo "make demo       set up, then the demo: headless episodes, the recorded ROS graph (intact + live reset), bag summaries"
@@ -15,7 +15,8 @@ help:
 	@echo "make setup      only the set-up (venv from requirements.lock, interface build)"
 	@echo "make study      the whole study headless (results/study) and its report (results/study/report)"
 	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
-	@echo "make train-r1   train the privileged reference R1 by PPO (resumable, runs/r1) and export models/r1.onnx"
+	@echo "make train-r1   R1: the stairs residual on the frozen models/r1_base.onnx (three PPO stages) -> models/r1.onnx"
+	@echo "make train-r1-base  the frozen base itself by PPO from the pretrained walker -> models/r1_base.onnx"
 	@echo "make train-student-r1  re-distil T_graph from R1 (three stages; rl.select picks a snapshot -> models/t_graph.onnx)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
@@ -57,7 +58,21 @@ train: setup
 	python -m fly_g1_policy.train --config train_phase --out runs/t_graph_phase --export models/t_graph.onnx
 
 train-r1: setup
-	@$(ENV) python -m fly_g1_policy.rl --out runs/r1 --export models/r1.onnx
+	@$(ENV) python -m fly_g1_policy.rl --config rl_stairs_residual_open --init-from models/r1_base.onnx \
+		--out runs/r1_residual_open --iterations 7905 --which last --export runs/r1_residual_open/last.onnx && \
+	python -m fly_g1_policy.rl --config rl_stairs_residual_mixed --init-from runs/r1_residual_open/last.onnx \
+		--out runs/r1_residual_mixed --iterations 8370 --which last --export runs/r1_residual_mixed/last.onnx && \
+	python -m fly_g1_policy.rl --config rl_stairs_residual --init-from runs/r1_residual_mixed/last.onnx \
+		--out runs/r1_residual --iterations 9150 && \
+	python -m fly_g1_policy.rl.average --out runs/r1_residual/average-last6.pt \
+		$$(ls runs/r1_residual/snapshots/state-*.pt | tail -6) && \
+	scripts/export_states.sh rl_stairs_residual runs/r1_residual/candidates runs/r1_residual/snapshots/*.pt \
+		runs/r1_residual/average-last6.pt && \
+	python -m fly_g1_policy.rl.select --config validation_stairs runs/r1_residual/candidates/*.onnx \
+		--out runs/r1_residual/select.json --export-pick models/r1.onnx
+
+train-r1-base: setup
+	@$(ENV) python -m fly_g1_policy.rl --out runs/r1 --export models/r1_base.onnx
 
 train-student-r1: setup
 	@$(ENV) python -m fly_g1_policy.train --config train_r1 --out runs/t_graph_r1 && \

@@ -5,6 +5,7 @@
 # (this stage, then train_r1_focus.yaml). The stages and their teachers: docs/training.md.
 seed: 5
 teacher: r1
+teacher_checkpoint: models/r1_base.onnx   # R1 without the stairs residual (the teacher of this stage)
 connectome: {}
 core_init_seed: 0
 init_from: models/t_graph.onnx       # the shipped student (runs/ are not committed)

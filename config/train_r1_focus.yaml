@@ -6,6 +6,7 @@
 #    decided by python -m fly_g1_policy.rl.select --controller t_graph, not by this evaluation.
 seed: 6
 teacher: r1
+teacher_checkpoint: models/r1_base.onnx   # R1 without the stairs residual (the teacher of this stage)
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph_r1/state.pt     # stage 1's last parameters (make train-student-r1 runs both)

@@ -4,6 +4,7 @@
 # the training evaluation.
 seed: 7
 teacher: r1
+teacher_checkpoint: models/r1_base.onnx   # R1 without the stairs residual (the teacher of this stage)
 connectome: {}
 core_init_seed: 0
 init_from: runs/t_graph_r1_focus/state.pt   # stage 2's last parameters (iteration 60)

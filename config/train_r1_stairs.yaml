@@ -6,6 +6,7 @@
 # is decided by python -m fly_g1_policy.rl.select --controller t_graph.
 base: train_r1_refine
 seed: 8
+teacher_checkpoint: models/r1.onnx # R1 with the stairs residual
 init_from: models/t_graph.onnx     # the student this stage re-distils (stage 3's pick)
 lineage:
   - runs/t_graph/state.pt

@@ -13,7 +13,8 @@ from fly_g1_sim.config import load_config
 
 
 def _shipped_config() -> dict:
-    meta = {p.key: p.value for p in onnx.load("models/r1.onnx").metadata_props}
+    """The config stored by the frozen base of the shipped R1 (exported in the old layout)."""
+    meta = {p.key: p.value for p in onnx.load("models/r1_base.onnx").metadata_props}
     return json.loads(meta["provenance"])["config"]
 
 

@@ -3,7 +3,7 @@
 That layout had ``rewards: {term: weight}`` with the term parameters elsewhere: ``tracking_sigma`` (the
 three tracking terms), ``heading_sigma`` (``heading``), ``feet.rise_min`` and ``feet.margin``
 (``riser_clearance``) and ``feet.swing_target`` (``swing_clearance``). Checkpoints (state.pt digests,
-exported provenance such as models/r1.onnx's) store configs in it; :func:`upgrade` reads them in the
+exported provenance such as models/r1_base.onnx's) store configs in it; :func:`upgrade` reads them in the
 current layout and :func:`downgrade` gives a current config's digest in the old one, so those runs still
 resume and continue.
 """
