@@ -17,7 +17,7 @@ help:
 	@echo "make train      distil models/t_graph.onnx from the reference walker (four resumable stages in runs/)"
 	@echo "make train-r1   R1: the stairs residual on the frozen models/r1_base.onnx (three PPO stages) -> models/r1.onnx"
 	@echo "make train-r1-base  the frozen base itself by PPO from the pretrained walker -> models/r1_base.onnx"
-	@echo "make train-student-r1  re-distil T_graph from R1 (three stages; rl.select picks a snapshot -> models/t_graph.onnx)"
+	@echo "make train-student-r1  re-distil T_graph from R1 (four stages; rl.select picks a snapshot -> models/t_graph.onnx)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -80,7 +80,14 @@ train-student-r1: setup
 	python -m fly_g1_policy.train --config train_r1_refine --out runs/t_graph_r1_refine && \
 	python -m fly_g1_policy.rl.select --controller t_graph runs/t_graph_r1_focus/last.onnx \
 		runs/t_graph_r1_refine/snapshots/*.onnx \
-		--out runs/t_graph_r1_refine/select.json --export-pick models/t_graph.onnx
+		--out runs/t_graph_r1_refine/select.json --export-pick models/t_graph.onnx && \
+	python -m fly_g1_policy.train --config train_r1_stairs --out runs/t_graph_r1_stairs && \
+	python -m fly_g1_policy.train.average --out runs/t_graph_r1_stairs/average.onnx \
+		runs/t_graph_r1_stairs/snapshots/it_00[1-4]?.onnx && \
+	cp models/t_graph.onnx runs/t_graph_r1_stairs/stage3.onnx && \
+	python -m fly_g1_policy.rl.select --controller t_graph runs/t_graph_r1_stairs/stage3.onnx \
+		runs/t_graph_r1_stairs/snapshots/*.onnx runs/t_graph_r1_stairs/average.onnx \
+		--out runs/t_graph_r1_stairs/select.json --export-pick models/t_graph.onnx
 
 lock:
 	@scripts/lock.sh
