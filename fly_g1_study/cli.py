@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from fly_g1_sim.config import repo_root
+from fly_g1_study.executor_args import add_executor_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,15 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--checkpoint", default="", help="T_graph ONNX checkpoint (default: study.yaml / models.yaml)"
     )
     p.add_argument("--workers", type=int, help="headless worker processes (default: study.yaml workers)")
-    p.add_argument(
-        "--executor",
-        choices=("local", "ray"),
-        default="local",
-        help="headless: a local process pool (default) or Ray tasks (fly_g1_study/ray_executor.py)",
-    )
-    p.add_argument(
-        "--address", default="", help="ray: HOST:PORT of a running cluster (default: start one on 127.0.0.1)"
-    )
+    add_executor_arguments(p, "headless: ")
     p.add_argument("--only", default="", help="run only planned runs whose id contains this text")
     p.add_argument("--fresh", action="store_true", help="delete the study directory first")
     p.add_argument("--no-progress", action="store_true")

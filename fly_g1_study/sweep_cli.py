@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from fly_g1_sim.config import repo_root
+from fly_g1_study.executor_args import add_executor_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,15 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers", type=int, help="local worker processes, or the CPUs of the Ray head (default: config)"
     )
-    p.add_argument(
-        "--executor",
-        choices=("local", "ray"),
-        default="local",
-        help="a local process pool (default) or Ray tasks (fly_g1_study/ray_executor.py, docs/ray.md)",
-    )
-    p.add_argument(
-        "--address", default="", help="ray: HOST:PORT of a running cluster (default: start one on 127.0.0.1)"
-    )
+    add_executor_arguments(p, "")
     p.add_argument("--only", default="", help="play only planned runs whose id contains this text")
     p.add_argument("--limit", type=int, default=0, help="play at most this many of the pending runs")
     p.add_argument("--fresh", action="store_true", help="delete the sweep directory first")
