@@ -71,8 +71,12 @@ HELD_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 def _unblock_held_signals() -> None:
-    """In the child between fork and exec: a signal mask is inherited across exec, and a process started
-    with SIGINT held back would ignore the SIGINT that :meth:`GraphProcess.stop` sends."""
+    """In the child between fork and exec: the signal mask and ignored dispositions are inherited across
+    exec, so a process started with SIGINT held back, or from a study that ignores SIGINT (one started in
+    the background by a non-interactive shell, where Python then keeps SIGINT ignored), would ignore the
+    SIGINT that :meth:`GraphProcess.stop` sends. The child gets the default action of both signals."""
+    for sig in HELD_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
 
 
