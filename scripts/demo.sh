@@ -78,6 +78,8 @@ for name in intact reset_live; do
 done
 hr "exact replay of the intact episode (headless re-simulation vs the bag)"
 fly-g1 replay-check "$BAGS/intact"
-hr "fly-g1 analyze (both bags)"
-fly-g1 analyze "$BAGS/intact" "$BAGS/reset_live" --out "$BAGS/analysis" --no-images
+# The lockstep bag holds every call by construction; a realtime one lacks the calls the policy did not answer
+# within their period, which the analysis refuses to fill in (fly-g1 analyze names them).
+hr "fly-g1 analyze (the lockstep bag)"
+fly-g1 analyze "$BAGS/intact" --out "$BAGS/analysis" --no-images
 trap - EXIT
