@@ -554,7 +554,7 @@ class InterventionConfig:
 
 
 _TRAIN_FILES = (
-    "train", "train_phase", "train_r1", "train_r1_focus", "train_r1_refine", "train_r1_stairs",
+    "train", "train_controls", "train_phase", "train_r1", "train_r1_focus", "train_r1_refine", "train_r1_stairs",
     "train_refine", "train_smoke", "train_takeover",
 )  # fmt: skip
 
