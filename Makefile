@@ -4,7 +4,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source ./env.sh &&
 
-.PHONY: help setup demo test test-fast fuzz lint format bench train train-r1 train-r1-base train-student-r1 study lock clean
+.PHONY: help setup demo test test-fast fuzz lint format bench train train-r1 train-r1-base train-student-r1 study controls controls-report lock clean
 
 help:
 	@echo "make demo       set up, then the demo: headless episodes, the recorded ROS graph (intact + live reset), bag summaries"
@@ -18,6 +18,8 @@ help:
 	@echo "make train-r1   R1: the stairs residual on the frozen models/r1_base.onnx (three PPO stages) -> models/r1.onnx"
 	@echo "make train-r1-base  the frozen base itself by PPO from the pretrained walker -> models/r1_base.onnx"
 	@echo "make train-student-r1  re-distil T_graph from R1 (four stages; rl.select picks a snapshot -> models/t_graph.onnx)"
+	@echo "make controls   the resource-matched controls: every arm x seed distilled from R1, picked, evaluated (resumable; ~8 CPU-h)"
+	@echo "make controls-report  the controls table and learning curves from models/controls/*.summary.json (no training)"
 	@echo "make lock       regenerate requirements.lock (pip resolution of requirements.txt)"
 
 setup:
@@ -50,6 +52,12 @@ bench: setup
 
 study: setup
 	@$(ENV) fly-g1 study && fly-g1 report results/study
+
+controls: setup
+	@$(ENV) fly-g1 controls
+
+controls-report: setup
+	@$(ENV) fly-g1 controls --report-only
 
 train: setup
 	@$(ENV) python -m fly_g1_policy.train --out runs/t_graph && \

@@ -554,8 +554,8 @@ class InterventionConfig:
 
 
 _TRAIN_FILES = (
-    "train", "train_controls", "train_phase", "train_r1", "train_r1_focus", "train_r1_refine", "train_r1_stairs",
-    "train_refine", "train_smoke", "train_takeover",
+    "train", "train_controls", "train_controls_smoke", "train_phase", "train_r1", "train_r1_focus",
+    "train_r1_refine", "train_r1_stairs", "train_refine", "train_smoke", "train_takeover",
 )  # fmt: skip
 
 CONFIG_SCHEMAS: dict[str, type] = {
@@ -573,6 +573,7 @@ CONFIG_SCHEMAS: dict[str, type] = {
     **dict.fromkeys(_TRAIN_FILES, TrainConfig),
     "validation": ValidationConfig,
     "validation_stairs": ValidationConfig,
+    "validation_smoke": ValidationConfig,
     "policy": PolicyConfig,
     "intervention": InterventionConfig,
 }

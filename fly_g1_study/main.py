@@ -4,6 +4,7 @@ fly-g1 episode [--controller t_graph|reference|hold] [--terrain T] [--speed V] [
 fly-g1 components [--checkpoint FILE]
 fly-g1 terrains
 fly-g1 sweep CONFIG [--executor local|ray] [--address HOST:PORT] ...                    (see --help)
+fly-g1 controls [--arms A,B] [--seeds 0,1] [--report-only] ...                        (see --help)
 fly-g1 train [--config train] [--out runs/t_graph] [--export models/t_graph.onnx] ...   (see --help)
 """
 
@@ -95,6 +96,12 @@ def _sweep(args) -> int:
     return run(args)
 
 
+def _controls(args) -> int:
+    from fly_g1_study.controls_cli import run
+
+    return run(args)
+
+
 def _train(args) -> int:
     from fly_g1_policy.train.__main__ import main as train_main
 
@@ -177,6 +184,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sweep_arguments(sw)
     sw.set_defaults(func=_sweep)
+    from fly_g1_study.controls_cli import __doc__ as controls_doc
+    from fly_g1_study.controls_cli import add_arguments as controls_arguments
+
+    ct = sub.add_parser(
+        "controls",
+        help="resource-matched controls: train, pick and evaluate every arm x seed, then the table",
+        description=controls_doc.split("\n\n")[1],
+    )
+    controls_arguments(ct)
+    ct.set_defaults(func=_controls)
     tr = sub.add_parser(
         "train",
         help="distil T_graph from the reference walker (python -m fly_g1_policy.train)",

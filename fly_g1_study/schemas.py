@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 # -- study.yaml ------------------------------------------------------------------------------------------
 
@@ -257,10 +258,64 @@ class SweepConfig:
             raise ValueError("controllers, terrains, speeds and yaw_offsets must not be empty")
 
 
+# -- controls.yaml ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ControlArm:
+    """One arm of the resource-matched controls: its name, its figure label and its differences from the
+    shared training config (merged over it, e.g. ``{control: {name: random_ei}}``)."""
+
+    name: str
+    label: str
+    changes: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class ControlsConfig:
+    """``config/controls.yaml``: ``fly-g1 controls`` (docs/controls.md)."""
+
+    train_config: str
+    """the distillation every arm runs (config/<name>.yaml)."""
+    study_config: str
+    """the study's protocol for one student (config/<name>.yaml)."""
+    validation_config: str
+    """the suite of the learning curves and of the pick (never the study's instances)."""
+    seeds: list[int]
+    """training seeds k of every arm: seed + k, core_init_seed + k and the control's seed k."""
+    arms: list[ControlArm]
+    runs_dir: str
+    """training runs (relative to the checkout): <runs_dir>/<arm>_s<k>/."""
+    models_dir: str
+    """the arms' picked checkpoints, provenance and evaluation summaries."""
+    output: str
+    """evaluations and the controls report."""
+    unseen: int = 3
+    """unseen seeds per random terrain (python -m fly_g1_policy.rl.evaluate)."""
+    study_only: str = ""
+    """evaluate only the study's planned runs whose id contains this text ("" = all)."""
+    workers: int = 2
+    confidence: float = 0.95
+    bootstrap: int = 2000
+    """bootstrap resamples of the intervals over seeds."""
+
+    def check(self) -> None:
+        names = [a.name for a in self.arms]
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f"arms must be non-empty with unique names, got {names}")
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+            raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
+        if not 0.0 < self.confidence < 1.0:
+            raise ValueError("confidence must be in (0, 1)")
+
+
 CONFIG_SCHEMAS: dict[str, type] = {
     "sweep": SweepConfig,
     "sweep_smoke": SweepConfig,
     "study": StudyConfig,
+    "study_controls": StudyConfig,
+    "controls": ControlsConfig,
+    "controls_smoke": ControlsConfig,
     "analysis": AnalysisConfig,
     "paper_values": PaperValuesConfig,
 }

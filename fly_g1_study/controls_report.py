@@ -1,0 +1,157 @@
+"""The controls table and learning curves from the units' summaries (``<models_dir>/<unit>.summary.json``).
+
+Per arm, seeds pooled: successes on the study's conditions and on unseen seeds with Wilson intervals over
+the pooled episodes; flat E_v, reset fall times, the motor-state (HV) and body-input probe deltas as
+medians with percentile-bootstrap intervals over the pooled per-condition (per-probe) values; per seed the
+same numbers without intervals. Writes ``controls.csv``, ``controls.md`` and ``controls_curves.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fly_g1_study.sweep_results import bootstrap_median, wilson_interval
+
+COLUMNS: tuple[str, ...] = (
+    "arm", "seeds", "success", "conditions", "success_low", "success_high", "unseen", "unseen_episodes",
+    "flat_ev", "flat_ev_low", "flat_ev_high", "reset_success", "reset_fall_s", "reset_fall_low",
+    "reset_fall_high", "hv_delta", "hv_low", "hv_high", "prop_delta", "prop_low", "prop_high",
+    "samples", "gradient_steps", "cpu_h",
+)  # fmt: skip
+"""Columns of ``controls.csv`` (one row per arm; E_v in m/s, fall times in s, CPU in hours)."""
+
+
+def load_summaries(models_dir: Path) -> list[dict[str, Any]]:
+    """Every ``*.summary.json`` of ``models_dir`` (sorted by file name)."""
+    return [json.loads(p.read_text()) for p in sorted(Path(models_dir).glob("*.summary.json"))]
+
+
+def _pooled(units: list[dict[str, Any]], key: str, pick: Any) -> np.ndarray:
+    return np.asarray([v for u in units for v in pick(u["study"][key])], dtype=np.float64)
+
+
+def arm_row(units: list[dict[str, Any]], confidence: float = 0.95, resamples: int = 2000) -> dict[str, Any]:
+    """One arm's row of the table from its units (one per seed)."""
+    ok = sum(sum(u["study"]["success"].values()) for u in units)
+    n = sum(len(u["study"]["success"]) for u in units)
+    lo, hi = wilson_interval(ok, n, confidence)
+    ev = bootstrap_median(_pooled(units, "flat_ev", lambda v: [e for _, e in v]), confidence, resamples)
+    fall = bootstrap_median(_pooled(units, "reset_fall_s", list), confidence, resamples)
+    hv = bootstrap_median(_pooled(units, "hv_delta", list), confidence, resamples)
+    prop = bootstrap_median(_pooled(units, "prop_delta", list), confidence, resamples)
+    return {
+        "arm": units[0]["arm"],
+        "label": units[0]["label"],
+        "seeds": [u["seed"] for u in units],
+        "success": ok, "conditions": n, "success_low": lo, "success_high": hi,
+        "unseen": sum(u["unseen"]["successes"] for u in units),
+        "unseen_episodes": sum(u["unseen"]["episodes"] for u in units),
+        "flat_ev": ev[0], "flat_ev_low": ev[1], "flat_ev_high": ev[2],
+        "reset_success": sum(int(u["study"]["headline"]["ResetSuccess"]) for u in units),
+        "reset_fall_s": fall[0], "reset_fall_low": fall[1], "reset_fall_high": fall[2],
+        "hv_delta": hv[0], "hv_low": hv[1], "hv_high": hv[2],
+        "prop_delta": prop[0], "prop_low": prop[1], "prop_high": prop[2],
+        "samples": [u["training"]["samples_collected"] for u in units],
+        "gradient_steps": [u["training"]["gradient_steps"] for u in units],
+        "cpu_h": sum(float(u["training"].get("cpu_s", math.nan)) for u in units) / 3600.0,
+        "per_seed": [
+            {"seed": u["seed"], "success": sum(u["study"]["success"].values()),
+             "unseen": u["unseen"]["successes"], "pick_iteration": u["checkpoint"]["iteration"],
+             "curve": [(c["samples_collected"], c["successes"], c["episodes"]) for c in u["curve"]]}
+            for u in units
+        ],
+    }  # fmt: skip
+
+
+def controls_table(summaries: list[dict[str, Any]], arm_order: list[str], confidence: float = 0.95,
+                   resamples: int = 2000) -> list[dict[str, Any]]:  # fmt: skip
+    """Rows of the arms that have summaries, in ``arm_order`` (arms without any are left out)."""
+    by_arm: dict[str, list[dict[str, Any]]] = {}
+    for s in summaries:
+        by_arm.setdefault(s["arm"], []).append(s)
+    return [arm_row(sorted(by_arm[a], key=lambda u: u["seed"]), confidence, resamples)
+            for a in arm_order if a in by_arm]  # fmt: skip
+
+
+def _f(v: float, digits: int = 2) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
+
+
+def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
+    """The table as Markdown (intervals in brackets)."""
+    pct = round(100 * confidence)
+    head = (
+        f"| arm | seeds | 63-condition successes ({pct} % CI of the rate) | unseen seeds | flat E_v median "
+        "[m/s] | h = 0: successes, median fall [s] | HV delta median | body-input delta median | "
+        "samples / gradient steps per seed | CPU-h |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in table:
+        per = ", ".join(f"s{p['seed']}: {p['success']}" for p in r["per_seed"])
+        lines.append(
+            f"| {r['label']} | {len(r['seeds'])} | {r['success']}/{r['conditions']} "
+            f"[{_f(r['success_low'])}, {_f(r['success_high'])}] ({per}) | "
+            f"{r['unseen']}/{r['unseen_episodes']} | {_f(r['flat_ev'], 3)} [{_f(r['flat_ev_low'], 3)}, "
+            f"{_f(r['flat_ev_high'], 3)}] | {r['reset_success']}, {_f(r['reset_fall_s'])} "
+            f"[{_f(r['reset_fall_low'])}, {_f(r['reset_fall_high'])}] | {_f(r['hv_delta'])} "
+            f"[{_f(r['hv_low'])}, {_f(r['hv_high'])}] | {_f(r['prop_delta'])} [{_f(r['prop_low'])}, "
+            f"{_f(r['prop_high'])}] | {'/'.join(map(str, sorted(set(r['samples']))))} / "
+            f"{'/'.join(map(str, sorted(set(r['gradient_steps']))))} | {_f(r['cpu_h'])} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def write_csv(table: list[dict[str, Any]], path: Path) -> Path:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in table:
+            w.writerow([json.dumps(r[c]) if isinstance(r[c], list) else r[c] for c in COLUMNS])
+    return path
+
+
+def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
+    """Validation successes against training samples, one colour per arm, one line per seed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    for i, r in enumerate(table):
+        colour = f"C{i}"
+        for j, p in enumerate(r["per_seed"]):
+            pts = [(s, ok / n) for s, ok, n in p["curve"] if s is not None]
+            if pts:
+                xs, ys = zip(*pts, strict=True)
+                ax.plot(xs, ys, marker="o", color=colour, linestyle="-" if j == 0 else "--",
+                        label=r["label"] if j == 0 else None)  # fmt: skip
+    ax.set_xlabel("training samples (labelled policy calls)")
+    ax.set_ylabel("validation success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Resource-matched controls: learning curves (solid seed 0, dashed seed 1)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_report(models_dir: Path, out: Path, arm_order: list[str], confidence: float = 0.95,
+                 resamples: int = 2000) -> dict[str, Any]:  # fmt: skip
+    """controls.csv, controls.md and controls_curves.png in ``out`` from the summaries in ``models_dir``."""
+    out.mkdir(parents=True, exist_ok=True)
+    table = controls_table(load_summaries(models_dir), arm_order, confidence, resamples)
+    if not table:
+        raise FileNotFoundError(f"no *.summary.json in {models_dir}: run the controls' units first")
+    md = out / "controls.md"
+    md.write_text("# Resource-matched controls\n\n" + markdown(table, confidence))
+    return {"table": table, "csv": write_csv(table, out / "controls.csv"), "md": md,
+            "figure": plot_curves(table, out / "controls_curves.png")}  # fmt: skip
