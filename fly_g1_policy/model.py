@@ -11,7 +11,8 @@ Parametrisation (what training may change, what stays exact):
 Sparse recurrence: ``h W`` as an edge-list gather of ``h^T`` rows at ``src`` times w followed by
 ``index_add_`` over ``dst`` (default, fastest forward+backward) or ``torch.sparse.mm`` with a coalesced COO
 matrix (``sparse='coo'``, fastest forward only); timings in :meth:`TGraphModel.recurrent_input`.
-Batch-first; float32 by default.
+Batch-first; float32 by default. :class:`GRUCoreModel` is the dense-GRU control arm
+(:mod:`fly_g1_policy.gru_core`) with the same forward signature.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ import torch
 from torch import nn
 
 from fly_g1_policy.core import Params
+from fly_g1_policy.gru_core import ARRAY_FIELDS as GRU_ARRAY_FIELDS
+from fly_g1_policy.gru_core import GRUParams
 
 
 def _p(x: np.ndarray, dtype: torch.dtype) -> nn.Parameter:
@@ -177,6 +180,61 @@ class TGraphModel(nn.Module):
     def zero_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
         """(beta, h) zeros of shapes (batch, 256), (batch, n)."""
         dt, dev = self.b.dtype, self.b.device
+        return torch.zeros(batch, self.n_beta, dtype=dt, device=dev), torch.zeros(
+            batch, self.n, dtype=dt, device=dev
+        )
+
+
+class GRUCoreModel(nn.Module):
+    """Batched GRU-arm controller (:mod:`fly_g1_policy.gru_core`): the T_graph upstream and projection,
+    a dense ``GRUCell`` core of H units and a readout of every unit; same forward signature and shapes as
+    :class:`TGraphModel` with h (B, H). Every array is an unconstrained parameter (:meth:`project_` is a
+    no-op)."""
+
+    upstream = TGraphModel.upstream
+
+    def __init__(self, params: GRUParams, dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.n = params.n
+        self.n_beta = params.n_beta
+        for name in GRU_ARRAY_FIELDS:
+            setattr(self, name, _p(getattr(params, name), dtype))
+
+    @classmethod
+    def from_params(cls, params: GRUParams, dtype: torch.dtype = torch.float32) -> GRUCoreModel:
+        """Build a module holding a copy of ``params``."""
+        return cls(params, dtype=dtype)
+
+    def to_params(self) -> GRUParams:
+        """The current parameters as float64 NumPy :class:`GRUParams`."""
+        return GRUParams(
+            **{k: getattr(self, k).detach().cpu().to(torch.float64).numpy().copy() for k in GRU_ARRAY_FIELDS}
+        )
+
+    def project_(self) -> None:
+        """Nothing to project (no constraint on the GRU arm)."""
+
+    def forward(
+        self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """One policy call for a batch; ``depth=None`` is the normalised-zero depth array."""
+        if depth is None:
+            depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
+        beta_next, z = self.upstream(p, depth, beta)
+        u = torch.cat([p, z], dim=1) @ self.P.T + self.b_P
+        gi = u @ self.Wc_ih.T + self.bc_ih
+        gh = h @ self.Wc_hh.T + self.bc_hh
+        m = self.n
+        r = torch.sigmoid(gi[:, :m] + gh[:, :m])
+        g = torch.sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
+        cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
+        h_next = (1.0 - g) * cand + g * h
+        a = h_next @ self.C.T + self.b_C
+        return a, beta_next, h_next, z
+
+    def zero_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """(beta, h) zeros of shapes (batch, 256), (batch, H)."""
+        dt, dev = self.C.dtype, self.C.device
         return torch.zeros(batch, self.n_beta, dtype=dt, device=dev), torch.zeros(
             batch, self.n, dtype=dt, device=dev
         )
