@@ -9,7 +9,9 @@ The graph is built directly with ``onnx.helper`` (no torch). One call maps
 target into in-degree buckets, ``GatherElements(h, index) * w -> ReduceSum`` per bucket -> scatter back by a
 3609-entry inverse map (ONNX Runtime's Gather / ScatterElements take ~0.3 ms each on 101k edges; this takes
 well under that). Layout ``scatter``: ``ScatterElements(zeros, dst, GatherElements(h, src) * w, 'add')``.
-Metadata values are JSON strings.
+Metadata values are JSON strings. A checkpoint of metadata ``core: gru`` (the dense-GRU control arm,
+:mod:`fly_g1_policy.gru_checkpoint`) has the same inputs and outputs; :func:`load_checkpoint` recovers its
+GRUParams, and :func:`component_counts` / :func:`numerical_check` take either kind.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ import onnxruntime as ort
 from onnx import TensorProto, helper, numpy_helper
 
 from fly_g1_policy.connectome import Connectome
-from fly_g1_policy.core import Params, step, zero_state
+from fly_g1_policy.core import Params
+from fly_g1_policy.cores import step, zero_state
+from fly_g1_policy.gru_core import GRUParams
 from fly_g1_policy.schemas import CoreConfig
 from fly_g1_sim.typed_config import load
 
@@ -54,7 +58,8 @@ class Checkpoint:
     path: Path
     session: ort.InferenceSession
     metadata: dict[str, Any]
-    params: Params
+    params: Params | GRUParams
+    """The graph core's Params, or GRUParams for a checkpoint of metadata ``core: gru``."""
     file_size: int = 0
     sha256: str = ""
     input_shapes: dict[str, list[Any]] = field(default_factory=dict)
@@ -281,23 +286,11 @@ def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict
     return nodes, inits, meta
 
 
-def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> onnx.ModelProto:
-    """The ONNX graph of one policy call (see module docstring); float32, opset from config."""
-    n, m = params.n, params.n_beta
-    depth_shape = list(cfg.sizes.depth_shape)
-    inits = [_init(k, getattr(params, k)) for k in FLOAT_FIELDS]
-    rec_nodes, rec_inits, rec_meta = _recurrence_nodes(params, cfg)
-    inits += rec_inits
-    inits += [
-        _init("mn_idx", params.mn_idx, np.int64),
-        _init("alpha_lo", np.array(params.alpha_lo)),
-        _init("alpha_span", np.array(params.alpha_hi - params.alpha_lo)),
-        _init("one", np.array(1.0)),
-        _init("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
-        _init("gru_split", np.array([m, m, m]), np.int64),
-    ]
+def upstream_nodes() -> list[onnx.NodeProto]:
+    """Nodes from the inputs ``depth``, ``p``, ``beta`` to ``beta_next``, ``z`` and the projection ``u``
+    (initializers: the shared Params arrays, ``one``, ``depth_flat_shape``, ``gru_split``)."""
     N = helper.make_node
-    nodes = [
+    return [
         # depth encoder and upstream GRU (eq. upstream)
         N("Reshape", ["depth", "depth_flat_shape"], ["d_flat"]),
         N("Gemm", ["d_flat", "E_d", "b_E"], ["e_pre"], transB=1),
@@ -324,6 +317,26 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> on
         # projection (eq. projection)
         N("Concat", ["p", "z"], ["pz"], axis=1),
         N("Gemm", ["pz", "P", "b_P"], ["u"], transB=1),
+    ]
+
+
+def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> onnx.ModelProto:
+    """The ONNX graph of one policy call (see module docstring); float32, opset from config."""
+    n, m = params.n, params.n_beta
+    inits = [_init(k, getattr(params, k)) for k in FLOAT_FIELDS]
+    rec_nodes, rec_inits, rec_meta = _recurrence_nodes(params, cfg)
+    inits += rec_inits
+    inits += [
+        _init("mn_idx", params.mn_idx, np.int64),
+        _init("alpha_lo", np.array(params.alpha_lo)),
+        _init("alpha_span", np.array(params.alpha_hi - params.alpha_lo)),
+        _init("one", np.array(1.0)),
+        _init("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
+        _init("gru_split", np.array([m, m, m]), np.int64),
+    ]
+    N = helper.make_node
+    nodes = [
+        *upstream_nodes(),
         # core (eq. core): sparse h W + dense u B + b
         *rec_nodes,
         N("Gemm", ["u", "B", "b"], ["uB_b"]),
@@ -340,22 +353,39 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> on
         N("Gather", ["h_next", "mn_idx"], ["h_mn"], axis=1),
         N("Gemm", ["h_mn", "C", "b_C"], ["a"], transB=1),
     ]
+    metadata = {**metadata, "edges": {**metadata["edges"], **rec_meta}}
+    doc = "T_graph controller (core ei_graph): projection, sparse Dale-signed core, MN readout"
+    sizes = (params.n_obs, m, n, int(params.C.shape[0]), params.n_z)
+    return policy_model(nodes, inits, sizes, cfg, doc, metadata)
+
+
+def policy_model(
+    nodes: list[onnx.NodeProto],
+    inits: list[onnx.TensorProto],
+    sizes: tuple[int, int, int, int, int],
+    cfg: CoreConfig,
+    doc: str,
+    metadata: dict[str, Any],
+) -> onnx.ModelProto:
+    """The checked ONNX model of one policy call with the :data:`INPUTS` / :data:`OUTPUTS` of the
+    checkpoint format; ``sizes`` = (n_obs, n_beta, n states, n_actions, n_z); metadata values as JSON."""
+    n_obs, m, n, n_a, n_z = sizes
     f32 = TensorProto.FLOAT
     vi = helper.make_tensor_value_info
     graph = helper.make_graph(
         nodes,
         "t_graph",
         inputs=[
-            vi("p", f32, [1, params.n_obs]),
-            vi("depth", f32, [1, *depth_shape]),
+            vi("p", f32, [1, n_obs]),
+            vi("depth", f32, [1, *cfg.sizes.depth_shape]),
             vi("beta", f32, [1, m]),
             vi("h", f32, [1, n]),
         ],
         outputs=[
-            vi("a", f32, [1, int(params.C.shape[0])]),
+            vi("a", f32, [1, n_a]),
             vi("beta_next", f32, [1, m]),
             vi("h_next", f32, [1, n]),
-            vi("z", f32, [1, params.n_z]),
+            vi("z", f32, [1, n_z]),
         ],
         initializer=inits,
     )
@@ -365,10 +395,9 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> on
         opset_imports=[helper.make_opsetid("", int(ocfg.opset))],
         producer_name="fly_g1_policy",
         model_version=int(ocfg.model_version),
-        doc_string="T_graph controller (core ei_graph): projection, sparse Dale-signed core, MN readout",
+        doc_string=doc,
     )
     model.ir_version = int(ocfg.ir_version)
-    metadata = {**metadata, "edges": {**metadata["edges"], **rec_meta}}
     for key, value in metadata.items():
         entry = model.metadata_props.add()
         entry.key = key
@@ -378,7 +407,7 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> on
 
 
 def export_checkpoint(
-    params: Params,
+    params: Params | GRUParams,
     connectome: Connectome,
     path: str | Path,
     interface_metadata: dict[str, Any],
@@ -386,6 +415,9 @@ def export_checkpoint(
     provenance: dict[str, Any] | None = None,
 ) -> Path:
     """Write the float32 ONNX checkpoint of ``params`` to ``path``; returns the path.
+
+    GRUParams are written as a GRU checkpoint (:mod:`fly_g1_policy.gru_checkpoint`) matched to the graph
+    core on ``connectome``.
 
     Args:
         interface_metadata: robot-side interface (observation layout and scales, action scale/clip/offsets,
@@ -397,8 +429,14 @@ def export_checkpoint(
         json.dumps(interface_metadata)
     except TypeError as exc:
         raise CheckpointError(f"interface_metadata is not JSON-serialisable: {exc}") from exc
-    meta = build_metadata(params, connectome, interface_metadata, cfg, provenance)
-    model = build_model(params, meta, cfg)
+    if isinstance(params, GRUParams):
+        from fly_g1_policy import gru_checkpoint
+
+        meta = gru_checkpoint.build_metadata(params, connectome, interface_metadata, cfg, provenance)
+        model = gru_checkpoint.build_model(params, meta, cfg)
+    else:
+        meta = build_metadata(params, connectome, interface_metadata, cfg, provenance)
+        model = build_model(params, meta, cfg)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     onnx.save(model, str(path))
@@ -480,8 +518,17 @@ def _params_from_model(model: onnx.ModelProto, meta: dict[str, Any], path: Path)
     )
 
 
+def _core_name(props: dict[str, str]) -> Any:
+    """The metadata ``core`` value (None when absent or not JSON)."""
+    try:
+        return json.loads(props.get("core", "null"))
+    except json.JSONDecodeError:
+        return None
+
+
 def load_checkpoint(path: str | Path) -> Checkpoint:
-    """Load a T_graph checkpoint: session (1 thread), parsed metadata and recovered float64 Params.
+    """Load a T_graph checkpoint: session (1 thread), parsed metadata and recovered float64 Params
+    (GRUParams for metadata ``core: gru``).
 
     Raises CheckpointError naming the file when it is missing, not ONNX, or lacks required inputs,
     outputs or metadata.
@@ -502,14 +549,18 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     if missing_in or missing_out:
         raise CheckpointError(f"{path}: lacks required inputs {missing_in} / outputs {missing_out}")
     props = {p.key: p.value for p in model.metadata_props}
-    missing_meta = [k for k in REQUIRED_METADATA if k not in props]
+    gru = _core_name(props) == "gru"
+    if gru:
+        from fly_g1_policy import gru_checkpoint
+    required = gru_checkpoint.REQUIRED_METADATA if gru else REQUIRED_METADATA
+    missing_meta = [k for k in required if k not in props]
     if missing_meta:
         raise CheckpointError(f"{path}: lacks required metadata {missing_meta}")
     try:
         meta = {k: json.loads(v) for k, v in props.items()}
     except json.JSONDecodeError as exc:
         raise CheckpointError(f"{path}: metadata value is not JSON ({exc})") from exc
-    params = _params_from_model(model, meta, path)
+    params = gru_checkpoint.params_from_model(model, path) if gru else _params_from_model(model, meta, path)
     try:
         session = make_session(data)
     except Exception as exc:  # onnxruntime raises its own exception types
@@ -534,6 +585,10 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
 def component_counts(ckpt: Checkpoint) -> dict[str, int]:
     """Component counts read from the checkpoint itself (initializers, input shapes, metadata)."""
     prm = ckpt.params
+    if isinstance(prm, GRUParams):
+        from fly_g1_policy import gru_checkpoint
+
+        return gru_checkpoint.component_counts(prm, ckpt.metadata, ckpt.input_shapes["h"], ckpt.file_size)
     n_act = int(prm.C.shape[0])
     total = int(ckpt.metadata["sizes"]["n_actuators"])
     return {
@@ -569,13 +624,16 @@ def format_component_counts(counts: dict[str, int]) -> str:
         "actuators_held": "held actuators",
         "actuators_total": "actuators (body)",
         "file_bytes": "checkpoint bytes",
+        "size_core_gru": "size of the core GRU",
+        "core_parameters": "trainable core parameters",
+        "matched_graph_core_parameters": "graph core parameters matched",
     }
     return "\n".join(f"  {labels.get(k, k):<32} {v:>12,}" for k, v in counts.items())
 
 
 def numerical_check(
     ckpt: Checkpoint,
-    params: Params | None = None,
+    params: Params | GRUParams | None = None,
     n_calls: int | None = None,
     seed: int | None = None,
     p_std: float | None = None,
