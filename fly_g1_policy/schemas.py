@@ -484,6 +484,9 @@ class TrainConfig:
     lineage: list[str] = field(default_factory=list)
     snapshot_every: int = 0
     control: ControlCore | None = None
+    core_kind: Literal["ei_graph", "gru"] = "ei_graph"
+    """The recurrent core (fly_g1_policy.cores.CORE_KINDS): the connectome-shaped graph, or the dense GRU
+    of the same trainable parameter count (issue 22); left out of the config digest at its default."""
 
     def check(self) -> None:
         if not (0.0 <= self.mixing.beta_end <= self.mixing.beta_start <= 1.0):

@@ -4,7 +4,8 @@ Every trainable array (projection, core weight magnitudes, time-constant paramet
 encoder, upstream GRU, descending map) is the mean of the inputs'; the recurrent support, the Dale signs,
 the readout indices and the alpha bounds must be the same in every input and are kept, so the average is a
 valid T_graph (magnitudes of one sign average to the same sign). The metadata is the first input's, with
-the provenance naming every input by file name and sha256.
+the provenance naming every input by file name and sha256. GRU-arm checkpoints (metadata ``core: gru``)
+average every array (inputs of one hidden size); a mix of core kinds is refused.
 
 Usage: ``python -m fly_g1_policy.train.average --out avg.onnx runs/x/snapshots/it_0040.onnx ...``; rank
 the result with the others by ``python -m fly_g1_policy.rl.select --controller t_graph``.
@@ -23,20 +24,33 @@ from pathlib import Path
 import numpy as np
 import onnx
 
+from fly_g1_policy import gru_checkpoint
 from fly_g1_policy.checkpoint import FLOAT_FIELDS, CheckpointError, build_model, load_checkpoint
 from fly_g1_policy.core import Params
+from fly_g1_policy.gru_core import ARRAY_FIELDS as GRU_FIELDS
+from fly_g1_policy.gru_core import GRUParams
 from fly_g1_sim.typed_config import load
 
 FIXED_FIELDS = ("src", "dst", "dale", "mn_idx")
 """What every input must share exactly (the support, the signs and the readout)."""
 
 
-def average_params(params: list[Params]) -> Params:
+def average_params(params: list[Params] | list[GRUParams]) -> Params | GRUParams:
     """The mean of ``params`` over :data:`FLOAT_FIELDS` and the edge magnitudes; :data:`FIXED_FIELDS` and
-    the alpha bounds must agree (CheckpointError otherwise)."""
+    the alpha bounds must agree (CheckpointError otherwise). GRUParams: the mean of every array (one core
+    kind and one hidden size in all inputs)."""
     if not params:
         raise CheckpointError("nothing to average")
     first = params[0]
+    for k, p in enumerate(params[1:], start=1):
+        if type(p) is not type(first):
+            raise CheckpointError(f"input {k} has another core kind than input 0")
+    if isinstance(first, GRUParams):
+        for k, p in enumerate(params[1:], start=1):
+            if p.n != first.n:
+                raise CheckpointError(f"input {k} has {p.n} GRU units, input 0 {first.n}")
+        return dataclasses.replace(first, **{f: np.mean([getattr(p, f) for p in params], axis=0)
+                                             for f in GRU_FIELDS})  # fmt: skip
     for k, p in enumerate(params[1:], start=1):
         for f in FIXED_FIELDS:
             if not np.array_equal(getattr(p, f), getattr(first, f)):
@@ -52,6 +66,11 @@ def average_checkpoints(paths: list[Path], out: Path) -> Path:
     cks = [load_checkpoint(p) for p in paths]
     avg = average_params([c.params for c in cks])
     meta = copy.deepcopy(cks[0].metadata)
+    if isinstance(avg, GRUParams):
+        sources = [{"file": c.path.name, "sha256": c.sha256} for c in cks]
+        prov = {**meta.get("provenance", {}), "params_sha256": avg.sha256(), "averaged_from": sources}
+        meta["provenance"] = prov
+        return _save(gru_checkpoint.build_model(avg, meta, load("core")), out)
     w32 = avg.w_values().astype(np.float32)
     meta["edges"] = {k: v for k, v in meta["edges"].items() if not k.startswith("ell_") and k != "layout"}
     meta["edges"]["values_float32_sha256"] = hashlib.sha256(w32.tobytes()).hexdigest()
@@ -59,7 +78,10 @@ def average_checkpoints(paths: list[Path], out: Path) -> Path:
     prov["params_sha256"] = avg.sha256()
     prov["averaged_from"] = [{"file": c.path.name, "sha256": c.sha256} for c in cks]
     meta["provenance"] = prov
-    model = build_model(avg, meta, load("core"))
+    return _save(build_model(avg, meta, load("core")), out)
+
+
+def _save(model: onnx.ModelProto, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     onnx.save(model, str(out))
     return out

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fly_g1_policy.model import TGraphModel
+from fly_g1_policy.model import GRUCoreModel, TGraphModel
 
 
 @dataclass
@@ -53,7 +53,7 @@ class UpdateStats:
 
 
 def tbptt_update(
-    model: TGraphModel,
+    model: TGraphModel | GRUCoreModel,
     optimizer: torch.optim.Optimizer,
     batch: Batch,
     bptt: int,
@@ -69,7 +69,7 @@ def tbptt_update(
         n_valid = float(mask.sum())
         if n_valid == 0:
             break
-        err = torch.zeros((), dtype=model.b.dtype)
+        err = torch.zeros((), dtype=model.C.dtype)
         for t in range(start, stop):
             a, beta, h, _ = model(batch.p[t], None, beta, h)
             err = err + (((a - batch.labels[t]) ** 2).mean(dim=1) * batch.mask[t]).sum()

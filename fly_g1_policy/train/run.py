@@ -20,8 +20,9 @@ import torch
 
 from fly_g1_policy.checkpoint import export_checkpoint
 from fly_g1_policy.connectome import Connectome
-from fly_g1_policy.core import Params, init_params
-from fly_g1_policy.model import TGraphModel
+from fly_g1_policy.core import Params
+from fly_g1_policy.cores import DEFAULT_KIND, core_kind, kind_of
+from fly_g1_policy.gru_core import GRUParams
 from fly_g1_policy.schemas import TrainConfig
 from fly_g1_policy.train.curves import plot_curves, write_csv
 from fly_g1_policy.train.learner import make_batch, tbptt_update
@@ -43,7 +44,12 @@ class TrainError(RuntimeError):
 
 
 def _digest(cfg: TrainConfig) -> str:
-    return config_digest({k: v for k, v in to_dict(cfg).items() if k not in RESUMABLE_KEYS})
+    """Digest of the config without :data:`RESUMABLE_KEYS`, and without ``core_kind`` at its default (so a
+    config that names the default kind has the digest of one that does not)."""
+    d = {k: v for k, v in to_dict(cfg).items() if k not in RESUMABLE_KEYS}
+    if d.get("core_kind") == DEFAULT_KIND:
+        del d["core_kind"]
+    return config_digest(d)
 
 
 def sample_specs(cfg: TrainConfig, iteration: int) -> list[EpisodeSpec]:
@@ -118,9 +124,10 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         self.connectome: Connectome = core_connectome(self.cfg)
         self.core_cfg = load("core")
-        params0 = init_params(self.connectome, seed=int(self.cfg.core_init_seed), cfg=self.core_cfg)
+        self.core_kind = core_kind(str(self.cfg.core_kind))
+        params0 = self.core_kind.init(self.connectome, int(self.cfg.core_init_seed), self.core_cfg)
         torch.set_num_threads(int(self.cfg.learner.threads))
-        self.model = TGraphModel.from_params(params0, sparse=self.core_cfg.torch.sparse)
+        self.model = self.core_kind.model(params0, self.core_cfg)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=float(self.cfg.learner.lr))
         path = self.out / STATE_FILE
         if path.exists() and not fresh:
@@ -153,9 +160,15 @@ class Trainer:
         if path.suffix == ".onnx":
             params = load_checkpoint(path).params
             ref = self.model.to_params()
-            if not (np.array_equal(params.src, ref.src) and np.array_equal(params.dst, ref.dst)):
+            if kind_of(params) is not self.core_kind:
+                other = kind_of(params).name
+                raise TrainError(f"init_from: {path} has core {other}, not {self.core_kind.name}")
+            if isinstance(params, GRUParams):
+                if params.n != ref.n:
+                    raise TrainError(f"init_from: {path} has {params.n} GRU units, this core {ref.n}")
+            elif not (np.array_equal(params.src, ref.src) and np.array_equal(params.dst, ref.dst)):
                 raise TrainError(f"init_from: {path} has another recurrent support than this connectome")
-            self.model.load_state_dict(TGraphModel.from_params(params).state_dict())
+            self.model.load_state_dict(type(self.model).from_params(params).state_dict())
         else:
             blob = torch.load(path, map_location="cpu", weights_only=False)
             best = blob["state"].get("best") if use_best else None
@@ -321,15 +334,15 @@ class Trainer:
         except Exception as exc:  # a plot must never cost the run
             print(f"warning: could not plot curves: {exc}", file=sys.stderr)
 
-    def best_params(self) -> tuple[Params, int]:
+    def best_params(self) -> tuple[Params | GRUParams, int]:
         """Parameters of the best evaluation (or the current ones if none) and their iteration."""
         if self.state.best is None:
             return self.model.to_params(), self.state.iteration
-        model = TGraphModel.from_params(self.model.to_params())
+        model = type(self.model).from_params(self.model.to_params())
         model.load_state_dict(self.state.best["model"])
         return model.to_params(), int(self.state.best["iteration"])
 
-    def exported_params(self, which: str) -> tuple[Params, int]:
+    def exported_params(self, which: str) -> tuple[Params | GRUParams, int]:
         """The ``best`` evaluation's parameters or the ``last`` (current) ones, and their iteration;
         ValueError for another ``which``."""
         if which == "best":

@@ -1,4 +1,5 @@
-"""The student as a runner :class:`~fly_g1_sim.runner.Controller`: the float64 NumPy core on Params.
+"""The student as a runner :class:`~fly_g1_sim.runner.Controller`: the float64 NumPy core on its params
+(any core kind of :mod:`fly_g1_policy.cores`: Params of the graph core, GRUParams of the GRU arm).
 
 Used for rollouts and evaluation during training (no ONNX export per iteration); the NumPy reference and
 the exported ONNX agree to ~1e-6 (``fly_g1_policy.checkpoint.numerical_check``).
@@ -6,19 +7,21 @@ the exported ONNX agree to ~1e-6 (``fly_g1_policy.checkpoint.numerical_check``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from fly_g1_policy.core import Params, step, zero_state
+from fly_g1_policy.cores import step, zero_state
 from fly_g1_sim.interface import targets_from_action15
 from fly_g1_sim.runner import ControllerOutput, Observation
 
 
 class CoreController:
-    """T_graph on :class:`Params`: carries (beta, h); zero depth; 15 raw actions -> 29 targets."""
+    """The student core on its params: carries (beta, h); zero depth; 15 raw actions -> 29 targets."""
 
     name = "t_graph"
 
-    def __init__(self, params: Params) -> None:
+    def __init__(self, params: Any) -> None:
         self.params = params
         self.reset()
 
