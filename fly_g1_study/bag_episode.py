@@ -268,10 +268,11 @@ def _episode(
         arrays["raw_action"] = _dense(
             {k: m.action for k, m in cs.items()}, steps, joints.NUM_POLICY_JOINTS, TOPIC_CORE_STATE, path
         )
+        first = next(iter(cs.values()))  # widths: the checkpoint's classes (DN, IN, MN; GRU: one) and groups
         arrays["class_means"] = _dense(
-            {k: m.class_means for k, m in cs.items()}, steps, 3, TOPIC_CORE_STATE, path
+            {k: m.class_means for k, m in cs.items()}, steps, len(first.class_means), TOPIC_CORE_STATE, path
         )
-        width = len(next(iter(cs.values())).group_means)
+        width = len(first.group_means)
         arrays["group_means"] = _dense(
             {k: m.group_means for k, m in cs.items()}, steps, width, TOPIC_CORE_STATE, path
         )

@@ -54,7 +54,7 @@ ARRAY_FIELDS = (
 )
 CORE_FIELDS = (
     "z",  # (S, 128) descending bottleneck
-    "class_means",  # (S, 3) means of h' over DN, IN, MN
+    "class_means",  # (S, 3) means of h' over DN, IN, MN (the GRU arm: (S, 1), its one class)
     "group_means",  # (S, 37) means of h' over the visualisation groups
 )
 
