@@ -208,9 +208,11 @@ def summarise(cfg: ControlsConfig, unit: Unit) -> dict[str, Any]:
     """Stage 4: ``<models_dir>/<unit>.summary.json`` from the run, its curve and its evaluation."""
     import torch
 
+    from fly_g1_sim.robot import robot_params
     from fly_g1_study.analysis import load_study_dir, probe_deltas, reset_fall_times
     from fly_g1_study.summary import headline
 
+    policy_hz = float(robot_params().policy_hz)
     rdir = run_dir(cfg, unit)
     out = resolve(cfg.output) / unit.unit_id
     ckpt = resolve(cfg.models_dir) / f"{unit.unit_id}.onnx"
@@ -247,6 +249,8 @@ def summarise(cfg: ControlsConfig, unit: Unit) -> dict[str, Any]:
             "headline": headline(data),
             "success": {f"{r['terrain']}|{r['speed']}|{r['yaw_offset']}": bool(r["success"]) for r in intact},
             "flat_ev": [[float(r["speed"]), float(r["velocity_rmse"])] for r in flat],
+            "survival_s": [int(r["steps"]) / policy_hz for r in intact],
+            "progress": [min(1.0, r["forward_displacement"] / r["required_displacement"]) for r in intact],
             "reset_fall_s": reset_fall_times(data).tolist(),
             "reset_runs": len(data.finished(controller="t_graph", intervention="reset")),
             "hv_delta": probe_deltas(data, "zero_motor_state", min_step=1).tolist(),

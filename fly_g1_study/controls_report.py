@@ -20,6 +20,7 @@ from fly_g1_study.sweep_results import bootstrap_median, wilson_interval
 
 COLUMNS: tuple[str, ...] = (
     "arm", "seeds", "success", "conditions", "success_low", "success_high", "unseen", "unseen_episodes",
+    "survival_s", "survival_low", "survival_high", "progress", "progress_low", "progress_high",
     "flat_ev", "flat_ev_low", "flat_ev_high", "reset_success", "reset_fall_s", "reset_fall_low",
     "reset_fall_high", "hv_delta", "hv_low", "hv_high", "prop_delta", "prop_low", "prop_high",
     "samples", "gradient_steps", "cpu_h",
@@ -41,6 +42,8 @@ def arm_row(units: list[dict[str, Any]], confidence: float = 0.95, resamples: in
     ok = sum(sum(u["study"]["success"].values()) for u in units)
     n = sum(len(u["study"]["success"]) for u in units)
     lo, hi = wilson_interval(ok, n, confidence)
+    surv = bootstrap_median(_pooled(units, "survival_s", list), confidence, resamples)
+    prog = bootstrap_median(_pooled(units, "progress", list), confidence, resamples)
     ev = bootstrap_median(_pooled(units, "flat_ev", lambda v: [e for _, e in v]), confidence, resamples)
     fall = bootstrap_median(_pooled(units, "reset_fall_s", list), confidence, resamples)
     hv = bootstrap_median(_pooled(units, "hv_delta", list), confidence, resamples)
@@ -52,6 +55,8 @@ def arm_row(units: list[dict[str, Any]], confidence: float = 0.95, resamples: in
         "success": ok, "conditions": n, "success_low": lo, "success_high": hi,
         "unseen": sum(u["unseen"]["successes"] for u in units),
         "unseen_episodes": sum(u["unseen"]["episodes"] for u in units),
+        "survival_s": surv[0], "survival_low": surv[1], "survival_high": surv[2],
+        "progress": prog[0], "progress_low": prog[1], "progress_high": prog[2],
         "flat_ev": ev[0], "flat_ev_low": ev[1], "flat_ev_high": ev[2],
         "reset_success": sum(int(u["study"]["headline"]["ResetSuccess"]) for u in units),
         "reset_fall_s": fall[0], "reset_fall_low": fall[1], "reset_fall_high": fall[2],
@@ -63,7 +68,8 @@ def arm_row(units: list[dict[str, Any]], confidence: float = 0.95, resamples: in
         "per_seed": [
             {"seed": u["seed"], "success": sum(u["study"]["success"].values()),
              "unseen": u["unseen"]["successes"], "pick_iteration": u["checkpoint"]["iteration"],
-             "curve": [(c["samples_collected"], c["successes"], c["episodes"]) for c in u["curve"]]}
+             "curve": [(c["samples_collected"], c["successes"], c["episodes"], c["mean_progress"])
+                       for c in u["curve"]]}
             for u in units
         ],
     }  # fmt: skip
@@ -87,9 +93,10 @@ def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
     """The table as Markdown (intervals in brackets)."""
     pct = round(100 * confidence)
     head = (
-        f"| arm | seeds | 63-condition successes ({pct} % CI of the rate) | unseen seeds | flat E_v median "
-        "[m/s] | h = 0: successes, median fall [s] | HV delta median | body-input delta median | "
-        "samples / gradient steps per seed | CPU-h |\n|---|---|---|---|---|---|---|---|---|---|\n"
+        f"| arm | seeds | 63-condition successes ({pct} % CI of the rate) | unseen seeds | median survival "
+        "[s] | median progress | flat E_v median [m/s] | h = 0: successes, median fall [s] | "
+        "HV delta median | body-input delta median | samples / gradient steps per seed | CPU-h |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in table:
@@ -97,7 +104,9 @@ def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
         lines.append(
             f"| {r['label']} | {len(r['seeds'])} | {r['success']}/{r['conditions']} "
             f"[{_f(r['success_low'])}, {_f(r['success_high'])}] ({per}) | "
-            f"{r['unseen']}/{r['unseen_episodes']} | {_f(r['flat_ev'], 3)} [{_f(r['flat_ev_low'], 3)}, "
+            f"{r['unseen']}/{r['unseen_episodes']} | {_f(r['survival_s'])} [{_f(r['survival_low'])}, "
+            f"{_f(r['survival_high'])}] | {_f(r['progress'])} [{_f(r['progress_low'])}, "
+            f"{_f(r['progress_high'])}] | {_f(r['flat_ev'], 3)} [{_f(r['flat_ev_low'], 3)}, "
             f"{_f(r['flat_ev_high'], 3)}] | {r['reset_success']}, {_f(r['reset_fall_s'])} "
             f"[{_f(r['reset_fall_low'])}, {_f(r['reset_fall_high'])}] | {_f(r['hv_delta'])} "
             f"[{_f(r['hv_low'])}, {_f(r['hv_high'])}] | {_f(r['prop_delta'])} [{_f(r['prop_low'])}, "
@@ -117,27 +126,35 @@ def write_csv(table: list[dict[str, Any]], path: Path) -> Path:
 
 
 def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
-    """Validation successes against training samples, one colour per arm, one line per seed."""
+    """Validation success rate and mean progress against training samples, one colour per arm, one line
+    per seed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2))
     for i, r in enumerate(table):
         colour = f"C{i}"
         for j, p in enumerate(r["per_seed"]):
-            pts = [(s, ok / n) for s, ok, n in p["curve"] if s is not None]
-            if pts:
-                xs, ys = zip(*pts, strict=True)
-                ax.plot(xs, ys, marker="o", color=colour, linestyle="-" if j == 0 else "--",
-                        label=r["label"] if j == 0 else None)  # fmt: skip
-    ax.set_xlabel("training samples (labelled policy calls)")
-    ax.set_ylabel("validation success rate")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Resource-matched controls: learning curves (solid seed 0, dashed seed 1)")
+            pts = [(s, ok / n, prog) for s, ok, n, prog in p["curve"] if s is not None]
+            if not pts:
+                continue
+            xs, rate, prog = zip(*pts, strict=True)
+            style = {"marker": "o", "color": colour, "linestyle": "-" if j == 0 else "--"}
+            axes[0].plot(xs, rate, label=r["label"] if j == 0 else None, **style)
+            axes[1].plot(xs, prog, **style)
+    for ax, name in zip(
+        axes, ("validation success rate", "validation mean progress (capped at 1)"), strict=True
+    ):
+        ax.set_xlabel("training samples (labelled policy calls)")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(
+        "Resource-matched controls: learning curves on the validation suite (solid seed 0, dashed seed 1)"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -90,8 +90,9 @@ def _summary(arm: str, seed: int, successes: int, conditions: int = 63) -> dict:
         "arm": arm, "label": arm.upper(), "seed": seed, "unit": f"{arm}_s{seed}",
         "checkpoint": {"iteration": 30},
         "training": {"samples_collected": 100, "gradient_steps": 10, "cpu_s": 3600.0},
-        "curve": [{"samples_collected": 50, "successes": 1, "episodes": 84}],
+        "curve": [{"samples_collected": 50, "successes": 1, "episodes": 84, "mean_progress": 0.3}],
         "study": {"headline": {"ResetSuccess": 0}, "success": ok, "flat_ev": [[0.5, 0.2], [0.8, 0.3]],
+                  "survival_s": [2.0, 12.0], "progress": [0.1, 1.0],
                   "reset_fall_s": [1.0, 1.2], "hv_delta": [2.0], "prop_delta": [4.0]},
         "unseen": {"successes": 1, "episodes": 54},
     }  # fmt: skip
