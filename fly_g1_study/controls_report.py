@@ -132,6 +132,7 @@ def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2))
     for i, r in enumerate(table):
@@ -148,6 +149,7 @@ def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
         axes, ("validation success rate", "validation mean progress (capped at 1)"), strict=True
     ):
         ax.set_xlabel("training samples (labelled policy calls)")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:.0f}k"))
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.02, 1.02)

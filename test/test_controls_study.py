@@ -52,8 +52,6 @@ def test_training_budget_is_the_shared_config(tmp_path: Path) -> None:
     cfg = load("controls", ControlsConfig)
     base = to_dict(load(cfg.train_config, TrainConfig))
     for unit in plan_units(cfg):
-        if "core_kind" in unit.arm.changes:
-            continue
         d = to_dict(_variant(cfg, unit, tmp_path))
         for key in ("iterations", "rollout", "learner", "mixing", "teacher_checkpoint", "snapshot_every"):
             assert d[key] == base[key], (unit.unit_id, key)
