@@ -10,8 +10,9 @@ Per unit ``<arm>_s<k>`` (:mod:`fly_g1_study.controls_plan`), each stage resumabl
    snapshot) is the unit's pick, copied to ``<models_dir>/<unit>.onnx`` with its provenance.
 3. **evaluate**: the pick under the study's protocol (``study_config``: 63 conditions, h = 0 before every
    call, probes) in ``<output>/<unit>/study`` and on ``unseen`` seeds of each random terrain.
-4. **summarise**: ``<models_dir>/<unit>.summary.json``: training counts and CPU time, the curve, the pick and
-   the evaluation (per-condition values kept, so the report's intervals pool seeds and conditions).
+4. **summarise**: ``<models_dir>/<unit>.summary.json``: training counts and CPU time (and the validate and
+   evaluate stages' in ``eval_cpu.json``), the curve, the pick and the evaluation (per-condition values
+   kept, so the report's intervals pool seeds and conditions).
 """
 
 from __future__ import annotations
@@ -42,6 +43,20 @@ class ControlsError(RuntimeError):
 def _children_cpu_s() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return float(r.ru_utime + r.ru_stime)
+
+
+def _own_and_children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return float(r.ru_utime + r.ru_stime) + _children_cpu_s()
+
+
+def _add_eval_cpu(cfg: ControlsConfig, unit: Unit, stage: str, cpu_s: float) -> None:
+    """Add a validate / evaluate stage's CPU time (this process and its worker pools) to
+    ``<runs_dir>/<unit>/eval_cpu.json``."""
+    path = run_dir(cfg, unit) / "eval_cpu.json"
+    blob = _read_json(path, {})
+    blob[stage] = float(blob.get(stage, 0.0)) + cpu_s
+    _write_json(path, blob)
 
 
 def _read_json(path: Path, default: Any) -> Any:
@@ -241,6 +256,7 @@ def summarise(cfg: ControlsConfig, unit: Unit) -> dict[str, Any]:
             "wall_s": float(state["wall_total_s"]),
             **_read_json(rdir / "cpu.json", {}),
         },
+        "evaluation_cpu_s": _read_json(rdir / "eval_cpu.json", {}),
         "curve": [
             {k: r[k] for k in ("iteration", "samples_collected", "successes", "episodes", "mean_progress")}
             for r in curve
@@ -274,9 +290,9 @@ def run_unit(
             continue
         if stage == "train":
             train(cfg, unit, progress)
-        elif stage == "validate":
-            validate(cfg, unit, progress)
-        elif stage == "evaluate":
-            evaluate(cfg, unit, progress)
+        elif stage in ("validate", "evaluate"):
+            before = _own_and_children_cpu_s()
+            (validate if stage == "validate" else evaluate)(cfg, unit, progress)
+            _add_eval_cpu(cfg, unit, stage, _own_and_children_cpu_s() - before)
         else:
             summarise(cfg, unit)
