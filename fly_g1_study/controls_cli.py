@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"fly-g1 controls: {exc}", file=sys.stderr)
         return 0 if not args.report_only else 2
     print(res["md"].read_text())
-    print(f"wrote {res['csv']}, {res['md']} and {res['figure']}")
+    print(f"wrote {res['csv']}, {res['md']}, {res['html']} and {res['figure']}")
     return 0
 
 

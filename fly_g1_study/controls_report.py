@@ -85,35 +85,50 @@ def controls_table(summaries: list[dict[str, Any]], arm_order: list[str], confid
             for a in arm_order if a in by_arm]  # fmt: skip
 
 
+def _joined(values: list[int]) -> str:
+    return "/".join(map(str, sorted(set(values))))
+
+
 def _f(v: float, digits: int = 2) -> str:
     return "-" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
 
 
-def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
-    """The table as Markdown (intervals in brackets)."""
+def table_cells(table: list[dict[str, Any]], confidence: float = 0.95) -> tuple[list[str], list[list[str]]]:
+    """(header, rows) of the table as text cells (intervals in brackets)."""
     pct = round(100 * confidence)
-    head = (
-        f"| arm | seeds | 63-condition successes ({pct} % CI of the rate) | unseen seeds | median survival "
-        "[s] | median progress | flat E_v median [m/s] | h = 0: successes, median fall [s] | "
-        "HV delta median | body-input delta median | samples / gradient steps per seed | CPU-h |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
-    )
-    lines = []
+    header = [
+        "arm", "seeds", f"63-condition successes ({pct} % CI of the rate)", "unseen seeds",
+        "median survival [s]", "median progress", "flat E_v median [m/s]",
+        "h = 0: successes, median fall [s]", "HV delta median", "body-input delta median",
+        "samples / gradient steps per seed", "CPU-h (training)",
+    ]  # fmt: skip
+
+    def ci(key: str, low: str, high: str, digits: int = 2) -> str:
+        return f"{_f(r[key], digits)} [{_f(r[low], digits)}, {_f(r[high], digits)}]"
+
+    rows = []
     for r in table:
         per = ", ".join(f"s{p['seed']}: {p['success']}" for p in r["per_seed"])
-        lines.append(
-            f"| {r['label']} | {len(r['seeds'])} | {r['success']}/{r['conditions']} "
-            f"[{_f(r['success_low'])}, {_f(r['success_high'])}] ({per}) | "
-            f"{r['unseen']}/{r['unseen_episodes']} | {_f(r['survival_s'])} [{_f(r['survival_low'])}, "
-            f"{_f(r['survival_high'])}] | {_f(r['progress'])} [{_f(r['progress_low'])}, "
-            f"{_f(r['progress_high'])}] | {_f(r['flat_ev'], 3)} [{_f(r['flat_ev_low'], 3)}, "
-            f"{_f(r['flat_ev_high'], 3)}] | {r['reset_success']}, {_f(r['reset_fall_s'])} "
-            f"[{_f(r['reset_fall_low'])}, {_f(r['reset_fall_high'])}] | {_f(r['hv_delta'])} "
-            f"[{_f(r['hv_low'])}, {_f(r['hv_high'])}] | {_f(r['prop_delta'])} [{_f(r['prop_low'])}, "
-            f"{_f(r['prop_high'])}] | {'/'.join(map(str, sorted(set(r['samples']))))} / "
-            f"{'/'.join(map(str, sorted(set(r['gradient_steps']))))} | {_f(r['cpu_h'])} |"
-        )
-    return head + "\n".join(lines) + "\n"
+        rows.append([
+            r["label"], str(len(r["seeds"])),
+            f"{r['success']}/{r['conditions']} [{_f(r['success_low'])}, {_f(r['success_high'])}] ({per})",
+            f"{r['unseen']}/{r['unseen_episodes']}",
+            ci("survival_s", "survival_low", "survival_high"),
+            ci("progress", "progress_low", "progress_high"),
+            ci("flat_ev", "flat_ev_low", "flat_ev_high", 3),
+            f"{r['reset_success']}, " + ci("reset_fall_s", "reset_fall_low", "reset_fall_high"),
+            ci("hv_delta", "hv_low", "hv_high"), ci("prop_delta", "prop_low", "prop_high"),
+            f"{_joined(r['samples'])} / {_joined(r['gradient_steps'])}",
+            _f(r["cpu_h"]),
+        ])  # fmt: skip
+    return header, rows
+
+
+def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
+    """The table as Markdown."""
+    from fly_g1_study.report import _md_table
+
+    return _md_table(*table_cells(table, confidence)) + "\n"
 
 
 def write_csv(table: list[dict[str, Any]], path: Path) -> Path:
@@ -165,12 +180,28 @@ def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
 
 def write_report(models_dir: Path, out: Path, arm_order: list[str], confidence: float = 0.95,
                  resamples: int = 2000) -> dict[str, Any]:  # fmt: skip
-    """controls.csv, controls.md and controls_curves.png in ``out`` from the summaries in ``models_dir``."""
+    """controls.csv, controls.md, controls.html (self-contained) and controls_curves.png in ``out`` from the
+    summaries in ``models_dir``."""
+    import base64
+
+    from fly_g1_study.report import STYLE, _html_table
+
     out.mkdir(parents=True, exist_ok=True)
     table = controls_table(load_summaries(models_dir), arm_order, confidence, resamples)
     if not table:
         raise FileNotFoundError(f"no *.summary.json in {models_dir}: run the controls' units first")
+    figure = plot_curves(table, out / "controls_curves.png")
     md = out / "controls.md"
-    md.write_text("# Resource-matched controls\n\n" + markdown(table, confidence))
-    return {"table": table, "csv": write_csv(table, out / "controls.csv"), "md": md,
-            "figure": plot_curves(table, out / "controls_curves.png")}  # fmt: skip
+    md.write_text(
+        f"# Resource-matched controls\n\n{markdown(table, confidence)}\n![Learning curves]({figure.name})\n"
+    )
+    b64 = base64.b64encode(figure.read_bytes()).decode("ascii")
+    page = out / "controls.html"
+    page.write_text(
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>fly_g1 resource-matched controls</title>"
+        f"<style>{STYLE}</style></head><body><h1>Resource-matched controls</h1>"
+        f"{_html_table(*table_cells(table, confidence), 'controls')}"
+        f'<figure><img alt="learning curves" src="data:image/png;base64,{b64}"></figure></body></html>\n'
+    )
+    return {"table": table, "csv": write_csv(table, out / "controls.csv"), "md": md, "html": page,
+            "figure": figure}  # fmt: skip
