@@ -23,6 +23,12 @@ arms:                            # table order; changes are merged over train_co
   - name: no_recurrence
     label: no recurrence (W = 0)
     changes: {control: {name: no_recurrence}}
+  - name: half                   # scale: a random half of each class's states and the edges among them
+    label: connectome-shaped, half the states
+    changes: {control: {name: subsampled, options: {fraction: 0.5}}}
+  - name: quarter
+    label: connectome-shaped, a quarter of the states
+    changes: {control: {name: subsampled, options: {fraction: 0.25}}}
 runs_dir: runs/controls
 models_dir: models/controls
 output: results/controls
