@@ -124,6 +124,17 @@ def table_cells(table: list[dict[str, Any]], confidence: float = 0.95) -> tuple[
     return header, rows
 
 
+def cpu_line(summaries: list[dict[str, Any]]) -> str:
+    """Total CPU time of the units: training (every unit) and validation + evaluation (where measured)."""
+    train = sum(float(u["training"].get("cpu_s", 0.0)) for u in summaries)
+    measured = [u for u in summaries if u.get("evaluation_cpu_s")]
+    evaluation = sum(sum(u["evaluation_cpu_s"].values()) for u in measured)
+    return (
+        f"CPU time of {len(summaries)} units: training {train / 3600:.2f} h; validation + evaluation "
+        f"{evaluation / 3600:.2f} h over the {len(measured)} units that recorded it."
+    )
+
+
 def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
     """The table as Markdown."""
     from fly_g1_study.report import _md_table
@@ -187,20 +198,21 @@ def write_report(models_dir: Path, out: Path, arm_order: list[str], confidence: 
     from fly_g1_study.report import STYLE, _html_table
 
     out.mkdir(parents=True, exist_ok=True)
-    table = controls_table(load_summaries(models_dir), arm_order, confidence, resamples)
+    summaries = load_summaries(models_dir)
+    table = controls_table(summaries, arm_order, confidence, resamples)
     if not table:
         raise FileNotFoundError(f"no *.summary.json in {models_dir}: run the controls' units first")
     figure = plot_curves(table, out / "controls_curves.png")
     md = out / "controls.md"
-    md.write_text(
-        f"# Resource-matched controls\n\n{markdown(table, confidence)}\n![Learning curves]({figure.name})\n"
-    )
+    cpu = cpu_line(summaries)
+    title = "# Resource-matched controls"
+    md.write_text(f"{title}\n\n{markdown(table, confidence)}\n{cpu}\n\n![Learning curves]({figure.name})\n")
     b64 = base64.b64encode(figure.read_bytes()).decode("ascii")
     page = out / "controls.html"
     page.write_text(
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>fly_g1 resource-matched controls</title>"
         f"<style>{STYLE}</style></head><body><h1>Resource-matched controls</h1>"
-        f"{_html_table(*table_cells(table, confidence), 'controls')}"
+        f"{_html_table(*table_cells(table, confidence), 'controls')}<p>{cpu}</p>"
         f'<figure><img alt="learning curves" src="data:image/png;base64,{b64}"></figure></body></html>\n'
     )
     return {"table": table, "csv": write_csv(table, out / "controls.csv"), "md": md, "html": page,

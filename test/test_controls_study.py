@@ -136,3 +136,12 @@ def test_smoke_unit_end_to_end(tmp_path: Path) -> None:
     assert blob["training"]["cpu_s"] > 0 and blob["training"]["iterations"] == 2
     assert blob["study"]["success"] and blob["study"]["reset_runs"] == 1
     assert (tmp_path / "models" / f"{unit.unit_id}.onnx").is_file()
+
+
+def test_cpu_line_counts_only_measured_evaluations() -> None:
+    from fly_g1_study.controls_report import cpu_line
+
+    a, b = _summary("a", 0, 1), _summary("b", 0, 1)
+    a["evaluation_cpu_s"] = {"validate": 1800.0, "evaluate": 1800.0}
+    line = cpu_line([a, b])
+    assert "training 2.00 h" in line and "1.00 h over the 1 units" in line
