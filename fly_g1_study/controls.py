@@ -257,6 +257,7 @@ def summarise(cfg: ControlsConfig, unit: Unit) -> dict[str, Any]:
             **_read_json(rdir / "cpu.json", {}),
         },
         "evaluation_cpu_s": _read_json(rdir / "eval_cpu.json", {}),
+        "loss": [[int(r["samples_collected"]), float(r["loss"])] for r in state["log"]],
         "curve": [
             {k: r[k] for k in ("iteration", "samples_collected", "successes", "episodes", "mean_progress")}
             for r in curve

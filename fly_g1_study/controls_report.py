@@ -23,7 +23,7 @@ COLUMNS: tuple[str, ...] = (
     "survival_s", "survival_low", "survival_high", "progress", "progress_low", "progress_high",
     "flat_ev", "flat_ev_low", "flat_ev_high", "reset_success", "reset_fall_s", "reset_fall_low",
     "reset_fall_high", "hv_delta", "hv_low", "hv_high", "prop_delta", "prop_low", "prop_high",
-    "samples", "gradient_steps", "cpu_h",
+    "final_loss", "samples", "gradient_steps", "cpu_h",
 )  # fmt: skip
 """Columns of ``controls.csv`` (one row per arm; E_v in m/s, fall times in s, CPU in hours)."""
 
@@ -31,6 +31,12 @@ COLUMNS: tuple[str, ...] = (
 def load_summaries(models_dir: Path) -> list[dict[str, Any]]:
     """Every ``*.summary.json`` of ``models_dir`` (sorted by file name)."""
     return [json.loads(p.read_text()) for p in sorted(Path(models_dir).glob("*.summary.json"))]
+
+
+def _final_loss(unit: dict[str, Any], last: int = 5) -> float:
+    """Mean training label loss of the unit's last ``last`` iterations (nan without a loss curve)."""
+    loss = [v for _, v in unit.get("loss", [])][-last:]
+    return float(np.mean(loss)) if loss else math.nan
 
 
 def _pooled(units: list[dict[str, Any]], key: str, pick: Any) -> np.ndarray:
@@ -64,10 +70,12 @@ def arm_row(units: list[dict[str, Any]], confidence: float = 0.95, resamples: in
         "prop_delta": prop[0], "prop_low": prop[1], "prop_high": prop[2],
         "samples": [u["training"]["samples_collected"] for u in units],
         "gradient_steps": [u["training"]["gradient_steps"] for u in units],
+        "final_loss": float(np.mean([_final_loss(u) for u in units])),
         "cpu_h": sum(float(u["training"].get("cpu_s", math.nan)) for u in units) / 3600.0,
         "per_seed": [
             {"seed": u["seed"], "success": sum(u["study"]["success"].values()),
              "unseen": u["unseen"]["successes"], "pick_iteration": u["checkpoint"]["iteration"],
+             "loss": u.get("loss", []),
              "curve": [(c["samples_collected"], c["successes"], c["episodes"], c["mean_progress"])
                        for c in u["curve"]]}
             for u in units
@@ -100,7 +108,7 @@ def table_cells(table: list[dict[str, Any]], confidence: float = 0.95) -> tuple[
         "arm", "seeds", f"63-condition successes ({pct} % CI of the rate)", "unseen seeds",
         "median survival [s]", "median progress", "flat E_v median [m/s]",
         "h = 0: successes, median fall [s]", "HV delta median", "body-input delta median",
-        "samples / gradient steps per seed", "CPU-h (training)",
+        "label loss, last 5 iterations", "samples / gradient steps per seed", "CPU-h (training)",
     ]  # fmt: skip
 
     def ci(key: str, low: str, high: str, digits: int = 2) -> str:
@@ -118,6 +126,7 @@ def table_cells(table: list[dict[str, Any]], confidence: float = 0.95) -> tuple[
             ci("flat_ev", "flat_ev_low", "flat_ev_high", 3),
             f"{r['reset_success']}, " + ci("reset_fall_s", "reset_fall_low", "reset_fall_high"),
             ci("hv_delta", "hv_low", "hv_high"), ci("prop_delta", "prop_low", "prop_high"),
+            _f(r["final_loss"], 4),
             f"{_joined(r['samples'])} / {_joined(r['gradient_steps'])}",
             _f(r["cpu_h"]),
         ])  # fmt: skip
@@ -152,15 +161,15 @@ def write_csv(table: list[dict[str, Any]], path: Path) -> Path:
 
 
 def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
-    """Validation success rate and mean progress against training samples, one colour per arm, one line
-    per seed."""
+    """Validation success rate, validation mean progress and the training label loss (MSE of the raw
+    actions, mean of 5 iterations) against training samples; one colour per arm, one line per seed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter
 
-    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2))
+    fig, axes = plt.subplots(1, 3, figsize=(15.0, 4.2))
     for i, r in enumerate(table):
         colour = f"C{i}"
         for j, p in enumerate(r["per_seed"]):
@@ -171,17 +180,21 @@ def plot_curves(table: list[dict[str, Any]], path: Path) -> Path:
             style = {"marker": "o", "color": colour, "linestyle": "-" if j == 0 else "--"}
             axes[0].plot(xs, rate, label=r["label"] if j == 0 else None, **style)
             axes[1].plot(xs, prog, **style)
-    for ax, name in zip(
-        axes, ("validation success rate", "validation mean progress (capped at 1)"), strict=True
-    ):
+            if len(p["loss"]) >= 5:
+                loss = np.asarray(p["loss"], dtype=np.float64)
+                smooth = np.convolve(loss[:, 1], np.ones(5) / 5.0, mode="valid")
+                axes[2].plot(loss[4:, 0], smooth, color=colour, linestyle=style["linestyle"])
+    names = ("validation success rate", "validation mean progress (capped at 1)", "training label loss")
+    for ax, name in zip(axes, names, strict=True):
         ax.set_xlabel("training samples (labelled policy calls)")
         ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:.0f}k"))
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.02, 1.02)
+    axes[2].set_yscale("log")
     axes[0].legend(fontsize=8)
     fig.suptitle(
-        "Resource-matched controls: learning curves on the validation suite (solid seed 0, dashed seed 1)"
+        "Resource-matched controls: learning curves (solid seed 0, dashed seed 1; loss: mean of 5 iterations)"
     )
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -93,6 +93,7 @@ def _summary(arm: str, seed: int, successes: int, conditions: int = 63) -> dict:
                   "survival_s": [2.0, 12.0], "progress": [0.1, 1.0],
                   "reset_fall_s": [1.0, 1.2], "hv_delta": [2.0], "prop_delta": [4.0]},
         "unseen": {"successes": 1, "episodes": 54},
+        "loss": [[10 * i, 1.0 / (i + 1)] for i in range(10)],
     }  # fmt: skip
 
 
@@ -101,6 +102,7 @@ def test_arm_row_pools_seeds() -> None:
     assert (row["success"], row["conditions"], row["unseen"], row["unseen_episodes"]) == (30, 126, 2, 108)
     assert row["success_low"] < 30 / 126 < row["success_high"]
     assert row["cpu_h"] == pytest.approx(2.0)
+    assert row["final_loss"] == pytest.approx(sum(1.0 / (i + 1) for i in range(5, 10)) / 5)
 
 
 def test_table_follows_arm_order_and_skips_missing() -> None:
