@@ -37,8 +37,34 @@ ARRAY_FIELDS: tuple[str, ...] = (
 INDEX_FIELDS: frozenset[str] = frozenset({"src", "dst", "mn_idx"})
 
 
+class UpstreamShapes:
+    """Sizes of the parts every core kind shares (upstream GRU W_hh, bottleneck Q, projection P, depth
+    encoder E_d), read from the arrays of a parameter dataclass that has them."""
+
+    W_hh: np.ndarray
+    Q: np.ndarray
+    P: np.ndarray
+    E_d: np.ndarray
+
+    @property
+    def n_beta(self) -> int:
+        return int(self.W_hh.shape[1])
+
+    @property
+    def n_z(self) -> int:
+        return int(self.Q.shape[0])
+
+    @property
+    def n_obs(self) -> int:
+        return int(self.P.shape[1] - self.Q.shape[0])
+
+    @property
+    def depth_size(self) -> int:
+        return int(self.E_d.shape[1])
+
+
 @dataclass
-class Params:
+class Params(UpstreamShapes):
     """All parameters of one controller (float64 arrays; index arrays int64).
 
     Shapes (n = 3609 core states, nnz = non-zeros of W):
@@ -85,22 +111,6 @@ class Params:
     def nnz(self) -> int:
         """Size of the support of W."""
         return int(self.src.shape[0])
-
-    @property
-    def n_beta(self) -> int:
-        return int(self.W_hh.shape[1])
-
-    @property
-    def n_z(self) -> int:
-        return int(self.Q.shape[0])
-
-    @property
-    def n_obs(self) -> int:
-        return int(self.P.shape[1] - self.Q.shape[0])
-
-    @property
-    def depth_size(self) -> int:
-        return int(self.E_d.shape[1])
 
     def alpha(self) -> np.ndarray:
         """(n,) update coefficient in (alpha_lo, alpha_hi)."""
@@ -205,6 +215,19 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-x))
 
 
+def gru_cell(
+    x: np.ndarray, state: np.ndarray, w_ih: np.ndarray, b_ih: np.ndarray, w_hh: np.ndarray, b_hh: np.ndarray
+) -> np.ndarray:
+    """torch ``GRUCell`` on row batches: x (B, in), state (B, m) -> (B, m); gates r, g, n."""
+    gi = x @ w_ih.T + b_ih
+    gh = state @ w_hh.T + b_hh
+    m = state.shape[1]
+    r = _sigmoid(gi[:, :m] + gh[:, :m])
+    g = _sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
+    cand = np.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
+    return (1.0 - g) * cand + g * state
+
+
 def recurrent_input(params: Params, h: np.ndarray) -> np.ndarray:
     """h W for a batch of row vectors h (B, n) using the edge list; returns (B, n)."""
     bsz, n = h.shape
@@ -220,13 +243,7 @@ def upstream(
     d = depth.reshape(depth.shape[0], -1)
     e = np.tanh(d @ params.E_d.T + params.b_E)
     x = np.concatenate([e, p], axis=1)
-    gi = x @ params.W_ih.T + params.b_ih
-    gh = beta @ params.W_hh.T + params.b_hh
-    m = params.n_beta
-    r = _sigmoid(gi[:, :m] + gh[:, :m])
-    g = _sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
-    cand = np.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-    beta_next = (1.0 - g) * cand + g * beta
+    beta_next = gru_cell(x, beta, params.W_ih, params.b_ih, params.W_hh, params.b_hh)
     z = np.maximum(beta_next @ params.Q.T + params.b_z, 0.0)
     return beta_next, z
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fly_g1_policy.connectome import Connectome
-from fly_g1_policy.core import _std, init_params, upstream
+from fly_g1_policy.core import UpstreamShapes, _std, gru_cell, init_params, upstream
 from fly_g1_policy.schemas import CoreConfig
 from fly_g1_sim.typed_config import load
 
@@ -54,7 +54,7 @@ INIT_STREAM = 22
 
 
 @dataclass
-class GRUParams:
+class GRUParams(UpstreamShapes):
     """All parameters of one GRU-arm controller (float64 arrays).
 
     Shapes (H hidden units):
@@ -89,22 +89,6 @@ class GRUParams:
     @property
     def n_proj(self) -> int:
         return int(self.P.shape[0])
-
-    @property
-    def n_beta(self) -> int:
-        return int(self.W_hh.shape[1])
-
-    @property
-    def n_z(self) -> int:
-        return int(self.Q.shape[0])
-
-    @property
-    def n_obs(self) -> int:
-        return int(self.P.shape[1] - self.Q.shape[0])
-
-    @property
-    def depth_size(self) -> int:
-        return int(self.E_d.shape[1])
 
     def core_parameter_count(self) -> int:
         """Trainable parameters of the core (:func:`gru_core_parameter_count`)."""
@@ -204,23 +188,6 @@ def init_gru_params(
         C=rng.normal(0.0, _std(cfg.init.readout_std, h), (n_a, h)),
         b_C=np.zeros(n_a),
     )
-
-
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 1.0 / (1.0 + np.exp(-x))
-
-
-def gru_cell(
-    x: np.ndarray, state: np.ndarray, w_ih: np.ndarray, b_ih: np.ndarray, w_hh: np.ndarray, b_hh: np.ndarray
-) -> np.ndarray:
-    """torch ``GRUCell`` on row batches: x (B, in), state (B, m) -> (B, m); gates r, g, n."""
-    gi = x @ w_ih.T + b_ih
-    gh = state @ w_hh.T + b_hh
-    m = state.shape[1]
-    r = _sigmoid(gi[:, :m] + gh[:, :m])
-    g = _sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
-    cand = np.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-    return (1.0 - g) * cand + g * state
 
 
 def step(

@@ -26,6 +26,21 @@ from fly_g1_policy.gru_core import ARRAY_FIELDS as GRU_ARRAY_FIELDS
 from fly_g1_policy.gru_core import GRUParams
 
 
+def gru_cell(
+    x: torch.Tensor, state: torch.Tensor, w_ih: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
+    b_hh: torch.Tensor,
+) -> torch.Tensor:  # fmt: skip
+    """torch ``GRUCell`` equations on batches (as :func:`fly_g1_policy.core.gru_cell`): x (B, in),
+    state (B, m) -> (B, m)."""
+    gi = x @ w_ih.T + b_ih
+    gh = state @ w_hh.T + b_hh
+    m = state.shape[1]
+    r = torch.sigmoid(gi[:, :m] + gh[:, :m])
+    g = torch.sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
+    cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
+    return (1.0 - g) * cand + g * state
+
+
 def _p(x: np.ndarray, dtype: torch.dtype) -> nn.Parameter:
     return nn.Parameter(torch.as_tensor(np.asarray(x), dtype=dtype).clone())
 
@@ -153,13 +168,7 @@ class TGraphModel(nn.Module):
         """Depth branch: (beta', z) (see :func:`fly_g1_policy.core.upstream`)."""
         e = torch.tanh(depth.reshape(depth.shape[0], -1) @ self.E_d.T + self.b_E)
         x = torch.cat([e, p], dim=1)
-        gi = x @ self.W_ih.T + self.b_ih
-        gh = beta @ self.W_hh.T + self.b_hh
-        m = self.n_beta
-        r = torch.sigmoid(gi[:, :m] + gh[:, :m])
-        g = torch.sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
-        cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-        beta_next = (1.0 - g) * cand + g * beta
+        beta_next = gru_cell(x, beta, self.W_ih, self.b_ih, self.W_hh, self.b_hh)
         z = torch.relu(beta_next @ self.Q.T + self.b_z)
         return beta_next, z
 
@@ -222,13 +231,7 @@ class GRUCoreModel(nn.Module):
             depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
         beta_next, z = self.upstream(p, depth, beta)
         u = torch.cat([p, z], dim=1) @ self.P.T + self.b_P
-        gi = u @ self.Wc_ih.T + self.bc_ih
-        gh = h @ self.Wc_hh.T + self.bc_hh
-        m = self.n
-        r = torch.sigmoid(gi[:, :m] + gh[:, :m])
-        g = torch.sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
-        cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-        h_next = (1.0 - g) * cand + g * h
+        h_next = gru_cell(u, h, self.Wc_ih, self.bc_ih, self.Wc_hh, self.bc_hh)
         a = h_next @ self.C.T + self.b_C
         return a, beta_next, h_next, z
 
