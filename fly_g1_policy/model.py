@@ -172,14 +172,21 @@ class TGraphModel(nn.Module):
         z = torch.relu(beta_next @ self.Q.T + self.b_z)
         return beta_next, z
 
+    def project(
+        self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(beta', z, u): the depth branch and the projection u = [p, z] P^T + b_P (64) that every core kind
+        reads; ``depth=None`` is the normalised-zero depth array."""
+        if depth is None:
+            depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
+        beta_next, z = self.upstream(p, depth, beta)
+        return beta_next, z, torch.cat([p, z], dim=1) @ self.P.T + self.b_P
+
     def forward(
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """One policy call for a batch; ``depth=None`` is the normalised-zero depth array."""
-        if depth is None:
-            depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
-        beta_next, z = self.upstream(p, depth, beta)
-        u = torch.cat([p, z], dim=1) @ self.P.T + self.b_P
+        beta_next, z, u = self.project(p, depth, beta)
         alpha = self.alpha()
         drive = self.recurrent_input(h) + u @ self.B + self.b
         h_next = (1.0 - alpha) * h + alpha * torch.relu(drive)
@@ -201,6 +208,7 @@ class GRUCoreModel(nn.Module):
     no-op)."""
 
     upstream = TGraphModel.upstream
+    project = TGraphModel.project
 
     def __init__(self, params: GRUParams, dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
@@ -227,10 +235,7 @@ class GRUCoreModel(nn.Module):
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """One policy call for a batch; ``depth=None`` is the normalised-zero depth array."""
-        if depth is None:
-            depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
-        beta_next, z = self.upstream(p, depth, beta)
-        u = torch.cat([p, z], dim=1) @ self.P.T + self.b_P
+        beta_next, z, u = self.project(p, depth, beta)
         h_next = gru_cell(u, h, self.Wc_ih, self.bc_ih, self.Wc_hh, self.bc_hh)
         a = h_next @ self.C.T + self.b_C
         return a, beta_next, h_next, z
