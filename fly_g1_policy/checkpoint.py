@@ -25,18 +25,24 @@ from typing import Any
 import numpy as np
 import onnx
 import onnxruntime as ort
-from onnx import TensorProto, helper, numpy_helper
+from onnx import helper, numpy_helper
 
 from fly_g1_policy.connectome import Connectome
 from fly_g1_policy.core import Params
 from fly_g1_policy.cores import step, zero_state
 from fly_g1_policy.gru_core import GRUParams
+from fly_g1_policy.onnx_graph import (
+    FORMAT,
+    INPUTS,
+    OUTPUTS,
+    CheckpointError,
+    initializer,
+    policy_model,
+    upstream_nodes,
+)
 from fly_g1_policy.schemas import CoreConfig
 from fly_g1_sim.typed_config import load
 
-FORMAT = {"name": "fly_g1_t_graph", "version": 1}
-INPUTS: tuple[str, ...] = ("p", "depth", "beta", "h")
-OUTPUTS: tuple[str, ...] = ("a", "beta_next", "h_next", "z")
 REQUIRED_METADATA: tuple[str, ...] = (
     "format", "core", "interface", "sizes", "alpha_range", "labels", "mn_indices", "signs", "soma", "edges",
     "provenance",
@@ -45,10 +51,6 @@ REQUIRED_METADATA: tuple[str, ...] = (
 FLOAT_FIELDS: tuple[str, ...] = (
     "P", "b_P", "B", "b", "theta", "C", "b_C", "E_d", "b_E", "W_ih", "b_ih", "W_hh", "b_hh", "Q", "b_z",
 )  # fmt: skip
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint file is missing, not ONNX, or lacks required inputs, outputs or metadata."""
 
 
 @dataclass
@@ -175,10 +177,6 @@ def build_metadata(
     }
 
 
-def _init(name: str, arr: np.ndarray, dtype: Any = np.float32) -> onnx.TensorProto:
-    return numpy_helper.from_array(np.ascontiguousarray(arr, dtype=dtype), name=name)
-
-
 def ell_layout(params: Params, growth: float) -> dict[str, Any]:
     """Bucketed padded-row (ELL) layout of W^T for the ONNX recurrence.
 
@@ -235,14 +233,14 @@ def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict
     n, nnz = params.n, params.nnz
     layout = cfg.onnx.sparse_layout
     if nnz == 0:  # W = 0 (the no-recurrence control): hW is zero
-        inits = [_init("zeros_n", np.zeros((1, n)))]
+        inits = [initializer("zeros_n", np.zeros((1, n)))]
         return [N("Mul", ["h", "zeros_n"], ["hW"])], inits, {"layout": "empty"}
     if layout == "scatter":
         inits = [
-            _init("edge_src", params.src.reshape(1, nnz), np.int32),
-            _init("edge_dst", params.dst.reshape(1, nnz), np.int32),
-            _init("edge_w", params.w_values()),
-            _init("zeros_n", np.zeros((1, n))),
+            initializer("edge_src", params.src.reshape(1, nnz), np.int32),
+            initializer("edge_dst", params.dst.reshape(1, nnz), np.int32),
+            initializer("edge_w", params.w_values()),
+            initializer("zeros_n", np.zeros((1, n))),
         ]
         nodes = [
             N("GatherElements", ["h", "edge_src"], ["h_src"], axis=1),
@@ -255,11 +253,11 @@ def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict
     ell = ell_layout(params, float(cfg.onnx.ell_growth))
     sizes = [c * w for c, w in ell["buckets"]]
     inits = [
-        _init("ell_index", ell["index"].reshape(1, -1), np.int32),
-        _init("ell_value", ell["value"].reshape(1, -1)),
-        _init("ell_split", np.array(sizes), np.int64),
-        _init("ell_inverse", ell["inverse"].reshape(1, n), np.int32),
-        _init("zero_1", np.zeros((1, 1))),
+        initializer("ell_index", ell["index"].reshape(1, -1), np.int32),
+        initializer("ell_value", ell["value"].reshape(1, -1)),
+        initializer("ell_split", np.array(sizes), np.int64),
+        initializer("ell_inverse", ell["inverse"].reshape(1, n), np.int32),
+        initializer("zero_1", np.zeros((1, 1))),
     ]
     parts = [f"ell_part{i}" for i in range(len(sizes))]
     nodes = [
@@ -270,12 +268,12 @@ def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict
     ]
     sums = []
     for i, (count, width) in enumerate(ell["buckets"]):
-        inits.append(_init(f"ell_shape{i}", np.array([count, width]), np.int64))
+        inits.append(initializer(f"ell_shape{i}", np.array([count, width]), np.int64))
         nodes.append(N("Reshape", [parts[i], f"ell_shape{i}"], [f"ell_block{i}"]))
         nodes.append(N("ReduceSum", [f"ell_block{i}", "ell_axis1"], [f"ell_sum{i}"], keepdims=0))
         sums.append(f"ell_sum{i}")
-    inits.append(_init("ell_axis1", np.array([1]), np.int64))
-    inits.append(_init("ell_row_shape", np.array([1, -1]), np.int64))
+    inits.append(initializer("ell_axis1", np.array([1]), np.int64))
+    inits.append(initializer("ell_row_shape", np.array([1, -1]), np.int64))
     nodes += [
         N("Concat", sums, ["ell_rows"], axis=0),
         N("Reshape", ["ell_rows", "ell_row_shape"], ["ell_rows_2d"]),
@@ -286,53 +284,19 @@ def _recurrence_nodes(params: Params, cfg: CoreConfig) -> tuple[list, list, dict
     return nodes, inits, meta
 
 
-def upstream_nodes() -> list[onnx.NodeProto]:
-    """Nodes from the inputs ``depth``, ``p``, ``beta`` to ``beta_next``, ``z`` and the projection ``u``
-    (initializers: the shared Params arrays, ``one``, ``depth_flat_shape``, ``gru_split``)."""
-    N = helper.make_node
-    return [
-        # depth encoder and upstream GRU (eq. upstream)
-        N("Reshape", ["depth", "depth_flat_shape"], ["d_flat"]),
-        N("Gemm", ["d_flat", "E_d", "b_E"], ["e_pre"], transB=1),
-        N("Tanh", ["e_pre"], ["e"]),
-        N("Concat", ["e", "p"], ["x"], axis=1),
-        N("Gemm", ["x", "W_ih", "b_ih"], ["gi"], transB=1),
-        N("Gemm", ["beta", "W_hh", "b_hh"], ["gh"], transB=1),
-        N("Split", ["gi", "gru_split"], ["gi_r", "gi_g", "gi_n"], axis=1),
-        N("Split", ["gh", "gru_split"], ["gh_r", "gh_g", "gh_n"], axis=1),
-        N("Add", ["gi_r", "gh_r"], ["r_pre"]),
-        N("Sigmoid", ["r_pre"], ["r"]),
-        N("Add", ["gi_g", "gh_g"], ["g_pre"]),
-        N("Sigmoid", ["g_pre"], ["g"]),
-        N("Mul", ["r", "gh_n"], ["r_gh_n"]),
-        N("Add", ["gi_n", "r_gh_n"], ["cand_pre"]),
-        N("Tanh", ["cand_pre"], ["cand"]),
-        N("Sub", ["one", "g"], ["one_minus_g"]),
-        N("Mul", ["one_minus_g", "cand"], ["beta_a"]),
-        N("Mul", ["g", "beta"], ["beta_b"]),
-        N("Add", ["beta_a", "beta_b"], ["beta_next"]),
-        # descending bottleneck (eq. descending)
-        N("Gemm", ["beta_next", "Q", "b_z"], ["z_pre"], transB=1),
-        N("Relu", ["z_pre"], ["z"]),
-        # projection (eq. projection)
-        N("Concat", ["p", "z"], ["pz"], axis=1),
-        N("Gemm", ["pz", "P", "b_P"], ["u"], transB=1),
-    ]
-
-
 def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> onnx.ModelProto:
     """The ONNX graph of one policy call (see module docstring); float32, opset from config."""
     n, m = params.n, params.n_beta
-    inits = [_init(k, getattr(params, k)) for k in FLOAT_FIELDS]
+    inits = [initializer(k, getattr(params, k)) for k in FLOAT_FIELDS]
     rec_nodes, rec_inits, rec_meta = _recurrence_nodes(params, cfg)
     inits += rec_inits
     inits += [
-        _init("mn_idx", params.mn_idx, np.int64),
-        _init("alpha_lo", np.array(params.alpha_lo)),
-        _init("alpha_span", np.array(params.alpha_hi - params.alpha_lo)),
-        _init("one", np.array(1.0)),
-        _init("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
-        _init("gru_split", np.array([m, m, m]), np.int64),
+        initializer("mn_idx", params.mn_idx, np.int64),
+        initializer("alpha_lo", np.array(params.alpha_lo)),
+        initializer("alpha_span", np.array(params.alpha_hi - params.alpha_lo)),
+        initializer("one", np.array(1.0)),
+        initializer("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
+        initializer("gru_split", np.array([m, m, m]), np.int64),
     ]
     N = helper.make_node
     nodes = [
@@ -357,53 +321,6 @@ def build_model(params: Params, metadata: dict[str, Any], cfg: CoreConfig) -> on
     doc = "T_graph controller (core ei_graph): projection, sparse Dale-signed core, MN readout"
     sizes = (params.n_obs, m, n, int(params.C.shape[0]), params.n_z)
     return policy_model(nodes, inits, sizes, cfg, doc, metadata)
-
-
-def policy_model(
-    nodes: list[onnx.NodeProto],
-    inits: list[onnx.TensorProto],
-    sizes: tuple[int, int, int, int, int],
-    cfg: CoreConfig,
-    doc: str,
-    metadata: dict[str, Any],
-) -> onnx.ModelProto:
-    """The checked ONNX model of one policy call with the :data:`INPUTS` / :data:`OUTPUTS` of the
-    checkpoint format; ``sizes`` = (n_obs, n_beta, n states, n_actions, n_z); metadata values as JSON."""
-    n_obs, m, n, n_a, n_z = sizes
-    f32 = TensorProto.FLOAT
-    vi = helper.make_tensor_value_info
-    graph = helper.make_graph(
-        nodes,
-        "t_graph",
-        inputs=[
-            vi("p", f32, [1, n_obs]),
-            vi("depth", f32, [1, *cfg.sizes.depth_shape]),
-            vi("beta", f32, [1, m]),
-            vi("h", f32, [1, n]),
-        ],
-        outputs=[
-            vi("a", f32, [1, n_a]),
-            vi("beta_next", f32, [1, m]),
-            vi("h_next", f32, [1, n]),
-            vi("z", f32, [1, n_z]),
-        ],
-        initializer=inits,
-    )
-    ocfg = cfg.onnx
-    model = helper.make_model(
-        graph,
-        opset_imports=[helper.make_opsetid("", int(ocfg.opset))],
-        producer_name="fly_g1_policy",
-        model_version=int(ocfg.model_version),
-        doc_string=doc,
-    )
-    model.ir_version = int(ocfg.ir_version)
-    for key, value in metadata.items():
-        entry = model.metadata_props.add()
-        entry.key = key
-        entry.value = json.dumps(value, separators=(",", ":"))
-    onnx.checker.check_model(model)
-    return model
 
 
 def export_checkpoint(

@@ -18,9 +18,9 @@ import numpy as np
 import onnx
 from onnx import helper, numpy_helper
 
-from fly_g1_policy.checkpoint import FORMAT, CheckpointError, _init, policy_model, upstream_nodes
 from fly_g1_policy.connectome import Connectome
 from fly_g1_policy.gru_core import ARRAY_FIELDS, KIND, GRUParams, matched_counts
+from fly_g1_policy.onnx_graph import FORMAT, CheckpointError, initializer, policy_model, upstream_nodes
 from fly_g1_policy.schemas import CoreConfig
 
 REQUIRED_METADATA: tuple[str, ...] = (
@@ -93,12 +93,12 @@ def build_metadata(
 def build_model(params: GRUParams, metadata: dict[str, Any], cfg: CoreConfig) -> onnx.ModelProto:
     """The ONNX graph of one GRU-arm policy call; float32, opset from config."""
     h, m = params.n, params.n_beta
-    inits = [_init(k, getattr(params, k)) for k in ARRAY_FIELDS]
+    inits = [initializer(k, getattr(params, k)) for k in ARRAY_FIELDS]
     inits += [
-        _init("one", np.array(1.0)),
-        _init("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
-        _init("gru_split", np.array([m, m, m]), np.int64),
-        _init("core_split", np.array([h, h, h]), np.int64),
+        initializer("one", np.array(1.0)),
+        initializer("depth_flat_shape", np.array([1, params.depth_size]), np.int64),
+        initializer("gru_split", np.array([m, m, m]), np.int64),
+        initializer("core_split", np.array([h, h, h]), np.int64),
     ]
     N = helper.make_node
     nodes = [

@@ -21,6 +21,7 @@ import csv
 import hashlib
 import json
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -172,10 +173,11 @@ def _per_terrain(rows: list[dict[str, Any]]) -> dict[str, int]:
 
 def evaluate(cfg: ControlsConfig, unit: Unit, progress: bool = True) -> Path:
     """Stage 3: the pick under the study's protocol and on unseen seeds; returns the evaluation folder."""
-    import argparse
-
     from fly_g1_policy.rl.evaluate import FIRST_UNSEEN_SEED, conditions, run_conditions
-    from fly_g1_study import cli
+    from fly_g1_sim.typed_config import load, replace
+    from fly_g1_study.headless import run_headless
+    from fly_g1_study.protocol import build_protocol, plan_runs, write_protocol
+    from fly_g1_study.schemas import StudyConfig
 
     ckpt = resolve(cfg.models_dir) / f"{unit.unit_id}.onnx"
     if not ckpt.is_file():
@@ -185,21 +187,16 @@ def evaluate(cfg: ControlsConfig, unit: Unit, progress: bool = True) -> Path:
     done = _read_json(out / "evaluated.json", {})
     if done.get("sha256") == sha:
         return out
-    p = argparse.ArgumentParser()
-    cli.add_arguments(p)
-    argv = [
-        "--config",
-        cfg.study_config,
-        "--checkpoint",
-        str(ckpt),
-        "--out",
-        str(out / "study"),
-        "--fresh",
-        "--workers",
-        str(int(cfg.workers)),
-    ] + (["--only", cfg.study_only] if cfg.study_only else [])
-    if cli.run(p.parse_args(argv + ([] if progress else ["--no-progress"]))) != 0:
-        raise ControlsError(f"{unit.unit_id}: the study of {ckpt} failed")
+    study = out / "study"
+    if study.exists():
+        shutil.rmtree(study)
+    scfg = load(cfg.study_config, StudyConfig)
+    scfg = replace(scfg, controllers={**scfg.controllers, "t_graph": str(ckpt)})
+    runs = [r for r in plan_runs(scfg) if cfg.study_only in r.run_id]
+    if not runs:
+        raise ControlsError(f"study_only '{cfg.study_only}' matches no planned run of {cfg.study_config}")
+    write_protocol(study, build_protocol(scfg, plan_runs(scfg), "headless"))
+    run_headless(runs, study, scfg.controllers, float(scfg.probes.depth_value), int(cfg.workers), progress)
     unseen = [c for c in conditions(int(cfg.unseen), FIRST_UNSEEN_SEED) if c[1] is not None]
     rows = (
         run_conditions(
