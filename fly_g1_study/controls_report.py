@@ -144,6 +144,26 @@ def cpu_line(summaries: list[dict[str, Any]]) -> str:
     )
 
 
+def unit_cells(summaries: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """(header, rows): one row per unit (samples, pick, validation progress per snapshot, CPU minutes)."""
+    header = [
+        "unit", "samples", "gradient steps", "pick (iteration)", "validation successes per snapshot",
+        "validation mean progress per snapshot", "training CPU-min", "validation + evaluation CPU-min",
+    ]  # fmt: skip
+    rows = []
+    for u in sorted(summaries, key=lambda v: v["unit"]):
+        curve = u["curve"]
+        evaluation = sum(u.get("evaluation_cpu_s", {}).values()) if u.get("evaluation_cpu_s") else math.nan
+        rows.append([
+            u["unit"], str(u["training"]["samples_collected"]), str(u["training"]["gradient_steps"]),
+            str(u["checkpoint"]["iteration"]),
+            " / ".join(f"{c['successes']}/{c['episodes']}" for c in curve),
+            " / ".join(_f(c["mean_progress"]) for c in curve),
+            _f(float(u["training"].get("cpu_s", math.nan)) / 60.0, 1), _f(evaluation / 60.0, 1),
+        ])  # fmt: skip
+    return header, rows
+
+
 def markdown(table: list[dict[str, Any]], confidence: float = 0.95) -> str:
     """The table as Markdown."""
     from fly_g1_study.report import _md_table
@@ -219,13 +239,18 @@ def write_report(models_dir: Path, out: Path, arm_order: list[str], confidence: 
     md = out / "controls.md"
     cpu = cpu_line(summaries)
     title = "# Resource-matched controls"
-    md.write_text(f"{title}\n\n{markdown(table, confidence)}\n{cpu}\n\n![Learning curves]({figure.name})\n")
+    from fly_g1_study.report import _md_table
+
+    units = _md_table(*unit_cells(summaries))
+    body = f"{markdown(table, confidence)}\n{cpu}\n\n## Units\n\n{units}\n"
+    md.write_text(f"{title}\n\n{body}\n![Learning curves]({figure.name})\n")
     b64 = base64.b64encode(figure.read_bytes()).decode("ascii")
     page = out / "controls.html"
     page.write_text(
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>fly_g1 resource-matched controls</title>"
         f"<style>{STYLE}</style></head><body><h1>Resource-matched controls</h1>"
-        f"{_html_table(*table_cells(table, confidence), 'controls')}<p>{cpu}</p>"
+        f"{_html_table(*table_cells(table, confidence), 'controls')}<p>{cpu}</p><h2>Units</h2>"
+        f"{_html_table(*unit_cells(summaries), 'units')}"
         f'<figure><img alt="learning curves" src="data:image/png;base64,{b64}"></figure></body></html>\n'
     )
     return {"table": table, "csv": write_csv(table, out / "controls.csv"), "md": md, "html": page,

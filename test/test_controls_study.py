@@ -119,6 +119,7 @@ def test_report_files(tmp_path: Path) -> None:
     assert "5/63" in res["md"].read_text() and "7/63" in res["md"].read_text()
     assert res["figure"].stat().st_size > 0 and res["csv"].read_text().count("\n") == 3
     assert "base64" in res["html"].read_text()
+    assert "| a_s0 | 100 | 10 | 30 | 1/84 | 0.30 | 60.0 | - |" in res["md"].read_text()
 
 
 def test_report_without_summaries_is_an_error(tmp_path: Path) -> None:
