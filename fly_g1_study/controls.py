@@ -109,6 +109,11 @@ def train(cfg: ControlsConfig, unit: Unit, progress: bool = True) -> dict[str, A
         raise ControlsError(
             f"{unit.unit_id}: training exited with {proc.returncode} (see {rdir / 'train.out'})"
         )
+    if not training_done(cfg, unit):
+        raise ControlsError(
+            f"{unit.unit_id}: training stopped before its iterations (interrupted, or its max_wall_hours); "
+            "the same command resumes it"
+        )
     return cpu
 
 

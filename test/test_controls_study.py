@@ -148,3 +148,15 @@ def test_cpu_line_counts_only_measured_evaluations() -> None:
     a["evaluation_cpu_s"] = {"validate": 1800.0, "evaluate": 1800.0}
     line = cpu_line([a, b])
     assert "training 2.00 h" in line and "1.00 h over the 1 units" in line
+
+
+def test_training_that_stops_early_is_an_error(tmp_path: Path, monkeypatch) -> None:
+    import subprocess
+
+    import fly_g1_study.controls as controls
+
+    cfg = replace(load("controls_smoke", ControlsConfig), runs_dir=str(tmp_path))
+    monkeypatch.setattr(controls, "training_done", lambda cfg, unit: False)
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(a, 0))
+    with pytest.raises(controls.ControlsError, match="stopped before its iterations"):
+        controls.train(cfg, plan_units(cfg)[0], progress=False)
