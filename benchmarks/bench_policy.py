@@ -1,7 +1,10 @@
 """Latency of one T_graph policy call: ONNX Runtime (float32, one thread) next to the float64 NumPy reference.
 
 Run: ``python benchmarks/bench_policy.py [checkpoint.onnx] [n_calls]`` (default ``models/t_graph_init.onnx``,
-2000 calls). Prints the machine, p50/p99 latency in ms, and whether the 0.5 ms p99 target is met.
+2000 calls). Prints the machine, p50/p99 latency in ms, whether the 0.2 ms p99 target is met, and the parts of
+one call timed as subgraphs of the same checkpoint in the same run: the recurrence (``h -> hW``), the upstream
+branch and projection (``p, depth, beta -> u, beta_next, z``) and the cost of one ``session.run`` itself (an
+Identity model).
 """
 
 from __future__ import annotations
@@ -9,19 +12,28 @@ from __future__ import annotations
 import os
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import onnx
 import onnxruntime as ort
+from onnx import TensorProto, helper
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without install
 
+from fly_g1_policy.checkpoint import make_session
 from fly_g1_policy.core import step, zero_state
 from fly_g1_policy.t_graph import TGraph
 from fly_g1_sim.config import repo_root
 
-TARGET_P99_MS = 0.5
+TARGET_P99_MS = 0.2
+PARTS: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
+    ("recurrence h -> hW", ("h",), ("hW",)),
+    ("upstream + projection", ("p", "depth", "beta"), ("u", "beta_next", "z")),
+)
+"""(label, subgraph inputs, subgraph outputs) of the parts of one call."""
 
 
 def machine() -> str:
@@ -53,6 +65,41 @@ def percentiles(fn, n_calls: int, warmup: int = 100) -> tuple[float, float]:
     return float(np.percentile(ts, 50) * 1e3), float(np.percentile(ts, 99) * 1e3)
 
 
+def part_session(path: str, inputs: tuple[str, ...], outputs: tuple[str, ...]) -> ort.InferenceSession:
+    """The checkpoint's subgraph from ``inputs`` to ``outputs`` in the controller's session options."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "part.onnx")
+        onnx.utils.extract_model(path, out, list(inputs), list(outputs))
+        return make_session(Path(out).read_bytes())
+
+
+def run_overhead_session() -> ort.InferenceSession:
+    """A one-node Identity model: the cost of ``session.run`` without work."""
+    vi = helper.make_tensor_value_info
+    graph = helper.make_graph(
+        [helper.make_node("Identity", ["x"], ["y"])],
+        "identity",
+        [vi("x", TensorProto.FLOAT, [1, 4])],
+        [vi("y", TensorProto.FLOAT, [1, 4])],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 9
+    return make_session(model.SerializeToString())
+
+
+def print_parts(path: str, feeds: dict[str, np.ndarray], n_calls: int) -> None:
+    """p50 / p99 of each part of one call (:data:`PARTS`) and of an empty ``session.run``."""
+    for label, inputs, outputs in PARTS:
+        sess = part_session(path, inputs, outputs)
+        sub = {k: feeds[k] for k in inputs}
+        q50, q99 = percentiles(lambda sess=sess, sub=sub: sess.run(None, sub), n_calls)
+        print(f"  part {label:<24}: p50 {q50:.3f} ms  p99 {q99:.3f} ms")
+    sess = run_overhead_session()
+    x = {"x": np.zeros((1, 4), np.float32)}
+    q50, q99 = percentiles(lambda: sess.run(None, x), n_calls)
+    print(f"  part {'session.run (Identity)':<24}: p50 {q50:.3f} ms  p99 {q99:.3f} ms")
+
+
 def main() -> None:
     path = sys.argv[1] if len(sys.argv) > 1 else str(repo_root() / "models" / "t_graph_init.onnx")
     n_calls = int(sys.argv[2]) if len(sys.argv) > 2 else 2000
@@ -75,6 +122,15 @@ def main() -> None:
     print(f"ONNX Runtime float32, 1 thread : p50 {o50:.3f} ms  p99 {o99:.3f} ms  ", end="")
     print(f"(p99 < {TARGET_P99_MS} ms: {verdict})")
     print(f"NumPy float64 reference        : p50 {r50:.3f} ms  p99 {r99:.3f} ms")
+    h = np.abs(rng.normal(size=tg.checkpoint.input_shapes["h"])).astype(np.float32)
+    feeds = {
+        "p": p.reshape(1, -1),
+        "depth": rng.normal(size=tg.checkpoint.input_shapes["depth"]).astype(np.float32),
+        "beta": rng.normal(size=tg.checkpoint.input_shapes["beta"]).astype(np.float32),
+        "h": h,
+    }
+    if tg.metadata.get("core", "ei_graph") != "gru":
+        print_parts(path, feeds, n_calls)
 
 
 if __name__ == "__main__":
