@@ -3,8 +3,9 @@
 Run: ``python benchmarks/bench_policy.py [checkpoint.onnx] [n_calls]`` (default ``models/t_graph_init.onnx``,
 2000 calls). Prints the machine, p50/p99 latency in ms, whether the 0.2 ms p99 target is met, and the parts of
 one call timed as subgraphs of the same checkpoint in the same run: the recurrence (``h -> hW``), the upstream
-branch and projection (``p, depth, beta -> u, beta_next, z``) and the cost of one ``session.run`` itself (an
-Identity model).
+branch and projection (``p, depth, beta -> u, beta_next, z``), the recurrence of the same W in the other
+export layout (``onnx.sparse_layout: scatter``) and the cost of one ``session.run`` itself (an Identity
+model).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import platform
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +25,11 @@ from onnx import TensorProto, helper
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without install
 
-from fly_g1_policy.checkpoint import make_session
+from fly_g1_policy.checkpoint import _recurrence_nodes, make_session
 from fly_g1_policy.core import step, zero_state
 from fly_g1_policy.t_graph import TGraph
 from fly_g1_sim.config import repo_root
+from fly_g1_sim.typed_config import load
 
 TARGET_P99_MS = 0.2
 PARTS: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
@@ -73,6 +76,25 @@ def part_session(path: str, inputs: tuple[str, ...], outputs: tuple[str, ...]) -
         return make_session(Path(out).read_bytes())
 
 
+def layout_session(params, layout: str) -> ort.InferenceSession:
+    """The recurrence ``h [1, n] -> hW [1, n]`` of ``params`` exported in ``layout`` (config ``core``)."""
+    cfg = load("core")
+    cfg = replace(cfg, onnx=replace(cfg.onnx, sparse_layout=layout))
+    nodes, inits, _ = _recurrence_nodes(params, cfg)
+    vi = helper.make_tensor_value_info
+    n = params.n
+    graph = helper.make_graph(
+        nodes,
+        "recurrence",
+        [vi("h", TensorProto.FLOAT, [1, n])],
+        [vi("hW", TensorProto.FLOAT, [1, n])],
+        inits,
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", int(cfg.onnx.opset))])
+    model.ir_version = int(cfg.onnx.ir_version)
+    return make_session(model.SerializeToString())
+
+
 def run_overhead_session() -> ort.InferenceSession:
     """A one-node Identity model: the cost of ``session.run`` without work."""
     vi = helper.make_tensor_value_info
@@ -87,13 +109,18 @@ def run_overhead_session() -> ort.InferenceSession:
     return make_session(model.SerializeToString())
 
 
-def print_parts(path: str, feeds: dict[str, np.ndarray], n_calls: int) -> None:
-    """p50 / p99 of each part of one call (:data:`PARTS`) and of an empty ``session.run``."""
+def print_parts(path: str, params, feeds: dict[str, np.ndarray], n_calls: int) -> None:
+    """p50 / p99 of each part of one call (:data:`PARTS`), of the recurrence in the scatter layout and of
+    an empty ``session.run``."""
     for label, inputs, outputs in PARTS:
         sess = part_session(path, inputs, outputs)
         sub = {k: feeds[k] for k in inputs}
         q50, q99 = percentiles(lambda sess=sess, sub=sub: sess.run(None, sub), n_calls)
         print(f"  part {label:<24}: p50 {q50:.3f} ms  p99 {q99:.3f} ms")
+    sess = layout_session(params, "scatter")
+    sub = {"h": feeds["h"]}
+    q50, q99 = percentiles(lambda: sess.run(None, sub), n_calls)
+    print(f"  part {'recurrence, scatter':<24}: p50 {q50:.3f} ms  p99 {q99:.3f} ms")
     sess = run_overhead_session()
     x = {"x": np.zeros((1, 4), np.float32)}
     q50, q99 = percentiles(lambda: sess.run(None, x), n_calls)
@@ -130,7 +157,7 @@ def main() -> None:
         "h": h,
     }
     if tg.metadata.get("core", "ei_graph") != "gru":
-        print_parts(path, feeds, n_calls)
+        print_parts(path, params, feeds, n_calls)
 
 
 if __name__ == "__main__":
