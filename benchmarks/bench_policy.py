@@ -156,6 +156,14 @@ def main() -> None:
         "beta": rng.normal(size=tg.checkpoint.input_shapes["beta"]).astype(np.float32),
         "h": h,
     }
+    edges = tg.metadata.get("edges", {})
+    if edges.get("layout") == "ell":
+        buckets = edges["ell_buckets"]
+        padded = sum(int(c) * int(w) for c, w in buckets)
+        print(
+            f"recurrence layout ell: {edges['nnz']:,} non-zeros, {padded:,} padded entries, "
+            f"{len(buckets)} buckets"
+        )
     if tg.metadata.get("core", "ei_graph") != "gru":
         print_parts(path, params, feeds, n_calls)
 
