@@ -10,12 +10,11 @@ once. Without ``address`` a head node on 127.0.0.1 is started for the study and 
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from fly_g1_sim.ray_cluster import RaySession
 from fly_g1_study.headless import (
     PlayedEpisode,
     ensure_worker,
@@ -25,7 +24,6 @@ from fly_g1_study.headless import (
     write_episode,
 )
 from fly_g1_study.protocol import PlannedRun
-from fly_g1_study.ray_cluster import connect, start_head
 from fly_g1_study.records import append_jsonl
 
 
@@ -96,35 +94,17 @@ def map_ray(
     when its worker or node dies) on the cluster at ``address``, or on a head node of ``num_cpus`` CPUs and
     ``object_store_mb`` MiB started for this call and stopped after it; ``on_result`` gets each task's
     result in the driver as it finishes (any order). On an error the pending tasks are cancelled."""
-    logs = Path(tempfile.mkdtemp(prefix="fly_g1_ray_"))
-    head = None
     pending: dict[Any, tuple[Any, ...]] = {}
-    try:
-        if not address:
-            head, address = start_head(max(int(num_cpus), 1), object_store_mb, logs)
-        connect(address)
+    with RaySession(address, num_cpus, object_store_mb):  # the head's logs are kept when the run failed
         import ray
 
-        remote = ray.remote(num_cpus=1, max_retries=int(max_retries))(task)
-        pending = {remote.remote(*args): args for args in calls}
-        while pending:
-            (ref,), _ = ray.wait(list(pending), num_returns=1)
-            pending.pop(ref)
-            on_result(ray.get(ref))
-    finally:
-        _shut_down(pending)
-        if head is not None:
-            head.stop()
-    shutil.rmtree(logs, ignore_errors=True)  # kept when the run failed: the nodes' logs
-
-
-def _shut_down(pending: dict[Any, Any]) -> None:
-    """Cancel the tasks still pending and disconnect this driver (if connected)."""
-    import sys
-
-    ray = sys.modules.get("ray")
-    if ray is None or not ray.is_initialized():
-        return
-    for ref in pending:
-        ray.cancel(ref, force=True)
-    ray.shutdown()
+        try:
+            remote = ray.remote(num_cpus=1, max_retries=int(max_retries))(task)
+            pending = {remote.remote(*args): args for args in calls}
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                pending.pop(ref)
+                on_result(ray.get(ref))
+        finally:
+            for ref in pending:  # cancelled before the session disconnects
+                ray.cancel(ref, force=True)

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from fly_g1_sim.config import repo_root
-from fly_g1_study.executor_args import add_executor_arguments
+from fly_g1_sim.executor_args import add_executor_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

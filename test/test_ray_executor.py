@@ -45,7 +45,7 @@ def runs(controllers) -> list:
 def cluster(request, tmp_path_factory) -> dict:
     """A head (1 CPU) and a worker node (1 CPU) on 127.0.0.1; both stopped at teardown, also on failure."""
     pytest.importorskip("ray")
-    from fly_g1_study.ray_cluster import start_head, start_worker
+    from fly_g1_sim.ray_cluster import start_head, start_worker
 
     logs = tmp_path_factory.mktemp("ray_logs")
     nodes: dict = {}
@@ -109,7 +109,7 @@ def test_every_socket_of_the_cluster_and_the_driver_is_on_loopback(cluster) -> N
 
     import ray
 
-    from fly_g1_study.ray_cluster import connect
+    from fly_g1_sim.ray_cluster import connect
 
     connect(cluster["address"])
     try:

@@ -1,6 +1,8 @@
 """A Ray cluster on this machine with every socket on 127.0.0.1: head and worker nodes as ``ray start
---block`` processes (through :mod:`fly_g1_study.ray_node`), each in a process group of its own, and the
-driver's connection to a cluster.
+--block`` processes (through :mod:`fly_g1_sim.ray_node`), each in a process group of its own, and the
+driver's connection to a cluster (:func:`connect`, or :class:`RaySession`: a connection to a given cluster
+or to a head started for it). The study (:mod:`fly_g1_study.ray_executor`) and both trainers
+(:mod:`fly_g1_policy.train.ray_rollout`, :mod:`fly_g1_policy.rl.ray_workers`) use this one module.
 
 Every node starts with ``--node-ip-address=127.0.0.1``, no dashboard and no usage stats
 (``RAY_USAGE_STATS_ENABLED=0``). Stopping a node ends its ``ray start`` process (which stops the node's
@@ -10,10 +12,12 @@ GCS, raylet, agents and workers), then whatever is left of its process group.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -46,7 +50,7 @@ def node_command(num_cpus: int, object_store_mb: int, head_port: int = 0, addres
     cmd = [
         sys.executable,
         "-m",
-        "fly_g1_study.ray_node",
+        "fly_g1_sim.ray_node",
         "start",
         "--block",
         f"--node-ip-address={LOOPBACK}",
@@ -138,10 +142,48 @@ def start_worker(address: str, num_cpus: int, object_store_mb: int, log_dir: Pat
 
 def connect(address: str) -> Any:
     """Connect this process to the cluster at ``address`` as its driver (loopback kept as given)."""
-    from fly_g1_study.ray_node import keep_loopback
+    from fly_g1_sim.ray_node import keep_loopback
 
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
     keep_loopback()
     import ray
 
     return ray.init(address=address, log_to_driver=False, configure_logging=False)
+
+
+class RaySession:
+    """This process as the driver of a Ray cluster: the one at ``address`` ("HOST:PORT"), or, without one,
+    a head on 127.0.0.1 of ``num_cpus`` CPUs and ``object_store_mb`` MiB of object store started for the
+    session. :meth:`close` disconnects and stops that head; the head's log folder (a ``fly_g1_ray_*`` temp
+    folder) is removed unless the session failed. Also a context manager (failed = left by an exception)."""
+
+    def __init__(self, address: str = "", num_cpus: int = 1, object_store_mb: int = 256) -> None:
+        self.logs = Path(tempfile.mkdtemp(prefix="fly_g1_ray_"))
+        self.head: RayNode | None = None
+        try:
+            if not address:
+                self.head, address = start_head(max(int(num_cpus), 1), object_store_mb, self.logs)
+            self.address = address
+            """The cluster's ``HOST:PORT``."""
+            connect(address)
+        except BaseException:
+            self.close(failed=True)
+            raise
+
+    def close(self, failed: bool = False) -> None:
+        """Disconnect this driver (if connected), stop the head started for the session (if any) and
+        remove its logs unless ``failed``. Safe to call twice."""
+        ray = sys.modules.get("ray")
+        if ray is not None and ray.is_initialized():
+            ray.shutdown()
+        if self.head is not None:
+            self.head.stop()
+            self.head = None
+        if not failed:
+            shutil.rmtree(self.logs, ignore_errors=True)
+
+    def __enter__(self) -> RaySession:
+        return self
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        self.close(failed=exc_type is not None)

@@ -1,10 +1,10 @@
-"""``python -m fly_g1_study.ray_node start ...``: Ray's own ``ray start`` command, keeping a loopback
+"""``python -m fly_g1_sim.ray_node start ...``: Ray's own ``ray start`` command, keeping a loopback
 ``--node-ip-address`` / ``--address`` as given.
 
 On Linux ``ray start`` replaces 127.0.0.1 / localhost by the machine's outward address before it starts
 a node, and its servers then listen on every interface. With the address kept, a node whose IP is
 127.0.0.1 binds every server to 127.0.0.1 (``test/test_ray_executor.py`` checks the listening sockets).
-Drivers get the same rule from :func:`fly_g1_study.ray_cluster.connect`.
+Drivers get the same rule from :func:`fly_g1_sim.ray_cluster.connect`.
 """
 
 from __future__ import annotations
