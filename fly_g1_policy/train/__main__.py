@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from fly_g1_policy.run_arguments import add_run_arguments
+from fly_g1_sim.executor_args import add_executor_arguments, check_executor_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -23,11 +24,14 @@ def build_parser() -> argparse.ArgumentParser:
         "export the best training evaluation (default; <out>/best.onnx) or the current parameters "
         "(<out>/last.onnx), e.g. to compare snapshots with python -m fly_g1_policy.rl.select",
     )  # fmt: skip
+    add_executor_arguments(p, "rollouts: ")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_executor_arguments(parser, args)
     from fly_g1_sim.signals import interrupt_on_signals
 
     interrupt_on_signals()  # the state is saved on SIGINT/SIGTERM; the same command resumes
@@ -42,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     if trainer.resumed:
         print(f"resuming {args.out} at iteration {trainer.state.iteration}")
     if not args.export_only:
-        trainer.train(progress=not args.no_progress)
+        trainer.train(progress=not args.no_progress, executor=args.executor, address=args.address)
     exported = trainer.export(Path(args.out) / f"{args.which}.onnx", args.which)
     print(f"wrote {exported} (iteration {trainer.exported_params(args.which)[1]})")
     if args.export:

@@ -70,9 +70,17 @@ def _init_worker(teacher_kind: str, teacher_checkpoint: str = "") -> None:
     from fly_g1_sim.terrain import make_terrain
 
     _WORKER["teacher"] = make_controller(teacher_kind, teacher_checkpoint)
+    _WORKER["teacher_id"] = (teacher_kind, teacher_checkpoint)
     _WORKER["protocol"] = load_protocol()
     _WORKER["sim"] = Simulator(make_terrain("flat"))
     _WORKER["touchdown_phase"] = None
+
+
+def ensure_worker(teacher_kind: str, teacher_checkpoint: str = "") -> None:
+    """Set this process up as a rollout worker of this teacher unless it already is one (a Ray worker
+    process runs many tasks: it builds the teacher, protocol and simulator once, as a pool worker does)."""
+    if _WORKER.get("teacher_id") != (teacher_kind, teacher_checkpoint):
+        _init_worker(teacher_kind, teacher_checkpoint)
 
 
 def _touchdown_phase() -> np.ndarray:
@@ -203,7 +211,8 @@ def _eval_task(args: tuple[Params, tuple[Any, ...]]) -> dict[str, Any]:
 class RolloutPool:
     """``workers`` spawned processes (or in-process when workers == 0) for collection and evaluation.
 
-    Results come back in task order, so a run does not depend on scheduling.
+    Results come back in task order, so a run does not depend on scheduling. The same tasks run as Ray
+    tasks in :class:`fly_g1_policy.train.ray_rollout.RayRolloutPool` (same interface).
     """
 
     def __init__(self, workers: int, teacher_kind: str, teacher_checkpoint: str = "") -> None:

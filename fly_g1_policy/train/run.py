@@ -13,7 +13,7 @@ import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import torch
@@ -31,6 +31,12 @@ from fly_g1_policy.train.settings import beta_at, config_digest, core_connectome
 from fly_g1_policy.train.state import TrainState, iteration_rng, load_state, save_state
 from fly_g1_sim.config import git_commit, repo_root
 from fly_g1_sim.typed_config import load, replace, to_dict
+
+if TYPE_CHECKING:
+    from fly_g1_policy.train.ray_rollout import RayRolloutPool
+
+Pool: TypeAlias = "RolloutPool | RayRolloutPool"
+"""What collects and evaluates: ``collect(params, specs)``, ``evaluate(params, conditions)``, ``close()``."""
 
 STATE_FILE = "state.pt"
 RESUMABLE_KEYS = ("iterations", "max_wall_hours", "lineage", "snapshot_every")
@@ -113,6 +119,23 @@ def summarise_eval(results: list[dict[str, Any]], policy_hz: float) -> dict[str,
     }
 
 
+def open_pool(cfg: TrainConfig, executor: str = "local", address: str = "") -> Pool:
+    """The rollout workers of a run: ``local`` = a process pool of ``cfg.workers``
+    (:class:`~fly_g1_policy.train.rollout.RolloutPool`), ``ray`` = Ray tasks on the cluster at ``address``
+    or on a loopback head started for the run (:class:`~fly_g1_policy.train.ray_rollout.RayRolloutPool`;
+    the only path that imports ray). ValueError for another executor, or an address without ray."""
+    teacher = (str(cfg.teacher), str(cfg.teacher_checkpoint))
+    if executor == "local":
+        if address:
+            raise ValueError("an address needs the ray executor")
+        return RolloutPool(int(cfg.workers), *teacher)
+    if executor == "ray":
+        from fly_g1_policy.train.ray_rollout import RayRolloutPool
+
+        return RayRolloutPool(int(cfg.workers), *teacher, address=address)
+    raise ValueError(f"unknown executor '{executor}' (local | ray)")
+
+
 class Trainer:
     """One run directory: builds the core, resumes if a state exists, trains, exports."""
 
@@ -182,8 +205,9 @@ class Trainer:
         }
 
     # ------------------------------------------------------------------ loop
-    def train(self, progress: bool = True) -> TrainState:
-        """Run iterations until ``iterations`` or ``max_wall_hours``; saves on exit (also on Ctrl-C)."""
+    def train(self, progress: bool = True, executor: str = "local", address: str = "") -> TrainState:
+        """Run iterations until ``iterations`` or ``max_wall_hours``; saves on exit (also on Ctrl-C).
+        ``executor``: the rollouts in a local process pool or as Ray tasks (:func:`open_pool`)."""
         from tqdm import tqdm
 
         cfg, st = self.cfg, self.state
@@ -197,7 +221,7 @@ class Trainer:
             mininterval=1.0 if sys.stderr.isatty() else 30.0,
             dynamic_ncols=True,
         )
-        pool = RolloutPool(int(cfg.workers), str(cfg.teacher), str(cfg.teacher_checkpoint))
+        pool = open_pool(cfg, executor, address)
         try:
             while st.iteration < total and st.wall_total_s < budget_s:
                 row = self._iteration(pool)
@@ -242,7 +266,7 @@ class Trainer:
             "-" if b is None else f"{b['summary']['successes']}/{b['summary']['conditions']}@{b['iteration']}"
         )
 
-    def _iteration(self, pool: RolloutPool) -> dict[str, Any]:
+    def _iteration(self, pool: Pool) -> dict[str, Any]:
         cfg, st = self.cfg, self.state
         i = st.iteration
         t_start = time.perf_counter()
@@ -301,7 +325,7 @@ class Trainer:
         st.log.append(row)
         return row
 
-    def _evaluate(self, pool: RolloutPool) -> dict[str, Any]:
+    def _evaluate(self, pool: Pool) -> dict[str, Any]:
         st = self.state
         t0 = time.perf_counter()
         results = pool.evaluate(self.model.to_params(), [tuple(c) for c in self.cfg.eval.conditions])
