@@ -105,12 +105,14 @@ class RLTrainer:
         out.mkdir(parents=True, exist_ok=True)
         scan = HeightScan()
         self.scan_size = scan.size
-        base = WalkerActor.from_walker(reference_model_file(), self.scan_size)
-        self.actor = build_actor(self.cfg.residual, scan, base)
-        """The plain actor, or with a ``residual`` section a residual on it (frozen: ``--init-from`` a plain
-        checkpoint puts that checkpoint's actor there)."""
-        n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
-        self.critic = Critic(n_critic, base.obs_mean, base.obs_std)
+        with torch.random.fork_rng(devices=[]):  # initial weights from the config's seed; global RNG kept
+            torch.manual_seed(int(self.cfg.seed))
+            base = WalkerActor.from_walker(reference_model_file(), self.scan_size)
+            self.actor = build_actor(self.cfg.residual, scan, base)
+            """The plain actor, or with a ``residual`` section a residual on it (frozen: ``--init-from`` a
+            plain checkpoint puts that checkpoint's actor there)."""
+            n_critic = self.actor.n_scan + 100 + len(CRITIC_EXTRAS)
+            self.critic = Critic(n_critic, base.obs_mean, base.obs_std)
         self.ppo = PPO(self.actor, self.critic, self.cfg.ppo)
         self.ppo.apply_noise_floor()
         self.curriculum = Curriculum(self.cfg.curriculum)
