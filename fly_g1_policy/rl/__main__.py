@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from fly_g1_policy.run_arguments import add_run_arguments
+from fly_g1_sim.executor_args import add_executor_arguments, check_executor_arguments
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,11 +35,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="rollout physics: train = config/rl.yaml's timestep (default); contract = the evaluation's "
         "1 ms x 20, to fine-tune an --init-from checkpoint where it is judged (slower per sample)",
     )
+    add_executor_arguments(p, "rollout workers: ", "Ray actors")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_executor_arguments(parser, args)
     from fly_g1_sim.signals import interrupt_on_signals
 
     interrupt_on_signals()
@@ -61,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"resuming {args.out} at iteration {trainer.iteration}")
     if not args.export_only:
         try:
-            trainer.train(progress=not args.no_progress)
+            trainer.train(progress=not args.no_progress, executor=args.executor, address=args.address)
         except KeyboardInterrupt:
             print(
                 f"stopped at iteration {trainer.iteration}; state saved in {args.out} (run again to resume)"

@@ -17,7 +17,7 @@ import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -36,6 +36,10 @@ from fly_g1_policy.train.settings import config_digest
 from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.typed_config import load, replace, to_dict
+
+if TYPE_CHECKING:
+    from fly_g1_policy.rl.ray_workers import RayWorkerPool
+    from fly_g1_policy.rl.workers import WorkerPool
 
 
 class RLError(RuntimeError):
@@ -344,7 +348,7 @@ class RLTrainer:
         if self.env_levels is not None:
             self.curriculum.level.update(self.env_levels.typical())
 
-    def step(self, pool: Any) -> dict[str, Any]:
+    def step(self, pool: WorkerPool | RayWorkerPool) -> dict[str, Any]:
         t0 = time.perf_counter()
         parts = pool.rollout(self._job())
         t1 = time.perf_counter()
@@ -393,15 +397,15 @@ class RLTrainer:
         self.iteration += 1
         return row
 
-    def train(self, progress: bool = True) -> None:
+    def train(self, progress: bool = True, executor: str = "local", address: str = "") -> None:
+        """Run iterations up to :attr:`iterations`, saving every ``save_every`` and at the end (also on
+        Ctrl-C). ``executor``: the rollout workers as local processes or Ray actors (:func:`open_pool`)."""
         from tqdm import tqdm
-
-        from fly_g1_policy.rl.workers import WorkerPool
 
         if self.iteration >= self.iterations:
             return
         torch.set_num_threads(int(self.cfg.threads))
-        pool = WorkerPool(self.cfg)
+        pool = open_pool(self.cfg, executor, address)
         bar = tqdm(
             total=self.iterations, initial=self.iteration, desc="R1 PPO", unit="it", disable=not progress
         )
@@ -467,6 +471,25 @@ class RLTrainer:
         )
         write_csv(path.with_name(path.stem + ".log.csv"), self.log)
         return path
+
+
+def open_pool(cfg: RLConfig, executor: str = "local", address: str = "") -> WorkerPool | RayWorkerPool:
+    """The rollout workers of a run: ``local`` = pipe processes
+    (:class:`~fly_g1_policy.rl.workers.WorkerPool`), ``ray`` = Ray actors on the cluster at ``address``
+    or on a loopback head started for the run (:class:`~fly_g1_policy.rl.ray_workers.RayWorkerPool`; the
+    only path that imports ray). Both have ``rollout(job)`` (samples in worker order) and ``close()``.
+    ValueError for another executor, or an address without ray."""
+    if executor == "local":
+        if address:
+            raise ValueError("an address needs the ray executor")
+        from fly_g1_policy.rl.workers import WorkerPool
+
+        return WorkerPool(cfg)
+    if executor == "ray":
+        from fly_g1_policy.rl.ray_workers import RayWorkerPool
+
+        return RayWorkerPool(cfg, address)
+    raise ValueError(f"unknown executor '{executor}' (local | ray)")
 
 
 RUN_LENGTH_KEYS = ("iterations", "snapshot_every")
