@@ -5,10 +5,11 @@ a Ray actor (1 CPU) holding a :class:`~fly_g1_policy.rl.workers.RolloutWorker` b
 worker's arguments (``cfg``, ``w``), so with its seeds; ``rollout(job)`` is its remote method, and the
 samples are gathered in worker order: a run gives the iterations of the local pool for the same config and
 seed. An actor lost with its node is restarted (Ray's ``max_restarts``) from its constructor, on a node
-with a free CPU, and its rollout in flight is run again there (``max_task_retries``): the run goes on, but
-that worker's episodes restart (new first episodes from its seeds), so from that iteration on the run is
-no longer identical to the local one. Without ``address`` a head on 127.0.0.1 with ``cfg.workers`` CPUs is
-started for the run and stopped after it.
+with a free CPU, and its rollout in flight is run again there (``max_task_retries=-1``: retried while the
+actor is unavailable, until it is back or lost for good). The run goes on, but that worker's episodes
+restart (new first episodes from its seeds), so from that iteration on the run is no longer identical to
+the local one. Without ``address`` a head on 127.0.0.1 with ``cfg.workers`` CPUs is started for the run
+and stopped after it.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim.ray_cluster import RaySession
 
 MAX_RESTARTS = 3
-"""Restarts of an actor whose process or node died (and reruns of the rollout it was running)."""
+"""Restarts of an actor whose process or node died; past them the run fails (ActorDiedError)."""
 OBJECT_STORE_MB = 256
 """Object store of a head started for the run (MiB)."""
 
@@ -41,9 +42,7 @@ class RayWorkerPool:
         import ray
 
         self._ray = ray
-        actor = ray.remote(num_cpus=1, max_restarts=int(max_restarts), max_task_retries=int(max_restarts))(
-            RolloutWorker
-        )
+        actor = ray.remote(num_cpus=1, max_restarts=int(max_restarts), max_task_retries=-1)(RolloutWorker)
         self.actors = [actor.remote(cfg, w) for w in range(workers)]
 
     def rollout(self, job: dict[str, Any]) -> list[dict[str, Any]]:
