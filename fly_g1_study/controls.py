@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import os
 import resource
 import shutil
 import subprocess
@@ -95,9 +96,12 @@ def train(cfg: ControlsConfig, unit: Unit, progress: bool = True) -> dict[str, A
         return cpu
     cmd = [sys.executable, "-m", "fly_g1_policy.train", "--config", str(config), "--out", str(rdir),
            "--which", "last"] + ([] if progress else ["--no-progress"])  # fmt: skip
+    # The learner's OpenMP threads sleep at a barrier instead of spinning: a spinning thread stalls the
+    # learning (minutes per iteration) whenever another process takes one of the cores; same results.
+    env = {**os.environ, "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY", "PASSIVE")}
     before, t0 = _children_cpu_s(), time.perf_counter()
     with open(rdir / "train.out", "a") as log:
-        proc = subprocess.run(cmd, stdout=log, stderr=None if progress else log, check=False)
+        proc = subprocess.run(cmd, stdout=log, stderr=None if progress else log, check=False, env=env)
     cpu = {
         "cpu_s": cpu["cpu_s"] + _children_cpu_s() - before,
         "wall_s": cpu["wall_s"] + time.perf_counter() - t0,

@@ -160,3 +160,22 @@ def test_training_that_stops_early_is_an_error(tmp_path: Path, monkeypatch) -> N
     monkeypatch.setattr(subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(a, 0))
     with pytest.raises(controls.ControlsError, match="stopped before its iterations"):
         controls.train(cfg, plan_units(cfg)[0], progress=False)
+
+
+def test_trainer_threads_sleep_at_barriers(tmp_path: Path, monkeypatch) -> None:
+    import subprocess
+
+    import fly_g1_study.controls as controls
+
+    cfg = replace(load("controls_smoke", ControlsConfig), runs_dir=str(tmp_path))
+    seen: dict[str, str] = {}
+
+    def fake_run(*a, **k):
+        seen.update(k["env"])
+        return subprocess.CompletedProcess(a, 0)
+
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    monkeypatch.setattr(controls, "training_done", lambda cfg, unit: bool(seen))
+    monkeypatch.setattr(subprocess, "run", fake_run)
+    controls.train(cfg, plan_units(cfg)[0], progress=False)
+    assert seen["OMP_WAIT_POLICY"] == "PASSIVE"
