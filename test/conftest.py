@@ -1,4 +1,5 @@
-"""Shared fixtures: an isolated, loopback-only ROS environment and processes that are always stopped."""
+"""Shared fixtures: an isolated, loopback-only ROS environment, processes that are always stopped, and a
+two-node loopback Ray cluster."""
 
 from __future__ import annotations
 
@@ -39,3 +40,28 @@ def procs():
         yield group
     finally:
         group.stop_all()
+
+
+@pytest.fixture(scope="module")
+def ray_cluster(request, tmp_path_factory) -> dict:
+    """A head (1 CPU) and a worker node (1 CPU) on 127.0.0.1: ``{"address", "head", "worker", "join"}``;
+    ``join(name)`` adds a node of 1 CPU. Every node is stopped at teardown, also on failure."""
+    pytest.importorskip("ray")
+    from fly_g1_sim.ray_cluster import start_head, start_worker
+
+    logs = tmp_path_factory.mktemp("ray_logs")
+    nodes: dict = {}
+
+    def stop() -> None:
+        for node in reversed(list(nodes.values())):
+            node.stop()
+
+    request.addfinalizer(stop)
+    nodes["head"], address = start_head(1, 128, logs)
+
+    def join(name: str):
+        nodes[name] = start_worker(address, 1, 128, logs, name)
+        return nodes[name]
+
+    join("worker")
+    return {"address": address, "join": join, **nodes}

@@ -42,22 +42,9 @@ def runs(controllers) -> list:
 
 
 @pytest.fixture(scope="module")
-def cluster(request, tmp_path_factory) -> dict:
-    """A head (1 CPU) and a worker node (1 CPU) on 127.0.0.1; both stopped at teardown, also on failure."""
-    pytest.importorskip("ray")
-    from fly_g1_sim.ray_cluster import start_head, start_worker
-
-    logs = tmp_path_factory.mktemp("ray_logs")
-    nodes: dict = {}
-
-    def stop() -> None:
-        for node in reversed(list(nodes.values())):
-            node.stop()
-
-    request.addfinalizer(stop)
-    nodes["head"], address = start_head(1, 128, logs)
-    nodes["worker"] = start_worker(address, 1, 128, logs, "worker")
-    return {"address": address, **nodes}
+def cluster(ray_cluster) -> dict:
+    """The shared two-node loopback cluster (conftest ``ray_cluster``)."""
+    return ray_cluster
 
 
 def digest(study: Path) -> str:
