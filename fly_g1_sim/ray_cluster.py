@@ -38,6 +38,12 @@ def ray_env() -> dict[str, str]:
     return env
 
 
+def worker_path(path: str) -> str:
+    """A checkpoint path for Ray workers, which run in other directories: one that exists relative to this
+    process's directory made absolute; others (empty, or resolved against the checkout later) as given."""
+    return str(Path(path).resolve()) if path and Path(path).exists() else path
+
+
 def free_port() -> int:
     """A TCP port free on 127.0.0.1 now (the head's GCS port)."""
     with socket.socket() as s:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from fly_g1_sim.ray_cluster import RaySession
+from fly_g1_sim.ray_cluster import RaySession, worker_path
 from fly_g1_study.headless import (
     PlayedEpisode,
     ensure_worker,
@@ -34,9 +34,8 @@ def play_task(run: PlannedRun, depth_value: float, controllers: dict[str, str]) 
 
 
 def absolute_checkpoints(controllers: dict[str, str]) -> dict[str, str]:
-    """Checkpoint paths that exist relative to this process's directory made absolute (Ray workers run in
-    other directories); others stay as given (resolved against the checkout by the controllers)."""
-    return {k: str(Path(v).resolve()) if v and Path(v).exists() else v for k, v in controllers.items()}
+    """The controllers' checkpoint paths for Ray workers (:func:`fly_g1_sim.ray_cluster.worker_path`)."""
+    return {k: worker_path(v) for k, v in controllers.items()}
 
 
 def run_ray(

@@ -13,7 +13,6 @@ count of CPUs is started for the run and stopped after it.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 from fly_g1_policy.core import Params
@@ -24,7 +23,7 @@ from fly_g1_policy.train.rollout import (
     ensure_worker,
     evaluate_condition,
 )
-from fly_g1_sim.ray_cluster import RaySession
+from fly_g1_sim.ray_cluster import RaySession, worker_path
 
 MAX_RETRIES = 3
 """Reruns of a task whose worker process or node died."""
@@ -44,12 +43,6 @@ def evaluate_task(teacher: tuple[str, str], params: Params, condition: tuple[Any
     return evaluate_condition(params, condition)
 
 
-def _absolute(checkpoint: str) -> str:
-    """A checkpoint path that exists relative to this directory made absolute (Ray workers run elsewhere);
-    others (empty, or relative to the checkout) stay as given."""
-    return str(Path(checkpoint).resolve()) if checkpoint and Path(checkpoint).exists() else checkpoint
-
-
 class RayRolloutPool:
     """Collection and evaluation as Ray tasks on the cluster at ``address``, or on a loopback head of
     ``workers`` CPUs (at least 1) started here and stopped by :meth:`close`."""
@@ -64,7 +57,7 @@ class RayRolloutPool:
         object_store_mb: int = OBJECT_STORE_MB,
     ) -> None:
         self.workers = int(workers)
-        self._teacher = (teacher_kind, _absolute(teacher_checkpoint))
+        self._teacher = (teacher_kind, worker_path(teacher_checkpoint))
         self._session: RaySession | None = RaySession(address, max(self.workers, 1), object_store_mb)
         import ray
 
