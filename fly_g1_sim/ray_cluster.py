@@ -25,6 +25,8 @@ from typing import Any
 from fly_g1_sim.config import repo_root
 
 LOOPBACK = "127.0.0.1"
+OBJECT_STORE_MB = 256
+"""Object store of a head a session starts when no value is given (MiB): the trainers' heads."""
 READY = "Ray runtime started"
 """What ``ray start`` prints once its node is up."""
 
@@ -163,7 +165,7 @@ class RaySession:
     session. :meth:`close` disconnects and stops that head; the head's log folder (a ``fly_g1_ray_*`` temp
     folder) is removed unless the session failed. Also a context manager (failed = left by an exception)."""
 
-    def __init__(self, address: str = "", num_cpus: int = 1, object_store_mb: int = 256) -> None:
+    def __init__(self, address: str = "", num_cpus: int = 1, object_store_mb: int = OBJECT_STORE_MB) -> None:
         self.logs = Path(tempfile.mkdtemp(prefix="fly_g1_ray_"))
         self.head: RayNode | None = None
         try:

@@ -18,12 +18,10 @@ from typing import Any
 
 from fly_g1_policy.rl.workers import RolloutWorker
 from fly_g1_policy.schemas import RLConfig
-from fly_g1_sim.ray_cluster import RaySession
+from fly_g1_sim.ray_cluster import OBJECT_STORE_MB, RaySession
 
 MAX_RESTARTS = 3
 """Restarts of an actor whose process or node died; past them the run fails (ActorDiedError)."""
-OBJECT_STORE_MB = 256
-"""Object store of a head started for the run (MiB)."""
 
 
 class RayWorkerPool:

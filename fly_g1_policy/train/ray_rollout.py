@@ -23,12 +23,10 @@ from fly_g1_policy.train.rollout import (
     ensure_worker,
     evaluate_condition,
 )
-from fly_g1_sim.ray_cluster import RaySession, worker_path
+from fly_g1_sim.ray_cluster import OBJECT_STORE_MB, RaySession, worker_path
 
 MAX_RETRIES = 3
 """Reruns of a task whose worker process or node died."""
-OBJECT_STORE_MB = 256
-"""Object store of a head started for the run (MiB)."""
 
 
 def collect_task(teacher: tuple[str, str], params: Params, spec: EpisodeSpec) -> Episode:
