@@ -4,9 +4,10 @@ driver's connection to a cluster (:func:`connect`, or :class:`RaySession`: a con
 or to a head started for it). The study (:mod:`fly_g1_study.ray_executor`) and both trainers
 (:mod:`fly_g1_policy.train.ray_rollout`, :mod:`fly_g1_policy.rl.ray_workers`) use this one module.
 
-Every node starts with ``--node-ip-address=127.0.0.1``, no dashboard and no usage stats
-(``RAY_USAGE_STATS_ENABLED=0``). Stopping a node ends its ``ray start`` process (which stops the node's
-GCS, raylet, agents and workers), then whatever is left of its process group.
+Every node starts with ``--node-ip-address=127.0.0.1``, no dashboard, no log monitor, and the settings of
+:data:`BATCH_ENV` (no usage stats, none of the metrics and task events only observability uses); drivers
+connect with the same settings. Stopping a node ends its ``ray start`` process (which stops the node's GCS,
+raylet, agents and workers), then whatever is left of its process group.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -27,14 +29,23 @@ from fly_g1_sim.config import repo_root
 LOOPBACK = "127.0.0.1"
 OBJECT_STORE_MB = 256
 """Object store of a head a session starts when no value is given (MiB): the trainers' heads."""
+BATCH_ENV = {
+    "RAY_USAGE_STATS_ENABLED": "0",
+    "RAY_enable_metrics_collection": "0",
+    "RAY_task_events_report_interval_ms": "0",
+    "RAY_GRACEFUL_SHUTDOWN_POLL_INTERVAL_S": "0.05",
+    "RAY_worker_niceness": "0",
+}
+"""Ray settings of every node and driver here: no usage stats, no metrics, no task events (the state API
+and dashboard's records, which no one reads here), a 50 ms poll while a stopping node drains, and workers
+at the niceness of their node (Ray's default adds 15), as the local pool's workers have the study's."""
 READY = "Ray runtime started"
 """What ``ray start`` prints once its node is up."""
 
 
 def ray_env() -> dict[str, str]:
-    """This process's environment for a node: usage stats off, the checkout importable by Ray workers."""
-    env = dict(os.environ)
-    env["RAY_USAGE_STATS_ENABLED"] = "0"
+    """This process's environment for a node: :data:`BATCH_ENV`, the checkout importable by Ray workers."""
+    env = {**os.environ, **BATCH_ENV}
     path = env.get("PYTHONPATH", "")
     env["PYTHONPATH"] = str(repo_root()) + (os.pathsep + path if path else "")
     return env
@@ -65,6 +76,7 @@ def node_command(num_cpus: int, object_store_mb: int, head_port: int = 0, addres
         "--disable-usage-stats",
         f"--num-cpus={int(num_cpus)}",
         f"--object-store-memory={int(object_store_mb) * 2**20}",
+        "--include-log-monitor=false",  # drivers here connect with log_to_driver=False
     ]
     if head_port:
         return [*cmd, "--head", f"--port={int(head_port)}", "--include-dashboard=false"]
@@ -148,12 +160,17 @@ def start_worker(address: str, num_cpus: int, object_store_mb: int, log_dir: Pat
     return node
 
 
-def connect(address: str) -> Any:
-    """Connect this process to the cluster at ``address`` as its driver (loopback kept as given)."""
+def prepare_driver() -> None:
+    """Give this process :data:`BATCH_ENV` and import ray with loopback addresses kept as given."""
     from fly_g1_sim.ray_node import keep_loopback
 
-    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    os.environ.update(BATCH_ENV)
     keep_loopback()
+
+
+def connect(address: str) -> Any:
+    """Connect this process to the cluster at ``address`` as its driver (loopback kept as given)."""
+    prepare_driver()
     import ray
 
     return ray.init(address=address, log_to_driver=False, configure_logging=False)
@@ -170,7 +187,10 @@ class RaySession:
         self.head: RayNode | None = None
         try:
             if not address:
+                preload = threading.Thread(target=prepare_driver, daemon=True)
+                preload.start()  # the driver imports ray while the head starts
                 self.head, address = start_head(max(int(num_cpus), 1), object_store_mb, self.logs)
+                preload.join()
             self.address = address
             """The cluster's ``HOST:PORT``."""
             connect(address)
