@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib.resources
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -113,8 +114,18 @@ class WalkerObservation:
 
     def advance(self, raw_action: np.ndarray) -> None:
         """After a call: remember its raw action (29,) and advance the clock by one call."""
-        self.prev_action = np.asarray(raw_action, dtype=np.float64)
-        self.phase = (self.phase + self._dphase + math.pi) % (2.0 * math.pi) - math.pi
+        self.advance_many([self], np.asarray(raw_action, dtype=np.float64)[None], self.phase[None])
+
+    def advance_many(
+        self, walkers: Sequence[WalkerObservation], raw_actions: np.ndarray, phases: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`advance` of N walkers of this walker's gait period at once, from their raw actions
+        (N, 29) float64 and their clocks (N, 2) rad (their ``phase``): returns the advanced clocks (N, 2)
+        rad, whose rows the walkers take."""
+        advanced = (phases + self._dphase + math.pi) % (2.0 * math.pi) - math.pi
+        for w, a, p in zip(walkers, raw_actions, advanced, strict=True):
+            w.prev_action, w.phase = a, p
+        return advanced
 
 
 def onnx_session(path: Path | str, threads: int) -> ort.InferenceSession:

@@ -194,18 +194,22 @@ class SensorReader:
 
     def read(self, data: mujoco.MjData) -> SensorReading:
         """Copy the sensor quantities of the current state out of ``data``."""
+        return self.read_state(data.qpos, data.qvel)
+
+    def read_state(self, qpos: np.ndarray, qvel: np.ndarray) -> SensorReading:
+        """The sensor quantities (copies, each field (..., k)) of states (..., nq) / (..., nv) of this
+        reader's model: one ``data.qpos`` / ``data.qvel``, or those of many simulators of it stacked."""
         ix = self.index
-        quat = data.qpos[self._quat].copy()
-        gyro = data.qvel[self._gyro].copy()  # free joint: body-frame angular velocity
+        quat = qpos[..., self._quat].copy()
+        gyro = qvel[..., self._gyro].copy()  # free joint: body-frame angular velocity
         if self._site_quat is not None:
-            site_quat = quat.copy()
-            mujoco.mju_mulQuat(site_quat, quat, self._site_quat)
             inverse = self._site_quat * np.array([1.0, -1.0, -1.0, -1.0])
-            body_gyro = gyro.copy()
-            mujoco.mju_rotVecQuat(gyro, body_gyro, inverse)
-            quat = site_quat
+            for k in np.ndindex(quat.shape[:-1]):  # mju_* act on one quaternion
+                body_quat, body_gyro = quat[k].copy(), gyro[k].copy()
+                mujoco.mju_mulQuat(quat[k], body_quat, self._site_quat)
+                mujoco.mju_rotVecQuat(gyro[k], body_gyro, inverse)
         return SensorReading(
-            quat_wxyz=quat, gyro_body=gyro, q_sdk=data.qpos[ix.joint_qpos], qd_sdk=data.qvel[ix.joint_qvel]
+            quat_wxyz=quat, gyro_body=gyro, q_sdk=qpos[..., ix.joint_qpos], qd_sdk=qvel[..., ix.joint_qvel]
         )
 
 
@@ -253,11 +257,12 @@ def targets_from_action15_matrix(a_raw15: np.ndarray, config_name: str = "robot"
 def targets_from_action29(
     a_raw29_sdk: np.ndarray, scale: float = 0.25, config_name: str = "robot"
 ) -> np.ndarray:
-    """Joint targets (29,) rad, SDK order, for a 29-output controller (the reference walker):
-    ``q0 + scale * a`` with the 14 arm joints replaced by their hold targets. No clipping."""
+    """Joint targets (..., 29) rad, SDK order, for a 29-output controller (the reference walker) from raw
+    actions (..., 29): ``q0 + scale * a`` with the 14 arm joints replaced by their hold targets. No
+    clipping."""
     prm, hold = _action_constants(config_name)
     q = prm.default_pose + scale * np.asarray(a_raw29_sdk, dtype=np.float64)
-    q[joints.HELD_SDK_INDEX] = hold[joints.HELD_SDK_INDEX]
+    q[..., joints.HELD_SDK_INDEX] = hold[joints.HELD_SDK_INDEX]
     return q
 
 

@@ -325,9 +325,15 @@ def yaw_quat(yaw: float) -> np.ndarray:
 def foot_capsule_ends(model: mujoco.MjModel, data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
     """(n, 2, 3) world centres of the two end spheres of each foot capsule (after forward kinematics)."""
     g = index.foot_geoms
-    axis = data.geom_xmat[g].reshape(-1, 3, 3)[:, :, 2] * model.geom_size[g, 1][:, None]
-    centre = data.geom_xpos[g]
-    return np.stack([centre + axis, centre - axis], axis=1)
+    return capsule_ends(data.geom_xmat[g], data.geom_xpos[g], model.geom_size[g, 1])
+
+
+def capsule_ends(xmat: np.ndarray, xpos: np.ndarray, half_length: np.ndarray) -> np.ndarray:
+    """(..., n, 2, 3) world centres of both end spheres of n capsules from their world orientations
+    (..., n, 9) (row-major rotation matrices, MuJoCo's ``geom_xmat``), centres (..., n, 3) m and half
+    lengths (..., n) m (``geom_size[:, 1]``); the end at +half length along the capsule axis first."""
+    axis = xmat.reshape(*xmat.shape[:-1], 3, 3)[..., 2] * half_length[..., None]
+    return np.stack([xpos + axis, xpos - axis], axis=-2)
 
 
 def lowest_foot_points(model: mujoco.MjModel, data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
@@ -338,13 +344,19 @@ def lowest_foot_points(model: mujoco.MjModel, data: mujoco.MjData, index: ModelI
     return low
 
 
-def foot_contact_sides(data: mujoco.MjData, index: ModelIndex) -> np.ndarray:
-    """(ncon, 2) side (:attr:`ModelIndex.foot_side`) of each geom of each active contact, -1 where it is
-    not a foot capsule."""
-    side_of = np.full(len(data.geom_xpos), -1, dtype=np.intp)
+def geom_sides(ngeom: int, index: ModelIndex) -> np.ndarray:
+    """(ngeom,) side (:attr:`ModelIndex.foot_side`) of each geom of a model, -1 where it is not a foot
+    capsule."""
+    side_of = np.full(ngeom, -1, dtype=np.intp)
     side_of[index.foot_geoms] = index.foot_side
-    n = data.ncon
-    return np.stack([side_of[data.contact.geom1[:n]], side_of[data.contact.geom2[:n]]], axis=1)
+    return side_of
+
+
+def foot_contact_sides(data: mujoco.MjData, index: ModelIndex, sides: np.ndarray | None = None) -> np.ndarray:
+    """(ncon, 2) side (:attr:`ModelIndex.foot_side`) of each geom of each active contact, -1 where it is
+    not a foot capsule; ``sides``: the model's :func:`geom_sides` (made here when None)."""
+    side_of = geom_sides(len(data.geom_xpos), index) if sides is None else sides
+    return side_of[data.contact.geom[: data.ncon]]
 
 
 def spawn(

@@ -257,6 +257,11 @@ class Simulator:
         """IMU and joint-state quantities of the current state."""
         return self._reader.read(self.data)
 
+    def sensors_of(self, qpos: np.ndarray, qvel: np.ndarray) -> SensorReading:
+        """:meth:`sensors` of states (N, nq) / (N, nv) laid out as this simulator's (those of simulators of
+        the same robot, stacked): each field (N, k)."""
+        return self._reader.read_state(qpos, qvel)
+
     @property
     def time(self) -> float:
         return float(self.data.time)

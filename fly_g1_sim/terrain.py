@@ -268,7 +268,9 @@ def _build_blocks(common: _Common, cfg: TerrainInstanceConfig, seed: int | None)
         i = np.floor((x - common.x0) / size).astype(np.intp)
         j = np.floor((y + hw) / size).astype(np.intp)
         on = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-        return np.where(on, tops[np.clip(i, 0, nx - 1), np.clip(j, 0, ny - 1)], 0.0)
+        return np.where(
+            on, tops[np.minimum(np.maximum(i, 0), nx - 1), np.minimum(np.maximum(j, 0), ny - 1)], 0.0
+        )
 
     return {"boxes": boxes, "profile": profile}
 

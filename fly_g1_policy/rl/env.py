@@ -18,7 +18,7 @@ import numpy as np
 
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import WalkerObservation
-from fly_g1_policy.rl.feet import Feet, clearance_and_rise
+from fly_g1_policy.rl.feet import Feet, clearance_and_rise, contacts_and_ends
 from fly_g1_policy.rl.rewards import Reward, StepQuantities, reward_terms
 from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim import joints
@@ -234,12 +234,21 @@ class _State:
     pitch: np.ndarray
     yaw: np.ndarray
     """(N,) rad each."""
+    phase: np.ndarray
+    """(N, 2) the walkers' gait clocks (rad)."""
+    prev_action: np.ndarray
+    """(N, 29) the walkers' previous raw actions."""
+    command: np.ndarray
+    """(N, 3) velocity commands (speed m/s, 0, 0)."""
+    yaw0: np.ndarray
+    """(N,) base yaw at the episode start (rad)."""
 
 
 class TerrainEnvs:
     """Envs stepped together (a worker's): physics and ground queries per env, then the observations,
     rewards, terminations and outcomes of all envs at once (one array operation for every env, where the
-    per-env work is a few MuJoCo reads and one ground query per call)."""
+    per-env work is a few MuJoCo reads and one ground query per call). The envs' models share one robot's
+    qpos / qvel layout (terrains add no joints)."""
 
     def __init__(self, envs: list[TerrainEnv]) -> None:
         self.envs = envs
@@ -248,31 +257,43 @@ class TerrainEnvs:
         self.walker = e.walker  # the observation layout (each env keeps its own clock)
         self.feet_cfg = e.feet_cfg
         self.idx = joints.POLICY_SDK_INDEX
+        self.swing_offset = np.array([env.swing_offset for env in envs])
+        """(N,) rad: each env's swing phase offset."""
 
-    def _state(self, envs: list[TerrainEnv]) -> _State:
-        readings = [e.sim.sensors() for e in envs]
-        rpy = np.array([roll_pitch_yaw(e.sim.data.qpos[e.sim._quat]) for e in envs]).reshape(-1, 3)
+    def _state(
+        self, envs: list[TerrainEnv], phase: np.ndarray | None = None, prev_action: np.ndarray | None = None
+    ) -> _State:
+        """The state of ``envs``; ``phase`` (N, 2) rad / ``prev_action`` (N, 29): their walkers' clocks and
+        previous raw actions where the caller has them (else read from the walkers)."""
+        n, sim = len(envs), envs[0].sim
+        qpos, qvel = np.empty((n, sim.model.nq)), np.empty((n, sim.model.nv))
+        for i, e in enumerate(envs):
+            qpos[i], qvel[i] = e.sim.data.qpos, e.sim.data.qvel
+        reading = sim.sensors_of(qpos, qvel)
+        quat = qpos[:, sim._quat]
+        rpy = np.array([roll_pitch_yaw(w) for w in quat.tolist()]).reshape(-1, 3)
+        episode = np.array([(e.speed, e.yaw0) for e in envs]).reshape(-1, 2)
+        command = np.zeros((n, 3))
+        command[:, 0] = episode[:, 0]
+        if phase is None or prev_action is None:
+            phase = np.stack([e.walker.phase for e in envs])
+            prev_action = np.stack([e.walker.prev_action for e in envs])
         return _State(
-            pos=np.stack([e.sim.data.qpos[e.sim._pos] for e in envs]),
-            quat=np.stack([e.sim.data.qpos[e.sim._quat] for e in envs]),
-            lin_vel=np.stack([e.sim.data.qvel[e.sim._linvel] for e in envs]),
-            gyro=np.stack([r.gyro_body for r in readings]),
-            q=np.stack([r.q_sdk for r in readings]),
-            qd=np.stack([r.qd_sdk for r in readings]),
-            roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2],
+            pos=qpos[:, sim._pos], quat=quat, lin_vel=qvel[:, sim._linvel], gyro=reading.gyro_body,
+            q=reading.q_sdk, qd=reading.qd_sdk, roll=rpy[:, 0], pitch=rpy[:, 1], yaw=rpy[:, 2],
+            phase=phase, prev_action=prev_action, command=command, yaw0=episode[:, 1],
         )  # fmt: skip
 
-    def _ground(
-        self, envs: list[TerrainEnv], st: _State, extra: np.ndarray | None = None
-    ) -> list[np.ndarray]:
-        """Per env one ground query (m): the scan grid, the pelvis point, then ``extra`` (N, k, 2) points."""
+    def _ground(self, envs: list[TerrainEnv], st: _State, extra: np.ndarray | None = None) -> np.ndarray:
+        """(N, k) ground heights (m), one query per env: under the scan grid, the pelvis point, then
+        ``extra`` (N, k_extra, 2) points."""
         pts = [self.scan.world_points_many(st.pos, st.yaw.tolist()), st.pos[:, None, :2]]
         if extra is not None:
             pts.append(extra)
         allp = np.concatenate(pts, axis=1)
-        out = []
-        for e, p in zip(envs, allp, strict=True):
-            out.append(np.asarray(e.sim.terrain.ground_height(p[:, 0], p[:, 1]), dtype=np.float64))
+        out = np.empty(allp.shape[:2])
+        for i, (e, p) in enumerate(zip(envs, allp, strict=True)):
+            out[i] = e.sim.terrain.ground_height(p[:, 0], p[:, 1])
         return out
 
     def _inputs(
@@ -280,15 +301,12 @@ class TerrainEnvs:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(actor (N, 287), critic (N, 292)) float32 from the state and the ground under the scan grid and
         the pelvis (N, 188)."""
-        command = np.array([[e.speed, 0.0, 0.0] for e in envs])
-        phase = np.stack([e.walker.phase for e in envs])
-        prev = np.stack([e.walker.prev_action for e in envs])
-        walker = self.walker.vectors(phase, prev, st.gyro, command, st.q, st.qd, st.quat)
+        walker = self.walker.vectors(st.phase, st.prev_action, st.gyro, st.command, st.q, st.qd, st.quat)
         n_scan = self.scan.size
         scan = self.scan.scaled(st.pos[:, 2:3], ground[:, :n_scan])
         x = np.concatenate([walker, scan], axis=1)
         h = st.pos[:, 2] - ground[:, n_scan]
-        drift = wrap_angle(st.yaw - np.array([e.yaw0 for e in envs]))
+        drift = wrap_angle(st.yaw - st.yaw0)
         extras = np.concatenate(
             [_heading_frame(st.lin_vel, st.yaw), np.where(np.isfinite(h), h, 0.0)[:, None], drift[:, None]],
             axis=1,
@@ -300,7 +318,7 @@ class TerrainEnvs:
         (pre-call) states of the envs ``which`` (default: all)."""
         envs = self.envs if which is None else [self.envs[i] for i in which]
         st = self._state(envs)
-        return self._inputs(envs, st, np.stack(self._ground(envs, st)))
+        return self._inputs(envs, st, self._ground(envs, st))
 
     def step(
         self, raw: np.ndarray
@@ -311,66 +329,80 @@ class TerrainEnvs:
         each env's outcome if its episode ended, and the inputs of the post-step states (the next call's,
         before any reset), as :meth:`observe` gives them."""
         envs, f = self.envs, self.feet_cfg
-        swing = np.stack([np.maximum(0.0, np.sin(e.walker.phase + e.swing_offset)) for e in envs])
-        for e, a in zip(envs, raw, strict=True):
-            e.sim.step(targets_from_action29(a, e.walker.action_scale))
-            e.walker.advance(a)
-        st = self._state(envs)
+        phase = np.stack([e.walker.phase for e in envs])
+        swing = np.maximum(0.0, np.sin(phase + self.swing_offset[:, None]))
+        for e, target in zip(envs, targets_from_action29(raw, self.walker.action_scale), strict=True):
+            e.sim.step(target)
+        raw64 = np.asarray(raw, dtype=np.float64)
+        st = self._state(envs, self.walker.advance_many([e.walker for e in envs], raw64, phase), raw64)
         feet: dict[str, Any] = {}
         extra = None
         if self.reward.needs_feet:
             readers = [e.feet() for e in envs]
-            normal_z = float(f.max_normal_z)
-            touch = [r.contacts(e.sim.data, normal_z) for r, e in zip(readers, envs, strict=True)]
-            ends = np.stack([r.ends(e.sim.data) for r, e in zip(readers, envs, strict=True)])
+            contact, stumble, ends = contacts_and_ends(
+                readers, [e.sim.data for e in envs], float(f.max_normal_z)
+            )
             low, extra = readers[0].points(ends, st.yaw, float(f.lookahead))
         ground = self._ground(envs, st, extra)
         n_scan = self.scan.size
-        g = np.stack([gr[: n_scan + 1] for gr in ground])
         if extra is not None:
-            clearance, rise = clearance_and_rise(low, np.stack([gr[n_scan + 1 :] for gr in ground]))
+            clearance, rise = clearance_and_rise(low, ground[:, n_scan + 1 :])
             feet = {
-                "foot_contact": np.stack([t[0] for t in touch]),
-                "foot_stumble": np.stack([t[1] for t in touch]),
-                "foot_clearance": clearance, "foot_rise": rise,
-            }  # fmt: skip
-        h = st.pos[:, 2] - g[:, n_scan]
+                "foot_contact": contact,
+                "foot_stumble": stumble,
+                "foot_clearance": clearance,
+                "foot_rise": rise,
+            }
+        h = st.pos[:, 2] - ground[:, n_scan]
         term = [
-            check_termination(float(hi), float(r), float(p), self.protocol)
-            for hi, r, p in zip(h, st.roll, st.pitch, strict=True)
+            check_termination(hi, r, p, self.protocol)
+            for hi, r, p in zip(h.tolist(), st.roll.tolist(), st.pitch.tolist(), strict=True)
         ]
         terminated = np.array([t is not None for t in term])
-        yaw0 = np.array([e.yaw0 for e in envs])
-        drift = wrap_angle(st.yaw - yaw0)
+        drift = wrap_angle(st.yaw - st.yaw0)
         prev = np.stack([e.prev_raw for e in envs])
         q = StepQuantities(
             v_heading=_heading_frame(st.lin_vel, st.yaw), w_body=st.gyro,
-            gravity_body=projected_gravity(st.quat),
-            command=np.array([[e.speed, 0.0, 0.0] for e in envs]),
+            gravity_body=projected_gravity(st.quat), command=st.command,
             torques=np.stack([e.sim.data.actuator_force for e in envs]), action15=raw[:, self.idx],
             prev_action15=prev[:, self.idx], terminated=terminated,
-            v_start=_heading_frame(st.lin_vel, yaw0), yaw_drift=drift, swing_weight=swing, **feet,
+            v_start=_heading_frame(st.lin_vel, st.yaw0), yaw_drift=drift, swing_weight=swing, **feet,
         )  # fmt: skip
         rewards, _ = self.reward(q)
+        truncated, outcomes = self._count_call(envs, raw, rewards, terminated, st, drift)
+        return rewards, terminated, truncated, outcomes, self._inputs(envs, st, ground[:, : n_scan + 1])
+
+    def _count_call(
+        self,
+        envs: list[TerrainEnv],
+        raw: np.ndarray,
+        rewards: np.ndarray,
+        terminated: np.ndarray,
+        st: _State,
+        drift: np.ndarray,
+    ) -> tuple[np.ndarray, list[EpisodeOutcome | None]]:
+        """Count the call in each env's episode (raw actions (N, 29), rewards (N,), terminated (N,), yaw
+        drifts (N,) rad): truncated (N,) and each env's outcome if its episode ended."""
+        kept = np.array(raw, dtype=np.float64)
         truncated = np.zeros(len(envs), dtype=bool)
         outcomes: list[EpisodeOutcome | None] = []
         hz = robot_params().policy_hz
-        for i, e in enumerate(envs):
-            e.prev_raw = np.asarray(raw[i], dtype=np.float64).copy()
+        for i, (e, r, te) in enumerate(zip(envs, rewards.tolist(), terminated.tolist(), strict=True)):
+            e.prev_raw = kept[i]
             e.t += 1
-            e.ret += float(rewards[i])
-            truncated[i] = not terminated[i] and e.t >= e.limit
+            e.ret += r
+            truncated[i] = not te and e.t >= e.limit
             out = None
-            if terminated[i] or truncated[i]:
+            if te or truncated[i]:
                 progress = float(st.pos[i, 0]) - e.x0
                 need = self.protocol.success_factor * e.speed * e.calls / hz
-                success = is_success(bool(terminated[i]), e.t, e.limit, progress, need)
+                success = is_success(te, e.t, e.limit, progress, need)
                 out = EpisodeOutcome(
-                    e.terrain_name, e.level, e.speed, e.t, progress, bool(terminated[i]), success, e.ret,
+                    e.terrain_name, e.level, e.speed, e.t, progress, te, success, e.ret,
                     e.limit < e.calls, e.contract_physics, float(drift[i]),
                 )  # fmt: skip
             outcomes.append(out)
-        return rewards, terminated, truncated, outcomes, self._inputs(envs, st, g)
+        return truncated, outcomes
 
 
 def _heading_frame(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:

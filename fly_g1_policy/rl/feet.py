@@ -11,12 +11,13 @@ clear not to catch the next riser.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from fly_g1_sim.robot import ModelIndex, foot_capsule_ends, foot_contact_sides
+from fly_g1_sim.robot import ModelIndex, capsule_ends, foot_contact_sides, geom_sides
 from fly_g1_sim.terrain import TerrainInstance
 
 
@@ -38,7 +39,8 @@ class FootState:
 class Feet:
     """Reads :class:`FootState` from one simulator's model/data (rebuilt when the model changes); the foot
     capsules and their sides are those of :class:`fly_g1_sim.robot.ModelIndex`, read with
-    :func:`fly_g1_sim.robot.foot_contact_sides` and :func:`~fly_g1_sim.robot.foot_capsule_ends`."""
+    :func:`fly_g1_sim.robot.foot_contact_sides` and :func:`~fly_g1_sim.robot.capsule_ends`
+    (:func:`contacts_and_ends` for many simulators at once)."""
 
     def __init__(self, model: mujoco.MjModel, index: ModelIndex) -> None:
         self.model = model
@@ -48,49 +50,64 @@ class Feet:
         if len(rows[0]) == 0 or len(rows[0]) != len(rows[1]) or len(rows[0]) + len(rows[1]) != len(side):
             raise ValueError(f"foot capsules must be as many on the left as on the right, got {side}")
         self._k = len(rows[0])
-        self._order = np.concatenate(rows)  # the capsules of index.foot_geoms, left side first
-        self._radius = model.geom_size[np.asarray(index.foot_geoms, dtype=np.intp)[self._order], 0]
-        self._n = np.arange(len(self._order))
+        self.geoms = np.asarray(index.foot_geoms, dtype=np.intp)[np.concatenate(rows)]
+        """(n_capsules,) geom ids of the foot capsules, left side first."""
+        self.radius = model.geom_size[self.geoms, 0]
+        """(n_capsules,) m."""
+        self.half_length = model.geom_size[self.geoms, 1]
+        """(n_capsules,) m."""
+        self.sides = geom_sides(model.ngeom, index)
+        """(ngeom,) :func:`fly_g1_sim.robot.geom_sides` of the model."""
+        self._n = np.arange(len(self.geoms))
         self._lr = np.arange(2)
 
     def read(
         self, data: mujoco.MjData, terrain: TerrainInstance, yaw: float, lookahead: float, max_normal_z: float
     ) -> FootState:
         """``yaw``: base heading (rad); ``lookahead`` (m) along it; ``max_normal_z``: stumble threshold."""
-        contact, stumble = self.contacts(data, max_normal_z)
-        low, pts = self.points(self.ends(data)[None], np.array([yaw]), lookahead)
+        contact, stumble, ends = contacts_and_ends([self], [data], max_normal_z)
+        low, pts = self.points(ends, np.array([yaw]), lookahead)
         ground = np.asarray(terrain.ground_height(pts[0, :, 0], pts[0, :, 1]), dtype=float)
         clearance, rise = clearance_and_rise(low, ground[None])
-        return FootState(contact=contact, stumble=stumble, clearance=clearance[0], rise=rise[0])
-
-    def contacts(self, data: mujoco.MjData, max_normal_z: float) -> tuple[np.ndarray, np.ndarray]:
-        """((2,) touching anything, (2,) touching a face with |n_z| < ``max_normal_z``) per side."""
-        side = foot_contact_sides(data, self.index).T.ravel() + 1  # geom1 then geom2; 0: not a foot geom
-        steep = np.abs(data.contact.frame[: data.ncon, 2]) < max_normal_z  # frame[0:3] is the normal
-        contact = np.bincount(side, minlength=3)[1:] > 0
-        stumble = np.bincount(side[np.concatenate([steep, steep])], minlength=3)[1:] > 0
-        return contact, stumble
-
-    def ends(self, data: mujoco.MjData) -> np.ndarray:
-        """(n_capsules, 2, 3) world centres of both end spheres of each foot capsule, left side first."""
-        return foot_capsule_ends(self.model, data, self.index)[self._order]
+        return FootState(contact=contact[0], stumble=stumble[0], clearance=clearance[0], rise=rise[0])
 
     def points(self, ends: np.ndarray, yaw: np.ndarray, lookahead: float) -> tuple[np.ndarray, np.ndarray]:
         """For N bodies' capsule ends (N, n_capsules, 2, 3) and headings (N,) rad: the lowest foot point
         height per side (N, 2) m and the ground query points (N, 4, 2): under that point (left, right),
         then ``lookahead`` ahead of the toe, the end farthest along the heading (left, right)."""
         nb, k = ends.shape[0], self._k
+        b = np.arange(nb)[:, None]
         heading = np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)  # (N, 2)
-        lower = np.argmin(ends[:, :, :, 2], axis=2)  # (N, n) the lower end of each capsule
-        lows = np.take_along_axis(ends, lower[:, :, None, None], axis=2)[:, :, 0]  # (N, n, 3)
-        low_z = (lows[:, :, 2] - self._radius).reshape(nb, 2, k)  # lowest point of each capsule, per side
+        lows = ends[b, self._n, np.argmin(ends[:, :, :, 2], axis=2)]  # (N, n, 3) the lower end of each
+        low_z = (lows[:, :, 2] - self.radius).reshape(nb, 2, k)  # lowest point of each capsule, per side
         lowest = np.argmin(low_z, axis=2)  # (N, 2)
-        under = np.take_along_axis(lows.reshape(nb, 2, k, 3), lowest[:, :, None, None], axis=2)[:, :, 0, :2]
+        under = lows.reshape(nb, 2, k, 3)[b, self._lr, lowest, :2]  # (N, 2, 2)
         xy = ends.reshape(nb, 2, 2 * k, 3)[..., :2]  # each side's capsule ends
         along = np.einsum("bsjc,bc->bsj", xy, heading)
-        front = np.take_along_axis(xy, np.argmax(along, axis=2)[:, :, None, None], axis=2)[:, :, 0]
+        front = xy[b, self._lr, np.argmax(along, axis=2)]  # (N, 2, 2)
         pts = np.concatenate([under, front + heading[:, None, :] * lookahead], axis=1)
-        return np.take_along_axis(low_z, lowest[:, :, None], axis=2)[:, :, 0], pts
+        return low_z[b, self._lr, lowest], pts
+
+
+def contacts_and_ends(
+    readers: Sequence[Feet], datas: Sequence[mujoco.MjData], max_normal_z: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For N simulators (each its model's reader and its data, after forward kinematics): per side (N, 2)
+    touching anything, (N, 2) touching a face with |n_z| < ``max_normal_z``, and the world centres of both
+    end spheres of each foot capsule (N, n_capsules, 2, 3) m, left side first."""
+    n, m = len(readers), len(readers[0].geoms)
+    xmat, xpos, half = np.empty((n, m, 9)), np.empty((n, m, 3)), np.empty((n, m))
+    sides, normal_z = [], []
+    for i, (r, d) in enumerate(zip(readers, datas, strict=True)):
+        xmat[i], xpos[i], half[i] = d.geom_xmat[r.geoms], d.geom_xpos[r.geoms], r.half_length
+        sides.append(foot_contact_sides(d, r.index, r.sides))
+        normal_z.append(d.contact.frame[: d.ncon, 2])  # frame[0:3] is the contact normal
+    side = np.concatenate(sides)  # (n_contacts, 2) geom1, geom2; -1: not a foot geom
+    key = side + 1 + 3 * np.repeat(np.arange(n), [len(s) for s in sides])[:, None]
+    steep = np.abs(np.concatenate(normal_z)) < max_normal_z
+    contact = np.bincount(key.ravel(), minlength=3 * n).reshape(n, 3)[:, 1:] > 0
+    stumble = np.bincount(key[steep].ravel(), minlength=3 * n).reshape(n, 3)[:, 1:] > 0
+    return contact, stumble, capsule_ends(xmat, xpos, half)
 
 
 def clearance_and_rise(low: np.ndarray, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
