@@ -13,9 +13,10 @@ figure is then measured for it too, in the same run, by this same script run wit
   start states.
 * compile: seconds to compile the robot on one terrain.
 * training: samples per second of ``python -m fly_g1_policy.rl`` (config ``rl``, ``--init-from
-  models/r1.onnx``, its 2 worker processes and learner) over ``--iterations`` PPO iterations after the
-  first, on the trainer's clock (rollout + learning), and the reward per call of each iteration (the same
-  config and seed in both checkouts: the same curve within noise).
+  models/r1_base.onnx``, the plain actor that config trains, or ``models/r1.onnx`` in a checkout without
+  it; its 2 worker processes and learner) over ``--iterations`` PPO iterations after the first, on the
+  trainer's clock (rollout + learning), and the reward per call of each iteration (the same config and
+  seed in both checkouts: the same curve within noise).
 """
 
 from __future__ import annotations
@@ -126,12 +127,13 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
     """Samples/s of ``iterations`` PPO iterations (after the first) of ``tree``'s trainer."""
     import json as _json
 
-    prov = _json.loads((tree / "models" / "r1.provenance.json").read_text())
+    name = "r1_base" if (tree / "models" / "r1_base.onnx").exists() else "r1"  # older checkouts: R1 is plain
+    prov = _json.loads((tree / "models" / f"{name}.provenance.json").read_text())
     start = int(prov["iteration"])
     with tempfile.TemporaryDirectory() as out:
+        base, last = tree / "models" / f"{name}.onnx", str(start + iterations + 1)
         cmd = [sys.executable, "-m", "fly_g1_policy.rl", "--config", "rl", "--out", out, "--fresh",
-               "--init-from", str(tree / "models" / "r1.onnx"), "--iterations", str(start + iterations + 1),
-               "--no-progress"]  # fmt: skip
+               "--init-from", str(base), "--iterations", last, "--no-progress"]  # fmt: skip
         env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
         subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
         rows = list(csv.DictReader(open(Path(out) / "log.csv")))[-(iterations + 1) :]
