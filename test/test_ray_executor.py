@@ -108,6 +108,27 @@ def test_every_socket_of_the_cluster_and_the_driver_is_on_loopback(cluster) -> N
     assert not bad, f"sockets off 127.0.0.1: {bad}"
 
 
+def test_ray_workers_run_at_the_niceness_of_their_node(cluster) -> None:
+    import os
+
+    import psutil
+    import ray
+
+    from fly_g1_sim.ray_cluster import connect
+
+    def niceness() -> int:
+        return os.nice(0)
+
+    nodes = {n: psutil.Process(cluster[n].proc.pid).nice() for n in ("head", "worker")}
+    connect(cluster["address"])
+    try:
+        task = ray.remote(num_cpus=1, scheduling_strategy="SPREAD")(niceness)
+        seen = ray.get([task.remote() for _ in range(4)])
+    finally:
+        ray.shutdown()
+    assert set(seen) <= set(nodes.values()), f"workers at niceness {seen}, their nodes at {nodes}"
+
+
 def test_a_worker_node_killed_mid_study_costs_a_retry_only(cluster, local_study, runs, controllers, tmp_path):
     from fly_g1_study.ray_executor import run_ray
 
