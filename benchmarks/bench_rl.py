@@ -1,6 +1,7 @@
 """R1 rollout cost: one env call against its physics floor, model compiles, and training throughput.
 
-Usage: ``python benchmarks/bench_rl.py [--baseline DIR] [--calls N] [--iterations K] [--skip-train]``.
+Usage: ``python benchmarks/bench_rl.py [--baseline DIR] [--calls N] [--blocks B] [--iterations K]
+[--skip-train]``.
 
 ``--baseline DIR`` is another checkout of this project (e.g. ``git worktree add /tmp/base <commit>``): every
 figure is then measured for it too, in the same run, by this same script run with that checkout first on
@@ -10,7 +11,7 @@ figure is then measured for it too, in the same run, by this same script run wit
   batches them: observation, height scan, foot quantities, reward and termination included; no network)
   on one core, per terrain at its curriculum level 4, driven by R1's own actions (``models/r1.onnx``,
   computed before the timing), against the physics floor: the same calls' ``mj_step`` alone from the same
-  start states.
+  start states; each figure and the ratio are medians over ``--blocks`` blocks of calls and their floor.
 * compile: seconds to compile the robot on one terrain.
 * training: samples per second of ``python -m fly_g1_policy.rl`` (config ``rl``, ``--init-from
   models/r1_base.onnx``, the plain actor that config trains, or ``models/r1.onnx`` in a checkout without
@@ -36,15 +37,15 @@ ROOT = Path(__file__).resolve().parents[1]
 TERRAINS = ("flat", "rough", "upstairs", "downstairs", "discrete_steps")
 
 
-def env_part(calls: int, n_envs: int) -> dict[str, dict[str, float]]:
-    """Per terrain: {"call_ms", "physics_ms"} per env call, ``n_envs`` envs stepped together (a worker's
-    batch where the checkout has one, else one after another), over ``calls`` calls, on one core."""
-    import mujoco
+def env_part(calls: int, n_envs: int, blocks: int) -> dict[str, dict[str, float]]:
+    """Per terrain: {"call_ms", "physics_ms"} per env call and their "ratio", ``n_envs`` envs stepped
+    together (a worker's batch where the checkout has one, else one after another), over ``calls`` calls,
+    on one core: medians over ``blocks`` blocks, each the calls then their floor (:func:`time_block`), so
+    that a call and its floor are timed seconds apart and a change of load spoils a block, not the figure."""
     import numpy as np
 
     from fly_g1_policy.r1 import R1Walker
     from fly_g1_policy.rl import env as env_module
-    from fly_g1_sim.interface import targets_from_action29
 
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -77,32 +78,51 @@ def env_part(calls: int, n_envs: int) -> dict[str, dict[str, float]]:
                 actions[t, i] = r1.session.run(None, {r1._input: x})[0][0].astype(np.float64)
             for e, a in zip(envs, actions[t], strict=True):
                 e.step(a)
-        for e, st in zip(envs, starts, strict=True):
-            e.reset([name], np.ones(1), {name: 4}, levels)
-            e.sim.restore_state(st)
-            e.limit = calls + 1  # the timed calls never reset an env
-        t0 = time.perf_counter()
-        if batched:
-            group = env_module.TerrainEnvs(envs)
-            group.observe()
-            for t in range(calls):
-                group.step(actions[t])
-        else:
-            for t in range(calls):
-                for e, a in zip(envs, actions[t], strict=True):
-                    e.observe()
-                    e.step(a)
-        call = (time.perf_counter() - t0) / (calls * n_envs)
-        for e, st in zip(envs, starts, strict=True):
-            e.sim.restore_state(st)
-        t0 = time.perf_counter()
+        timed = [time_block(envs, starts, actions, name, levels, batched) for _ in range(blocks)]
+        call, floor = (np.array([t[k] for t in timed]) for k in (0, 1))
+        out[name] = {
+            "call_ms": 1e3 * float(np.median(call)),
+            "physics_ms": 1e3 * float(np.median(floor)),
+            "ratio": float(np.median(call / floor)),
+        }
+    return out
+
+
+def time_block(envs: list, starts: list, actions, name: str, levels, batched: bool) -> tuple[float, float]:
+    """(env call, physics floor) in s per env call: ``actions`` (calls, N, 29) played through the envs on
+    terrain ``name`` from the saved sim states ``starts`` (a worker's batch where the checkout has one),
+    then the same calls' ``mj_step`` alone from the same states."""
+    import mujoco
+    import numpy as np
+
+    from fly_g1_policy.rl import env as env_module
+    from fly_g1_sim.interface import targets_from_action29
+
+    calls, n_envs = actions.shape[:2]
+    for e, st in zip(envs, starts, strict=True):
+        e.reset([name], np.ones(1), {name: 4}, levels)
+        e.sim.restore_state(st)
+        e.limit = calls + 1  # the timed calls never reset an env
+    t0 = time.perf_counter()
+    if batched:
+        group = env_module.TerrainEnvs(envs)
+        group.observe()
+        for t in range(calls):
+            group.step(actions[t])
+    else:
         for t in range(calls):
             for e, a in zip(envs, actions[t], strict=True):
-                e.sim.data.ctrl[:] = targets_from_action29(a, 0.25)
-                mujoco.mj_step(e.sim.model, e.sim.data, nstep=e.sim.params.substeps)
-        floor = (time.perf_counter() - t0) / (calls * n_envs)
-        out[name] = {"call_ms": 1e3 * call, "physics_ms": 1e3 * floor}
-    return out
+                e.observe()
+                e.step(a)
+    call = (time.perf_counter() - t0) / (calls * n_envs)
+    for e, st in zip(envs, starts, strict=True):
+        e.sim.restore_state(st)
+    t0 = time.perf_counter()
+    for t in range(calls):
+        for e, a in zip(envs, actions[t], strict=True):
+            e.sim.data.ctrl[:] = targets_from_action29(a, 0.25)
+            mujoco.mj_step(e.sim.model, e.sim.data, nstep=e.sim.params.substeps)
+    return call, (time.perf_counter() - t0) / (calls * n_envs)
 
 
 def compile_part() -> dict[str, float]:
@@ -143,9 +163,10 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
     return {"samples_per_s": samples / wall, "iterations": iterations, "wall_s": wall, "reward": curve}
 
 
-def _in_tree(tree: Path, part: str, calls: int, n_envs: int) -> dict:
+def _in_tree(tree: Path, part: str, args: argparse.Namespace) -> dict:
     env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    cmd = [sys.executable, __file__, "--part", part, "--calls", str(calls), "--envs", str(n_envs)]
+    cmd = [sys.executable, __file__, "--part", part, "--calls", str(args.calls), "--envs", str(args.envs)]
+    cmd += ["--blocks", str(args.blocks)]
     done = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -162,12 +183,13 @@ def main() -> int:
     ap.add_argument("--baseline", type=Path, help="another checkout to measure side by side")
     ap.add_argument("--calls", type=int, default=200, help="calls per env and terrain (default 200)")
     ap.add_argument("--envs", type=int, default=16, help="envs stepped together (default 16)")
+    ap.add_argument("--blocks", type=int, default=5, help="timed blocks per terrain, medians (default 5)")
     ap.add_argument("--iterations", type=int, default=10, help="PPO iterations timed (default 10)")
     ap.add_argument("--skip-train", action="store_true", help="only the env and compile figures")
     ap.add_argument("--part", choices=["env", "compile"], help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.part == "env":
-        print(json.dumps(env_part(args.calls, args.envs)))
+        print(json.dumps(env_part(args.calls, args.envs, args.blocks)))
         return 0
     if args.part == "compile":
         print(json.dumps(compile_part()))
@@ -175,9 +197,12 @@ def main() -> int:
     trees = {"this": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs; "
           + ", ".join(f"{k} = {_commit(t)}" for k, t in trees.items()))  # fmt: skip
-    env = {k: _in_tree(t, "env", args.calls, args.envs) for k, t in trees.items()}
+    if args.blocks < 1:
+        ap.error("--blocks must be at least 1")
+    env = {k: _in_tree(t, "env", args) for k, t in trees.items()}
     print(
-        f"\nenv call, one core, {args.envs} envs, training timestep (ms per env call; floor: mj_step alone)"
+        f"\nenv call, one core, {args.envs} envs, training timestep (ms per env call; floor: mj_step alone;"
+        f" medians of {args.blocks} blocks of {args.calls} calls)"
     )
     print(
         f"{'terrain':15s} " + " ".join(f"{k + ' call':>14s} {k + ' floor':>14s} {'ratio':>6s}" for k in trees)
@@ -186,11 +211,9 @@ def main() -> int:
         cells = []
         for k in trees:
             r = env[k][name]
-            cells.append(
-                f"{r['call_ms']:14.3f} {r['physics_ms']:14.3f} {r['call_ms'] / r['physics_ms']:6.2f}"
-            )
+            cells.append(f"{r['call_ms']:14.3f} {r['physics_ms']:14.3f} {r['ratio']:6.2f}")
         print(f"{name:15s} " + " ".join(cells))
-    comp = {k: _in_tree(t, "compile", args.calls, args.envs) for k, t in trees.items()}
+    comp = {k: _in_tree(t, "compile", args) for k, t in trees.items()}
     print("\nmodel compile (s): " + ", ".join(f"{k} {v['compile_s']:.4f}" for k, v in comp.items()))
     if not args.skip_train:
         print(
