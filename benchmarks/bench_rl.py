@@ -79,7 +79,7 @@ def env_part(calls: int, n_envs: int, blocks: int) -> dict[str, dict[str, float]
             for e, a in zip(envs, actions[t], strict=True):
                 e.step(a)
         timed = [time_block(envs, starts, actions, name, levels, batched) for _ in range(blocks)]
-        call, floor = (np.array([t[k] for t in timed]) for k in (0, 1))
+        call, floor = np.array(timed).T
         out[name] = {
             "call_ms": 1e3 * float(np.median(call)),
             "physics_ms": 1e3 * float(np.median(floor)),
@@ -143,6 +143,11 @@ def compile_part() -> dict[str, float]:
     return {"compile_s": sum(ts) / len(ts)}
 
 
+def tree_env(tree: Path) -> dict[str, str]:
+    """This process's environment with the checkout ``tree`` first on ``PYTHONPATH``."""
+    return {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+
+
 def train_part(tree: Path, iterations: int) -> dict[str, float]:
     """Samples/s of ``iterations`` PPO iterations (after the first) of ``tree``'s trainer."""
     import json as _json
@@ -154,7 +159,7 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
         base, last = tree / "models" / f"{name}.onnx", str(start + iterations + 1)
         cmd = [sys.executable, "-m", "fly_g1_policy.rl", "--config", "rl", "--out", out, "--fresh",
                "--init-from", str(base), "--iterations", last, "--no-progress"]  # fmt: skip
-        env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+        env = tree_env(tree)
         subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
         rows = list(csv.DictReader(open(Path(out) / "log.csv")))[-(iterations + 1) :]
     samples = float(rows[-1]["samples"]) - float(rows[0]["samples"])
@@ -164,7 +169,7 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
 
 
 def _in_tree(tree: Path, part: str, args: argparse.Namespace) -> dict:
-    env = {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    env = tree_env(tree)
     cmd = [sys.executable, __file__, "--part", part, "--calls", str(args.calls), "--envs", str(args.envs)]
     cmd += ["--blocks", str(args.blocks)]
     done = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
