@@ -333,7 +333,7 @@ class TerrainEnvs:
         swing = np.maximum(0.0, np.sin(phase + self.swing_offset[:, None]))
         for e, target in zip(envs, targets_from_action29(raw, self.walker.action_scale), strict=True):
             e.sim.step(target)
-        raw64 = np.asarray(raw, dtype=np.float64)
+        raw64 = np.array(raw, dtype=np.float64)  # this call's actions, kept by the walkers and the envs
         st = self._state(envs, self.walker.advance_many([e.walker for e in envs], raw64, phase), raw64)
         feet: dict[str, Any] = {}
         extra = None
@@ -369,7 +369,7 @@ class TerrainEnvs:
             v_start=_heading_frame(st.lin_vel, st.yaw0), yaw_drift=drift, swing_weight=swing, **feet,
         )  # fmt: skip
         rewards, _ = self.reward(q)
-        truncated, outcomes = self._count_call(envs, raw, rewards, terminated, st, drift)
+        truncated, outcomes = self._count_call(envs, raw64, rewards, terminated, st, drift)
         return rewards, terminated, truncated, outcomes, self._inputs(envs, st, ground[:, : n_scan + 1])
 
     def _count_call(
@@ -381,14 +381,14 @@ class TerrainEnvs:
         st: _State,
         drift: np.ndarray,
     ) -> tuple[np.ndarray, list[EpisodeOutcome | None]]:
-        """Count the call in each env's episode (raw actions (N, 29), rewards (N,), terminated (N,), yaw
-        drifts (N,) rad): truncated (N,) and each env's outcome if its episode ended."""
-        kept = np.array(raw, dtype=np.float64)
+        """Count the call in each env's episode (raw actions (N, 29) float64, kept as the envs' previous
+        ones; rewards (N,), terminated (N,), yaw drifts (N,) rad): truncated (N,) and each env's outcome if
+        its episode ended."""
         truncated = np.zeros(len(envs), dtype=bool)
         outcomes: list[EpisodeOutcome | None] = []
         hz = robot_params().policy_hz
         for i, (e, r, te) in enumerate(zip(envs, rewards.tolist(), terminated.tolist(), strict=True)):
-            e.prev_raw = kept[i]
+            e.prev_raw = raw[i]
             e.t += 1
             e.ret += r
             truncated[i] = not te and e.t >= e.limit
