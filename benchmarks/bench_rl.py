@@ -1,7 +1,7 @@
 """R1 rollout cost: one env call against its physics floor, model compiles, and training throughput.
 
 Usage: ``python benchmarks/bench_rl.py [--baseline DIR] [--calls N] [--blocks B] [--iterations K]
-[--skip-train]``.
+[--rollouts R] [--train-repeats N] [--skip-train]``.
 
 ``--baseline DIR`` is another checkout of this project (e.g. ``git worktree add /tmp/base <commit>``): every
 figure is then measured for it too, in the same run, by this same script run with that checkout first on
@@ -13,11 +13,19 @@ figure is then measured for it too, in the same run, by this same script run wit
   computed before the timing), against the physics floor: the same calls' ``mj_step`` alone from the same
   start states; each figure and the ratio are medians over ``--blocks`` blocks of calls and their floor.
 * compile: seconds to compile the robot on one terrain.
+* rollout (this checkout only): ``rl.yaml``'s ``workers`` rollout workers (each its ``envs_per_worker``
+  envs, contract and training timesteps mixed as in training, the actor of ``models/r1_base.onnx``, the
+  first iteration's curriculum), each in its own process pinned to its own core, ``--rollouts`` rollouts
+  of ``steps_per_iteration`` calls after a first one, started together as the trainer starts them: the
+  slowest worker's wall per rollout against the most ``mj_step`` seconds of a worker in it (medians), and
+  from these the rollout-only throughput (samples / wall: no learning) and the physics ceiling of the
+  trainer's throughput (samples / ``mj_step`` seconds: no env, network or learning cost).
 * training: samples per second of ``python -m fly_g1_policy.rl`` (config ``rl``, ``--init-from
   models/r1_base.onnx``, the plain actor that config trains, or ``models/r1.onnx`` in a checkout without
   it; its 2 worker processes and learner) over ``--iterations`` PPO iterations after the first, on the
   trainer's clock (rollout + learning), and the reward per call of each iteration (the same config and
-  seed in both checkouts: the same curve within noise).
+  seed in both checkouts: the same curve within noise); ``--train-repeats N`` rounds, the checkouts' order
+  alternating, give the ratio per round and its median.
 """
 
 from __future__ import annotations
@@ -143,6 +151,73 @@ def compile_part() -> dict[str, float]:
     return {"compile_s": sum(ts) / len(ts)}
 
 
+def rollout_part(rollouts: int) -> dict[str, float]:
+    """``rl.yaml``'s rollout workers, each in its own process on its own core, stepping their rollouts
+    together as in training (see the module text): per rollout the slowest worker's wall and the most
+    ``mj_step`` seconds of a worker; medians over ``rollouts``, the samples per rollout of all workers."""
+    import multiprocessing as mp
+
+    import numpy as np
+
+    from fly_g1_policy.schemas import RLConfig
+    from fly_g1_sim.typed_config import load
+
+    workers = int(load("rl", RLConfig).workers)
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(workers), ctx.Queue()
+    procs = [
+        ctx.Process(target=_rollout_worker, args=(i, rollouts, barrier, results)) for i in range(workers)
+    ]
+    for p in procs:
+        p.start()
+    got = [results.get() for _ in procs]
+    for p in procs:
+        p.join()
+    walls = np.max([g["walls"] for g in got], axis=0)
+    physics = np.max([g["physics"] for g in got], axis=0)
+    return {
+        "wall_s": float(np.median(walls)), "physics_s": float(np.median(physics)),
+        "samples": sum(g["samples"] for g in got), "workers": workers,
+    }  # fmt: skip
+
+
+def _rollout_worker(worker_id: int, rollouts: int, barrier, results) -> None:
+    """One rollout worker of :func:`rollout_part`: pinned to core ``worker_id`` (modulo the usable cores),
+    a first rollout, then ``rollouts`` timed ones, each started with the others at ``barrier``."""
+    import mujoco
+
+    from fly_g1_policy.rl.run import RLTrainer
+    from fly_g1_policy.rl.workers import RolloutWorker
+
+    if hasattr(os, "sched_setaffinity"):
+        cores = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cores[worker_id % len(cores)]})
+    with tempfile.TemporaryDirectory() as out:
+        trainer = RLTrainer("rl", Path(out), fresh=True, init_from=ROOT / "models" / "r1_base.onnx")
+        job, cfg = trainer._job(), trainer.cfg
+    worker = RolloutWorker(cfg, worker_id)
+    step, spent = mujoco.mj_step, [0.0]
+
+    def timed_step(*a: object, **kw: object) -> None:
+        t0 = time.perf_counter()
+        step(*a, **kw)
+        spent[0] += time.perf_counter() - t0
+
+    worker.rollout(job)  # the first episodes' resets and the terrains' compiles
+    walls, physics = [], []
+    mujoco.mj_step = timed_step
+    for _ in range(rollouts):
+        barrier.wait()
+        spent[0] = 0.0
+        t0 = time.perf_counter()
+        worker.rollout(job)
+        walls.append(time.perf_counter() - t0)
+        physics.append(spent[0])
+    mujoco.mj_step = step
+    samples = int(cfg.envs_per_worker) * int(cfg.steps_per_iteration)
+    results.put({"walls": walls, "physics": physics, "samples": samples})
+
+
 def tree_env(tree: Path) -> dict[str, str]:
     """This process's environment with the checkout ``tree`` first on ``PYTHONPATH``."""
     return {**os.environ, "PYTHONPATH": f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
@@ -171,7 +246,7 @@ def train_part(tree: Path, iterations: int) -> dict[str, float]:
 def _in_tree(tree: Path, part: str, args: argparse.Namespace) -> dict:
     env = tree_env(tree)
     cmd = [sys.executable, __file__, "--part", part, "--calls", str(args.calls), "--envs", str(args.envs)]
-    cmd += ["--blocks", str(args.blocks)]
+    cmd += ["--blocks", str(args.blocks), "--rollouts", str(args.rollouts)]
     done = subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True, text=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -190,8 +265,10 @@ def main() -> int:
     ap.add_argument("--envs", type=int, default=16, help="envs stepped together (default 16)")
     ap.add_argument("--blocks", type=int, default=5, help="timed blocks per terrain, medians (default 5)")
     ap.add_argument("--iterations", type=int, default=10, help="PPO iterations timed (default 10)")
-    ap.add_argument("--skip-train", action="store_true", help="only the env and compile figures")
-    ap.add_argument("--part", choices=["env", "compile"], help=argparse.SUPPRESS)
+    ap.add_argument("--train-repeats", type=int, default=1, help="training rounds, medians (default 1)")
+    ap.add_argument("--rollouts", type=int, default=5, help="timed worker rollouts, medians (default 5)")
+    ap.add_argument("--skip-train", action="store_true", help="only the env, compile and rollout figures")
+    ap.add_argument("--part", choices=["env", "compile", "rollout"], help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.part == "env":
         print(json.dumps(env_part(args.calls, args.envs, args.blocks)))
@@ -199,11 +276,14 @@ def main() -> int:
     if args.part == "compile":
         print(json.dumps(compile_part()))
         return 0
+    if args.part == "rollout":
+        print(json.dumps(rollout_part(args.rollouts)))
+        return 0
     trees = {"this": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs; "
           + ", ".join(f"{k} = {_commit(t)}" for k, t in trees.items()))  # fmt: skip
-    if args.blocks < 1:
-        ap.error("--blocks must be at least 1")
+    if min(args.blocks, args.rollouts, args.train_repeats) < 1:
+        ap.error("--blocks, --rollouts and --train-repeats must be at least 1")
     env = {k: _in_tree(t, "env", args) for k, t in trees.items()}
     print(
         f"\nenv call, one core, {args.envs} envs, training timestep (ms per env call; floor: mj_step alone;"
@@ -220,17 +300,38 @@ def main() -> int:
         print(f"{name:15s} " + " ".join(cells))
     comp = {k: _in_tree(t, "compile", args) for k, t in trees.items()}
     print("\nmodel compile (s): " + ", ".join(f"{k} {v['compile_s']:.4f}" for k, v in comp.items()))
+    roll = _in_tree(ROOT, "rollout", args)
+    ceiling = roll["samples"] / roll["physics_s"]
+    print(
+        f"\nrollout, this checkout, {roll['workers']} workers on their own cores ({roll['samples']} samples"
+        f" per rollout, medians of {args.rollouts}): wall {roll['wall_s']:.3f} s, mj_step"
+        f" {roll['physics_s']:.3f} s ({roll['wall_s'] / roll['physics_s']:.2f}x); rollout only"
+        f" {roll['samples'] / roll['wall_s']:.0f} samples/s, physics ceiling {ceiling:.0f} samples/s"
+    )
     if not args.skip_train:
         print(
-            f"\ntraining throughput (config rl, {args.iterations} iterations after the first, trainer clock)"
+            f"\ntraining throughput (config rl, {args.iterations} iterations after the first, trainer clock;"
+            f" {args.train_repeats} round(s), the checkouts' order alternating)"
         )
-        res = {k: train_part(t, args.iterations) for k, t in trees.items()}
-        for k, r in res.items():
-            print(f"  {k:9s} {r['samples_per_s']:8.0f} samples/s ({r['wall_s']:.1f} s)")
-        for k, r in res.items():  # same config and seed: the same curve within noise
-            print(f"  {k:9s} reward per call by iteration: " + " ".join(f"{v:.3f}" for v in r["reward"]))
-        if "baseline" in res:
-            print(f"  ratio     {res['this']['samples_per_s'] / res['baseline']['samples_per_s']:8.2f}x")
+        runs: dict[str, list[dict]] = {k: [] for k in trees}
+        for i in range(args.train_repeats):
+            for k in list(trees)[:: 1 if i % 2 == 0 else -1]:
+                runs[k].append(train_part(trees[k], args.iterations))
+        for i in range(args.train_repeats):
+            cells = [
+                f"{k} {r[i]['samples_per_s']:.0f} samples/s ({r[i]['wall_s']:.1f} s)" for k, r in runs.items()
+            ]
+            print(f"  round {i + 1}: " + ", ".join(cells))
+        for k, r in runs.items():  # same config and seed: the same curve within noise
+            print(f"  {k:9s} reward per call by iteration: " + " ".join(f"{v:.3f}" for v in r[0]["reward"]))
+        if "baseline" in runs:
+            import numpy as np
+
+            ratios = [a["samples_per_s"] / b["samples_per_s"] for a, b in zip(*runs.values(), strict=True)]
+            base = float(np.median([b["samples_per_s"] for b in runs["baseline"]]))
+            print("  ratio per round " + " ".join(f"{r:.2f}x" for r in ratios))
+            print(f"  ratio, median  {float(np.median(ratios)):.2f}x")
+            print(f"  physics ceiling / median baseline {ceiling / base:.2f}x")
     return 0
 
 
