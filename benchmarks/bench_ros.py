@@ -1,13 +1,16 @@
 """ROS throughput: sim_node's lockstep loop and realtime jitter, and the ROS study back end.
 
 Usage: ``source env.sh && python benchmarks/bench_ros.py [--parts loop,study] [--steps 600]
-[--realtime-s 10] [--publish-tf true|false|both] [--repeat N] [--study-only TEXT] [--domain N]``.
+[--realtime-s 10] [--publish-tf true|false|both] [--repeat N] [--record] [--study-only TEXT]
+[--domain N]``.
 Prints the machine, then (``--parts``, default all) ``loop``:
 
 (a) lockstep: sim_node (``mode:=lockstep``) answered by the trivial responder policy (hold targets, one
     JointTargets per /joint_states, test_support.rosclient.Responder) running in a separate process:
     policy periods per wall second and the real-time factor over ``--steps`` periods (target >= 5x), as
-    measured by the responder (observation 0 to observation N), and sim_node's own loop rate;
+    measured by the responder (observation 0 to observation N), and sim_node's own loop rate; with
+    ``--record`` the graph is also recorded by ``ros2 bag record -a`` as in the study (the lockstep floor
+    of the study's graph without a controller's work);
 (b) realtime: sim_node (``mode:=realtime``) over ``--realtime-s``: achieved rate, period error p50/p99
     and missed deadlines from sim_node's own log line (wall time of each loop tick, the number that
     matters for the deadline; target p99 < 2 ms), and the inter-arrival period error of /joint_states
@@ -142,9 +145,16 @@ def run_responder(steps: int, timeout: float) -> int:
 
 # ---------------------------------------------------------------------------------------------- benchmarks
 def bench_lockstep(
-    group: ProcessGroup, env: dict[str, str], steps: int, publish_tf: bool
+    group: ProcessGroup, env: dict[str, str], steps: int, publish_tf: bool, record: bool = False
 ) -> dict[str, float]:
-    """Prints (a); returns its figures (empty when it failed)."""
+    """Prints (a); returns its figures (empty when it failed). ``record``: the graph is also recorded by
+    ``ros2 bag record -a`` (the study's recorder; sim_node sends observation 0 once it has matched it)."""
+    rec, bag_dir = None, None
+    if record:
+        bag_dir = tempfile.TemporaryDirectory(prefix="fly_g1_bench_loop_")
+        rec = group.start(["ros2", "bag", "record", "-a", "-o", str(Path(bag_dir.name) / "bag")], env)
+        if not rec.wait_for_output("recording to", timeout=60):
+            raise RuntimeError("recorder did not start:\n" + rec.output())
     sim = group.start(
         sim_cmd(
             mode="lockstep",
@@ -152,6 +162,7 @@ def bench_lockstep(
             end_on_termination=False,
             stats_period=1.0,
             publish_tf=publish_tf,
+            **({"wait_for_subscriber": "recorder_node"} if record else {}),
         ),
         env,
     )
@@ -164,9 +175,13 @@ def bench_lockstep(
         raise RuntimeError("responder gave no result:\n" + resp.output() + "\n" + sim.output())
     res = json.loads(line[len("RESULT ") :])
     group.stop(sim)
+    if rec is not None:
+        group.stop(rec)
+        bag_dir.cleanup()
     s = last_stats(sim.output())
-    print(f"(a) lockstep, publish_tf {str(publish_tf).lower()}, trivial responder in a separate process, "
-          f"{steps} policy periods:")  # fmt: skip
+    recorded = ", recorded by ros2 bag record -a" if record else ""
+    print(f"(a) lockstep, publish_tf {str(publish_tf).lower()}, trivial responder in a separate process"
+          f"{recorded}, {steps} policy periods:")  # fmt: skip
     if not res.get("ok") or "wall_s" not in res:
         print(f"    FAILED: {res}; sim_node's last timing line: {s}")
         return {}
@@ -313,6 +328,9 @@ def main() -> int:
     )
     parser.add_argument("--repeat", type=int, default=1, help="runs per publish_tf value (default 1)")
     parser.add_argument(
+        "--record", action="store_true", help="(a): the graph also recorded by ros2 bag record -a"
+    )
+    parser.add_argument(
         "--study-only", default="flat", help="(c): the planned runs whose id contains this (default flat)"
     )
     parser.add_argument("--domain", type=int, default=0, help="ROS_DOMAIN_ID (default: a random one)")
@@ -335,7 +353,7 @@ def main() -> int:
         try:
             for _ in range(args.repeat):
                 for publish_tf in values:  # alternating, so a change of the machine's load hits both alike
-                    figures = bench_lockstep(group, env, args.steps, publish_tf)
+                    figures = bench_lockstep(group, env, args.steps, publish_tf, args.record)
                     figures.update(bench_realtime(group, env, args.realtime_s, publish_tf))
                     runs[publish_tf].append(figures)
         finally:

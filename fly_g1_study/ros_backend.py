@@ -3,12 +3,13 @@
 Groups: the planned runs without a row, grouped (in plan order) by what a graph fixes when it starts: the
 controller (and its checkpoint) and the motor-state reset flag (:func:`plan_graphs`; the study's groups:
 T_graph intact, the reference, T_graph reset). Per group one graph:
-``ros2 bag record -a`` (controller and reset flag in the bag's custom_data) -> ``sim_node`` (lockstep,
-paused, the first run's condition, ``publish_tf`` false: the records need no /tf) -> ``policy_node``
+``ros2 bag record -a`` (controller and reset flag in the bag's custom_data), ``sim_node`` (lockstep,
+paused, the first run's condition, ``publish_tf`` false: the records need no /tf), ``policy_node``
 (the group's controller, ``command_vx`` of the first run, the motor-state reset on from the first call
 for reset runs, substitution depth = the study's probe depth) and, where a run of the group is probed,
-``intervention_node`` (idle during the other runs: probes are counterfactual and change no state). Once
-the recorder has subscribed to every topic of the graph, the study's own client
+``intervention_node`` (idle during the other runs: probes are counterfactual and change no state), all
+started at once: the sim sends nothing before the first step, and that waits until the recorder has
+subscribed to every topic of the graph. Then the study's own client
 (:mod:`fly_g1_study.ros_client`, no ``ros2`` CLI per call) drives the episodes one after another:
 for every run after the first, ``/policy_node/set_condition`` (the run's command and, for a privileged
 controller, terrain: in force before the sim publishes anything of the new episode, so no call depends on
@@ -230,8 +231,6 @@ def _drive(runs: list[PlannedRun], bag: Path, cfg: StudyConfig, logs: Path, fini
             logs,
             "recorder",
         )
-        if not rec.wait_text(("recording to",), 30):
-            raise RuntimeError(f"recorder did not start: {rec.text()[-2000:]}")
         sim_args = _params(
             mode="lockstep",
             terrain=first.terrain,
@@ -259,6 +258,8 @@ def _drive(runs: list[PlannedRun], bag: Path, cfg: StudyConfig, logs: Path, fini
                 started, ["ros2", "run", "fly_g1_sim", "intervention_node"], env, logs, "intervention_node"
             )
         client = GraphClient(int(env["ROS_DOMAIN_ID"]))
+        if not rec.wait_text(("recording to",), 30):
+            raise RuntimeError(f"recorder did not start: {rec.text()[-2000:]}")
         topics = REQUIRED_TOPICS + ((TOPIC_CORE_STATE,) if first.controller == "t_graph" else ())
         if not rec.wait_text(tuple(f"subscribed to {t} " for t in topics), 60):
             raise RuntimeError(f"recorder did not subscribe to {topics}: {rec.text()[-2000:]}")
