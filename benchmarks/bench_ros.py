@@ -148,7 +148,8 @@ def bench_lockstep(
     group: ProcessGroup, env: dict[str, str], steps: int, publish_tf: bool, record: bool = False
 ) -> dict[str, float]:
     """Prints (a); returns its figures (empty when it failed). ``record``: the graph is also recorded by
-    ``ros2 bag record -a`` (the study's recorder; sim_node sends observation 0 once it has matched it)."""
+    ``ros2 bag record -a`` (the study's recorder), started first; the responder, whose first answer starts
+    the loop, starts once the recorder has subscribed to the sim's observation topics."""
     rec, bag_dir = None, None
     if record:
         bag_dir = tempfile.TemporaryDirectory(prefix="fly_g1_bench_loop_")
@@ -162,12 +163,17 @@ def bench_lockstep(
             end_on_termination=False,
             stats_period=1.0,
             publish_tf=publish_tf,
-            **({"wait_for_subscriber": "recorder_node"} if record else {}),
         ),
         env,
     )
     if not sim.wait_for_output("sim_node ready", timeout=60):
         raise RuntimeError("sim_node did not start:\n" + sim.output())
+    if rec is not None:
+        from fly_g1_sim.bridge import TOPIC_IMU, TOPIC_JOINT_STATES, TOPIC_ODOM
+
+        for topic in (TOPIC_JOINT_STATES, TOPIC_IMU, "/clock", TOPIC_ODOM):
+            if not rec.wait_for_output(f"subscribed to {topic} ", timeout=60):
+                raise RuntimeError(f"recorder did not subscribe to {topic}:\n" + rec.output())
     resp = group.start([sys.executable, __file__, "--responder", "--steps", str(steps)], env)
     resp.proc.wait(timeout=120 + steps * 0.1)
     line = next((x for x in resp.output().splitlines() if x.startswith("RESULT ")), None)
