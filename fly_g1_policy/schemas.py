@@ -334,7 +334,9 @@ class RLFeet:
     max_normal_z: float
     """a foot contact with |n_z| below this is a stumble."""
     swing_phase_offset: float | None = None
-    """rad added to the gait phase of the swing weight (``swing_clearance``)."""
+    """rad added to the gait phase of the swing weight (``swing_clearance``, ``feet_swing_height``)."""
+    shin_geoms: list[str] | None = None
+    """collision geoms (by name) whose contact with anything outside the robot ``shin_contact`` counts."""
 
 
 @dataclass(frozen=True)
@@ -388,6 +390,8 @@ class RLResidual:
     """raw action units: the residual's bound."""
     activation: Literal["elu", "silu"] = "elu"
     gate: RLResidualGate | None = None
+    blind: bool = False
+    """the actor reads no terrain: base and residual see flat ground in place of the height scan."""
 
 
 @dataclass(frozen=True)
@@ -570,6 +574,7 @@ CONFIG_SCHEMAS: dict[str, type] = {
     "rl": RLConfig,
     "rl_smoke": RLConfig,
     "rl_stairs": RLConfig,
+    "rl_blind": RLConfig,
     "rl_stairs_residual": RLConfig,
     "rl_stairs_residual_mixed": RLConfig,
     "rl_stairs_residual_open": RLConfig,

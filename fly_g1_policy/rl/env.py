@@ -18,8 +18,8 @@ import numpy as np
 
 from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.reference import WalkerObservation
-from fly_g1_policy.rl.feet import Feet, clearance_and_rise, contacts_and_ends
-from fly_g1_policy.rl.rewards import Reward, StepQuantities, reward_terms
+from fly_g1_policy.rl.feet import Feet, clearance_and_rise, contacts_and_ends, shin_contacts, side_forces
+from fly_g1_policy.rl.rewards import SWING_TERMS, Reward, StepQuantities, reward_terms
 from fly_g1_policy.schemas import RLConfig
 from fly_g1_sim import joints
 from fly_g1_sim.episode import (
@@ -142,8 +142,13 @@ class TerrainEnv:
         self.models = models or ModelCache(self.params, int(cfg.physics.max_cached_models))
         offset = None if self.feet_cfg is None else self.feet_cfg.swing_phase_offset
         self.swing_offset = float(offset if offset is not None else 0.0)
-        if self.reward.weights.get("swing_clearance", 0.0) != 0.0 and offset is None:
-            raise ValueError("rl.yaml: swing_clearance needs feet.swing_phase_offset (rad)")
+        swing = [k for k in SWING_TERMS if self.reward.weights.get(k, 0.0) != 0.0]
+        if swing and offset is None:
+            raise ValueError(f"rl.yaml: {swing[0]} needs feet.swing_phase_offset (rad)")
+        shins = None if self.feet_cfg is None else self.feet_cfg.shin_geoms
+        self.shin_geoms = tuple(shins or ())
+        if self.reward.weights.get("shin_contact", 0.0) != 0.0 and not self.shin_geoms:
+            raise ValueError("rl.yaml: shin_contact needs feet.shin_geoms (collision geom names)")
 
     def _terrain(self, name: str, level: int, difficulty: float) -> Any:
         if name not in self._kinds:
@@ -193,7 +198,7 @@ class TerrainEnv:
         """The foot reader of the current model (one, for the current model only: a cache of readers would
         keep every model the ModelCache evicts alive)."""
         if self._feet is None or self._feet.model is not self.sim.model:
-            self._feet = Feet(self.sim.model, self.sim.index)
+            self._feet = Feet(self.sim.model, self.sim.index, self.shin_geoms)
         return self._feet
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
@@ -343,16 +348,17 @@ class TerrainEnvs:
                 readers, [e.sim.data for e in envs], float(f.max_normal_z)
             )
             low, extra = readers[0].points(ends, st.yaw, float(f.lookahead))
+            datas = [e.sim.data for e in envs]
+            weights = self.reward.weights
+            if weights.get("feet_stumble_force", 0.0) != 0.0:
+                feet["foot_force"] = side_forces(readers, datas)
+            if weights.get("shin_contact", 0.0) != 0.0:
+                feet["shin_contacts"] = shin_contacts(readers, datas)
         ground = self._ground(envs, st, extra)
         n_scan = self.scan.size
         if extra is not None:
             clearance, rise = clearance_and_rise(low, ground[:, n_scan + 1 :])
-            feet = {
-                "foot_contact": contact,
-                "foot_stumble": stumble,
-                "foot_clearance": clearance,
-                "foot_rise": rise,
-            }
+            feet.update(foot_contact=contact, foot_stumble=stumble, foot_clearance=clearance, foot_rise=rise)
         h = st.pos[:, 2] - ground[:, n_scan]
         term = [
             check_termination(hi, r, p, self.protocol)

@@ -34,6 +34,10 @@ class FootState:
     outside the terrain's height-query domain)."""
     rise: np.ndarray
     """(2,) m: ground ``lookahead`` ahead of the toe minus the ground under the lowest foot point."""
+    force: np.ndarray
+    """(2, 3) N: world-frame contact force on the side's capsules (sum over their contacts)."""
+    shin_contacts: int
+    """contacts of the ``shin_geoms`` with anything outside the robot."""
 
 
 class Feet:
@@ -42,7 +46,8 @@ class Feet:
     :func:`fly_g1_sim.robot.foot_contact_sides` and :func:`~fly_g1_sim.robot.capsule_ends`
     (:func:`contacts_and_ends` for many simulators at once)."""
 
-    def __init__(self, model: mujoco.MjModel, index: ModelIndex) -> None:
+    def __init__(self, model: mujoco.MjModel, index: ModelIndex, shin_geoms: Sequence[str] = ()) -> None:
+        """``shin_geoms``: names of the collision geoms :func:`shin_contacts` counts (e.g. the shins)."""
         self.model = model
         self.index = index
         side = np.asarray(index.foot_side)
@@ -60,6 +65,14 @@ class Feet:
         """(ngeom,) :func:`fly_g1_sim.robot.geom_sides` of the model."""
         self._n = np.arange(len(self.geoms))
         self._lr = np.arange(2)
+        self.shins = np.zeros(model.ngeom, dtype=bool)
+        """(ngeom,) the geoms :func:`shin_contacts` counts."""
+        for name in shin_geoms:
+            self.shins[model.geom(name).id] = True
+        self.robot = np.zeros(model.ngeom, dtype=bool)
+        """(ngeom,) the geoms of the robot's own body tree (read only with ``shin_geoms``)."""
+        if len(shin_geoms):
+            self.robot = model.body_rootid[model.geom_bodyid] == model.body_rootid[index.pelvis_body]
 
     def read(
         self, data: mujoco.MjData, terrain: TerrainInstance, yaw: float, lookahead: float, max_normal_z: float
@@ -69,7 +82,10 @@ class Feet:
         low, pts = self.points(ends, np.array([yaw]), lookahead)
         ground = np.asarray(terrain.ground_height(pts[0, :, 0], pts[0, :, 1]), dtype=float)
         clearance, rise = clearance_and_rise(low, ground[None])
-        return FootState(contact=contact[0], stumble=stumble[0], clearance=clearance[0], rise=rise[0])
+        return FootState(
+            contact=contact[0], stumble=stumble[0], clearance=clearance[0], rise=rise[0],
+            force=side_forces([self], [data])[0], shin_contacts=int(shin_contacts([self], [data])[0]),
+        )  # fmt: skip
 
     def points(self, ends: np.ndarray, yaw: np.ndarray, lookahead: float) -> tuple[np.ndarray, np.ndarray]:
         """For N bodies' capsule ends (N, n_capsules, 2, 3) and headings (N,) rad: the lowest foot point
@@ -116,3 +132,31 @@ def clearance_and_rise(low: np.ndarray, ground: np.ndarray) -> tuple[np.ndarray,
     under."""
     g = ground.reshape(-1, 2, 2)
     return low - np.max(g, axis=1), g[:, 1] - g[:, 0]
+
+
+def side_forces(readers: Sequence[Feet], datas: Sequence[mujoco.MjData]) -> np.ndarray:
+    """(N, 2, 3) N: world-frame contact force on each side's foot capsules (left, right) of N simulators,
+    summed over their contacts (MuJoCo's contact force acts from geom1 on geom2 along the contact frame)."""
+    out = np.zeros((len(readers), 2, 3))
+    f6 = np.zeros(6)
+    for i, (r, d) in enumerate(zip(readers, datas, strict=True)):
+        sides = foot_contact_sides(d, r.index, r.sides)
+        for c in np.flatnonzero((sides >= 0).any(axis=1)):
+            mujoco.mj_contactForce(r.model, d, int(c), f6)
+            world = d.contact.frame[c].reshape(3, 3).T @ f6[:3]  # on geom2
+            s1, s2 = sides[c]
+            if s2 >= 0:
+                out[i, s2] += world
+            if s1 >= 0:
+                out[i, s1] -= world
+    return out
+
+
+def shin_contacts(readers: Sequence[Feet], datas: Sequence[mujoco.MjData]) -> np.ndarray:
+    """(N,) contacts between a reader's shin geoms and any geom outside the robot, per simulator."""
+    out = np.zeros(len(readers))
+    for i, (r, d) in enumerate(zip(readers, datas, strict=True)):
+        g = d.contact.geom[: d.ncon]
+        shin, robot = r.shins[g], r.robot[g]
+        out[i] = np.count_nonzero((shin[:, 0] & ~robot[:, 1]) | (shin[:, 1] & ~robot[:, 0]))
+    return out

@@ -21,6 +21,12 @@ slopes (10 deg: 1.8 cm per 0.1 m) or rough ground (bumps of at most 6 cm) when s
 A learned gate would add nothing the MLP cannot learn itself and would give no such guarantee. Adjacent
 points 0.1 m apart straddle at most one riser of a 0.30 m tread whatever the heading, so a stair's full
 rise is seen while the robot is on the stairs.
+
+Blind (``residual.blind``): base and residual see flat ground in place of the height scan (every scan
+entry 0: ground the scan's ``offset`` below the pelvis), so the actor's output is a function of the
+walker's 100 inputs alone (the 82-dim body-and-command entries, the previous arm actions and the gait
+clock): a teacher whose actor sees nothing a blind student cannot, with the input layout of R1 (the
+critic keeps the scan). A blind residual has no gate (a gate reads the scan).
 """
 
 from __future__ import annotations
@@ -73,11 +79,16 @@ class ResidualActor(nn.Module):
         gate: tuple[float, float] | None = None,
         scan: HeightScan | None = None,
         rises_only: bool = False,
+        blind: bool = False,
     ) -> None:
         """``scale``: raw action units; ``gate``: (step_low, step_high) m, with ``scan`` the geometry of
         the base's height-scan inputs (needed only with a gate); ``rises_only``: the gate reads only
-        ground that rises along +x (a riser ahead), so descending steps keep the base's action."""
+        ground that rises along +x (a riser ahead), so descending steps keep the base's action;
+        ``blind``: the actor reads flat ground in place of the scan (no gate then)."""
         super().__init__()
+        if blind and gate is not None:
+            raise ConfigError("residual.blind: a blind residual has no gate (the gate reads the scan)")
+        self.blind = bool(blind)
         if activation not in ACTIVATIONS:
             raise ConfigError(f"residual.activation must be one of {sorted(ACTIVATIONS)}, got {activation}")
         if not scale > 0.0:
@@ -121,15 +132,22 @@ class ResidualActor(nn.Module):
         step = (diff if self.rises_only else diff.abs()).amax(dim=1) / self.scan_scale
         return ((step - lo) / (hi - lo)).clamp(0.0, 1.0)
 
+    def seen(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, 100 + n_scan) the inputs the actor reads: ``x``, or blind, ``x`` with its scan entries 0."""
+        if not self.blind:
+            return x
+        return torch.cat([x[:, :WALKER_INPUTS], torch.zeros_like(x[:, WALKER_INPUTS:])], dim=1)
+
     def residual(self, x: torch.Tensor) -> torch.Tensor:
         """(B, 15) what is added to the base's acting outputs, raw action units."""
+        x = self.seen(x)
         delta = torch.tanh(self.mlp(self.base.normalised(x))) * self.scale
         if self.gate_steps is not None:
             delta = delta * self.gate(x)[:, None]
         return delta
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.base(x) + self.residual(x) @ self.place
+        return self.base(self.seen(x)) + self.residual(x) @ self.place
 
 
 def build_actor(spec: RLResidual | None, scan: HeightScan, base: WalkerActor | None = None) -> nn.Module:
@@ -147,4 +165,5 @@ def build_actor(spec: RLResidual | None, scan: HeightScan, base: WalkerActor | N
         gate=None if gate is None else (float(gate.step_low), float(gate.step_high)),
         scan=scan,
         rises_only=gate is not None and bool(gate.rises_only),
+        blind=bool(spec.blind),
     )

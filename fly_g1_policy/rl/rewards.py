@@ -3,7 +3,7 @@
 Every term ``func(q, **params)`` reads a :class:`StepQuantities` of the post-step state, of one env or of
 a batch of envs (a leading env axis), and the parameters its config entry gives
 (``{weight, params}``: :class:`RewardTermCfg`); the total is sum(weight * func(q, **params)).
-The foot terms (``feet_stumble``, ``riser_clearance``, ``swing_clearance``) read
+The foot terms (:data:`FOOT_TERMS`) read
 :mod:`fly_g1_policy.rl.feet` quantities, found with the thresholds of ``rl.yaml`` ``feet``.
 """
 
@@ -50,6 +50,10 @@ class StepQuantities:
     """rad, wrapped to [-pi, pi): base yaw now minus base yaw at the episode start."""
     swing_weight: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """(2,) per side in [0, 1]: how far into its swing the gait clock has the foot (1 at mid-swing)."""
+    foot_force: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    """(2, 3) N per side: world-frame contact force on the foot."""
+    shin_contacts: np.ndarray = field(default_factory=lambda: np.zeros(()))
+    """contacts of the shins (``feet.shin_geoms``) with the terrain."""
 
 
 def _planar_tracking(v: np.ndarray, q: StepQuantities, sigma: float) -> np.ndarray:
@@ -123,6 +127,31 @@ def swing_clearance(q: StepQuantities, target: float) -> np.ndarray:
     return np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, target - clear), axis=-1)
 
 
+def feet_swing_height(q: StepQuantities, apex: float, sigma: float) -> np.ndarray:
+    """Phase-based swing-height tracking (the ``feet_phase`` form): per side in swing (gait-clock weight
+    w > 0), exp(-(c - apex w)^2 / sigma^2), summed over the sides; c is the foot's terrain-relative
+    clearance (above the highest ground under it or just ahead of its toe), so the wanted apex ``apex``
+    (m) is measured from the riser top where one is ahead. ``sigma`` in m; stance sides and feet outside
+    the height-query domain earn 0."""
+    w = np.asarray(q.swing_weight, dtype=float)
+    clear = np.asarray(q.foot_clearance, dtype=float)
+    k = np.exp(-((np.nan_to_num(clear) - apex * w) ** 2) / sigma**2)
+    return np.sum(np.where((w > 0.0) & np.isfinite(clear), k, 0.0), axis=-1)
+
+
+def feet_stumble_force(q: StepQuantities, ratio: float) -> np.ndarray:
+    """Sides (0, 1 or 2) whose horizontal contact force exceeds ``ratio`` times its vertical force: the
+    foot pushes against a face (a riser) rather than standing on a tread (legged_gym's stumble rule)."""
+    f = np.asarray(q.foot_force, dtype=float)
+    horizontal = np.hypot(f[..., 0], f[..., 1])
+    return np.count_nonzero(horizontal > ratio * np.abs(f[..., 2]), axis=-1).astype(float)
+
+
+def shin_contact(q: StepQuantities) -> np.ndarray:
+    """Contacts of the shins with the terrain (a knee or shin against a riser or a step edge)."""
+    return np.asarray(q.shin_contacts, dtype=float)
+
+
 def heading_drift(q: StepQuantities) -> np.ndarray:
     """Squared yaw drift (rad^2) since the episode start. The command is body-frame (v, 0, 0) and the
     study scores progress along world x, so a policy that turns steadily loses forward progress and walks
@@ -150,12 +179,17 @@ TERMS = {
     for f in (
         tracking_lin_vel, tracking_lin_vel_start, tracking_yaw_rate, lin_vel_z, ang_vel_xy, orientation,
         torques, action_rate, alive, termination, feet_stumble, riser_clearance, swing_clearance,
-        heading_drift, heading,
+        heading_drift, heading, feet_swing_height, feet_stumble_force, shin_contact,
     )
 }  # fmt: skip
 
 
-FOOT_TERMS = ("feet_stumble", "riser_clearance", "swing_clearance")
+FOOT_TERMS = (
+    "feet_stumble", "riser_clearance", "swing_clearance", "feet_swing_height", "feet_stumble_force",
+    "shin_contact",
+)  # fmt: skip
+SWING_TERMS = ("swing_clearance", "feet_swing_height")
+"""Terms that read the gait clock's swing weight (they need ``feet.swing_phase_offset``)."""
 
 
 @dataclass(frozen=True)
