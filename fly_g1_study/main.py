@@ -5,6 +5,7 @@ fly-g1 components [--checkpoint FILE]
 fly-g1 terrains
 fly-g1 sweep CONFIG [--executor local|ray] [--address HOST:PORT] ...                    (see --help)
 fly-g1 controls [--arms A,B] [--seeds 0,1] [--report-only] ...                        (see --help)
+fly-g1 diagnose [--terrain upstairs] [--controller reference t_graph] [--speeds ...]  (see --help)
 fly-g1 train [--config train] [--out runs/t_graph] [--export models/t_graph.onnx] ...   (see --help)
 """
 
@@ -102,6 +103,12 @@ def _controls(args) -> int:
     return run(args)
 
 
+def _diagnose(args) -> int:
+    from fly_g1_study.diagnose_cli import run
+
+    return run(args)
+
+
 def _train(args) -> int:
     from fly_g1_policy.train.__main__ import main as train_main
 
@@ -194,6 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     controls_arguments(ct)
     ct.set_defaults(func=_controls)
+    from fly_g1_study.diagnose_cli import add_arguments as diagnose_arguments
+
+    dg = sub.add_parser("diagnose", help="stair diagnostics: swing clearance over risers, stumbles, heading")
+    diagnose_arguments(dg)
+    dg.set_defaults(func=_diagnose)
     tr = sub.add_parser(
         "train",
         help="distil T_graph from the reference walker (python -m fly_g1_policy.train)",
