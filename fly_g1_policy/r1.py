@@ -21,6 +21,9 @@ from fly_g1_sim.interface import targets_from_action29
 from fly_g1_sim.runner import ControllerOutput, Observation
 from fly_g1_sim.typed_config import load
 
+GAIT_PERIOD_KEY = "gait_period_s"
+"""ONNX metadata key of an R1 export: the period (s) of the walker clock it was trained with."""
+
 
 class R1ModelError(RuntimeError):
     """The R1 checkpoint is missing or does not fit the configured inputs."""
@@ -47,14 +50,17 @@ class R1Walker:
         self.session = onnx_session(path, int(cfg.intra_op_threads))
         self._input = cfg.model.input
         self._output = cfg.model.output
-        self.walker = WalkerObservation()
+        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
+        period = self.metadata.get(GAIT_PERIOD_KEY)
+        self.walker = WalkerObservation(gait_period_s=None if period is None else float(period))
+        """The clock runs at the period the checkpoint was trained with (its metadata; older exports:
+        reference.yaml's)."""
         self.scan = HeightScan(config_name)
         expected = self.session.get_inputs()[0].shape[-1]
         if self.walker.size + self.scan.size != expected:
             raise R1ModelError(
                 f"{path} expects {expected} inputs; the config gives {self.walker.size} + {self.scan.size}"
             )
-        self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
 
     privileged = True
     """Needs the base pose and the terrain (policy_node then also subscribes odometry and episode events)."""

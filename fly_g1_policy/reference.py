@@ -56,7 +56,8 @@ class WalkerObservation:
     the three build the 100 walker entries identically.
     """
 
-    def __init__(self, config_name: str = "reference") -> None:
+    def __init__(self, config_name: str = "reference", gait_period_s: float | None = None) -> None:
+        """``gait_period_s``: the clock's period (s; default: the config's ``gait_period_s``)."""
         cfg = load(config_name)
         terms = cfg.observation
         self.size = sum(int(t.size) for t in terms)
@@ -70,7 +71,11 @@ class WalkerObservation:
         prm = robot_params()
         self._q0 = prm.default_pose
         self._phase_init = np.asarray(cfg.phase_init, dtype=np.float64)
-        self._dphase = 2.0 * math.pi / (float(cfg.gait_period_s) * prm.policy_hz)
+        self.gait_period_s = float(cfg.gait_period_s if gait_period_s is None else gait_period_s)
+        """s: one full cycle of the two-foot clock."""
+        if not self.gait_period_s > 0.0:
+            raise ValueError(f"gait_period_s must be > 0 s, got {self.gait_period_s}")
+        self._dphase = 2.0 * math.pi / (self.gait_period_s * prm.policy_hz)
         self._clip = float(cfg.actions_clip)
         self.action_scale = float(cfg.action_scale)
         self.reset()

@@ -414,6 +414,8 @@ class RLConfig:
     """Iterations between copies of state.pt as snapshots/state-<iteration>.pt (0: none), at saves."""
     feet: RLFeet | None = None
     residual: RLResidual | None = None
+    gait_period_s: float | None = None
+    """s: the walker clock's period in training and in the export's metadata (None: reference.yaml's)."""
 
 
 # -- train.yaml (and the other distillation stages) ------------------------------------------------------

@@ -153,3 +153,29 @@ def test_the_swing_terms_need_the_swing_phase_offset() -> None:
     cfg = replace(cfg, feet=replace(cfg.feet, swing_phase_offset=None))
     with pytest.raises(ValueError, match="swing_phase_offset"):
         TerrainEnv(cfg, np.random.default_rng(0))
+
+
+def test_a_training_gait_period_sets_the_env_clock() -> None:
+    from fly_g1_policy.rl.env import TerrainEnv
+    from fly_g1_sim.typed_config import replace
+
+    cfg = replace(load("rl_blind"), gait_period_s=0.8)
+    env = TerrainEnv(cfg, np.random.default_rng(0))
+    names = list(cfg.curriculum.terrains)
+    env.reset(names, np.array([n == "flat" for n in names], dtype=float), dict.fromkeys(names, 0),
+              list(cfg.curriculum.levels))  # fmt: skip
+    before = env.walker.phase.copy()
+    env.step(np.zeros(29))
+    step = np.angle(np.exp(1j * (env.walker.phase - before)))
+    np.testing.assert_allclose(step, 2 * np.pi / (0.8 * 50.0))
+
+
+def test_an_r1_export_runs_its_clock_at_the_period_in_its_metadata(tmp_path: Path) -> None:
+    from fly_g1_policy.r1 import GAIT_PERIOD_KEY, R1Walker
+
+    r1 = load("r1").model
+    meta = {"fly_g1_kind": "r1", GAIT_PERIOD_KEY: "0.75"}
+    export_onnx(_blind_actor(), tmp_path / "r1.onnx", meta, (r1.input, r1.output))
+    assert R1Walker(tmp_path / "r1.onnx").walker.gait_period_s == 0.75
+    export_onnx(_blind_actor(), tmp_path / "old.onnx", {"fly_g1_kind": "r1"}, (r1.input, r1.output))
+    assert R1Walker(tmp_path / "old.onnx").walker.gait_period_s == load("reference").gait_period_s

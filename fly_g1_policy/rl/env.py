@@ -120,7 +120,7 @@ class TerrainEnv:
         self.rng = rng
         self.protocol = load_protocol()
         self.calls = round(float(cfg.episode.duration_s) * robot_params().policy_hz)
-        self.walker = WalkerObservation()
+        self.walker = WalkerObservation(gait_period_s=cfg.gait_period_s)
         self.scan = HeightScan()
         self.reward = Reward(reward_terms(cfg.rewards))
         self.feet_cfg = cfg.feet

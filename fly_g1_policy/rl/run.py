@@ -23,7 +23,8 @@ import numpy as np
 import torch
 
 from fly_g1_policy.height_scan import HeightScan
-from fly_g1_policy.reference import reference_model_file
+from fly_g1_policy.r1 import GAIT_PERIOD_KEY
+from fly_g1_policy.reference import WalkerObservation, reference_model_file
 from fly_g1_policy.rl import legacy
 from fly_g1_policy.rl.curriculum import Curriculum, EnvLevels
 from fly_g1_policy.rl.env import CRITIC_EXTRAS
@@ -462,8 +463,9 @@ class RLTrainer:
             raise ValueError(f"export which must be last or best, got '{which}'")
         else:
             prov["exported"] = {"which": "last", "iteration": self.iteration, "score": self.score()}
+        period = WalkerObservation(gait_period_s=self.cfg.gait_period_s).gait_period_s
         meta = {"fly_g1_kind": "r1", "inputs": json.dumps({"walker": 100, "height_scan": self.scan_size}),
-                "provenance": json.dumps(prov, sort_keys=True)}  # fmt: skip
+                "provenance": json.dumps(prov, sort_keys=True), GAIT_PERIOD_KEY: repr(period)}  # fmt: skip
         export_onnx(actor, path, meta, (r1.input, r1.output))
         torch.save({"critic": self.critic.state_dict(), "iteration": self.iteration}, critic_file(path))
         path.with_name(path.stem + ".provenance.json").write_text(
