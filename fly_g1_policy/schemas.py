@@ -577,6 +577,7 @@ CONFIG_SCHEMAS: dict[str, type] = {
     "rl_smoke": RLConfig,
     "rl_stairs": RLConfig,
     "rl_blind": RLConfig,
+    "rl_stairs_gait": RLConfig,
     "rl_stairs_residual": RLConfig,
     "rl_stairs_residual_mixed": RLConfig,
     "rl_stairs_residual_open": RLConfig,
