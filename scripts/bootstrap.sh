@@ -65,7 +65,7 @@ build_inputs=("$ROOT"/fly_g1_msgs/package.xml "$ROOT"/fly_g1_msgs/CMakeLists.txt
               "$ROOT"/interfaces/*/package.xml "$ROOT"/interfaces/*/CMakeLists.txt "$ROOT"/interfaces/*/msg/*)
 build_hash=$(echo "$fix_hash $(hash_files "${build_inputs[@]}") $(ls "$ROOT"/config "$ROOT"/launch "$ROOT"/models 2>/dev/null | sha256sum)" | sha256sum | cut -d' ' -f1)
 if ! stamp_ok build "$build_hash" || [ ! -f "$ROOT/install/setup.bash" ]; then
-  log "colcon build (fly_g1_msgs, interfaces/: tf2_msgs, fly_g1_sim) — about a minute"
+  log "colcon build (fly_g1_msgs, interfaces/: tf2_msgs + unitree_hg, fly_g1_sim) — about a minute"
   (
     cd "$ROOT"
     export PATH="$VENV/bin:$PATH" AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"

@@ -123,9 +123,9 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def is_ros(name: str) -> bool:
-    """A ROS client library or interface package (rclpy, *_msgs, *_srvs, *_interfaces)."""
+    """A ROS client library or interface package (rclpy, unitree_hg, *_msgs, *_srvs, *_interfaces)."""
     top = name.split(".")[0]
-    return top == "rclpy" or top.endswith(("_msgs", "_srvs", "_interfaces"))
+    return top in ("rclpy", "unitree_hg") or top.endswith(("_msgs", "_srvs", "_interfaces"))
 
 
 @pytest.fixture(scope="module")
