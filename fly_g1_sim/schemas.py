@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from fly_g1_sim.unitree.schemas import UnitreeConfig
+
 # -- robot.yaml ------------------------------------------------------------------------------------------
 
 
@@ -370,5 +372,6 @@ CONFIG_SCHEMAS: dict[str, type] = {
     "recorder": RecorderConfig,
     "replay": ReplayConfig,
     "foxglove_bridge": FoxgloveConfig,
+    "unitree": UnitreeConfig,
 }
 """Config file name -> schema (read by :func:`fly_g1_sim.typed_config.schemas`)."""
