@@ -16,6 +16,8 @@ NODES = {
     "recorder_node": "fly_g1_sim.nodes.recorder_node:main",
     "replay_node": "fly_g1_sim.nodes.replay_node:main",
     "foxglove_bridge": "fly_g1_sim.nodes.foxglove_bridge:main",
+    "unitree_bridge": "fly_g1_sim.nodes.unitree_bridge:main",
+    "unitree_sim_node": "fly_g1_sim.nodes.unitree_sim_node:main",
     "fly-g1": "fly_g1_study.main:main",
 }
 

@@ -4,6 +4,7 @@ unitree_bridge:
   ros__parameters:
     lowstate_topic: /lowstate   # DDS rt/lowstate
     lowcmd_topic: /lowcmd       # DDS rt/lowcmd
+    tick_period: 0.001          # [s] LowState tick unit: /joint_states + /imu are stamped tick x this, one per policy period
     rate: 500.0                 # [Hz] LowCmd re-sent at this rate (the G1 examples: every 2 ms)
     stale_periods: 5            # policy periods (50 Hz) without targets in mode policy: damping
     state_timeout: 0.1          # [s] LowState tick not advancing this long: lost (damping)
@@ -28,6 +29,10 @@ unitree_sim_node:
     speed: 0.5                  # forward speed command v [m/s] announced on /cmd_vel at reset
     yaw_offset: 0.0             # initial yaw offset [rad]
     seed: 0                     # terrain seed; 0 = the evaluation instance
+    hoist: false                # a simulated hoist (elastic band on hoist_body, anchored where it spawns); ~/set_hoist switches it
+    hoist_body: torso_link      # the body the band holds (at its centre of mass), like a hoist on the torso
+    hoist_stiffness: 3000.0     # [N/m]
+    hoist_damping: 300.0        # [N s/m]
     mode_machine: 5             # the robot type the LowState announces; LowCmds must copy it
     wait_for_bridge: 15.0       # [s] lockstep: re-send LowState 0 every 0.5 s until a LowCmd answers, at most this long
     lockstep_timeout: 1.0       # [s] wall time to wait for the answering LowCmd before holding the previous one

@@ -196,6 +196,10 @@ class SafetyCore:
                 return f"{label} must be {q.size} finite values >= 0"
         return None
 
+    def reject(self, now: float, problem: str) -> None:
+        """Targets that could not even be read (wrong names, NaN, bad gains): a fault like bad targets."""
+        self._fault(now, f"bad targets: {problem}")
+
     def start(self, now: float) -> tuple[bool, str]:
         """Operator: ramp from DAMPING to the spawn pose; (accepted, why)."""
         if self.mode is not Mode.DAMPING:

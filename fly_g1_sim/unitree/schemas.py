@@ -12,6 +12,7 @@ class BridgeParams:
 
     lowstate_topic: str
     lowcmd_topic: str
+    tick_period: float
     rate: float
     stale_periods: int
     state_timeout: float
@@ -45,6 +46,10 @@ class UnitreeSimParams:
     speed: float
     yaw_offset: float
     seed: int
+    hoist: bool
+    hoist_body: str
+    hoist_stiffness: float
+    hoist_damping: float
     mode_machine: int
     wait_for_bridge: float
     lockstep_timeout: float

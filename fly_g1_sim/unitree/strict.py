@@ -84,10 +84,30 @@ def apply_pd(sim: Simulator, terms: PdTerms) -> np.ndarray:
     :meth:`~fly_g1_sim.runner.Simulator.set_gains` scales kp and kd); returns ctrl, the targets that
     :meth:`~fly_g1_sim.runner.Simulator.step` holds."""
     sim.set_gains(terms.gain, terms.kd)
-    sim.model.actuator_biasprm[:, 0] = terms.bias0 * sim.perturbation.motor_strength
+    set_feedforward(sim, terms.bias0)
     return terms.ctrl
+
+
+def set_feedforward(sim: Simulator, bias0: np.ndarray) -> None:
+    """The affine actuators' constant term: tau + kd dq* (29,) [N m], times the episode's motor strength."""
+    sim.model.actuator_biasprm[:, 0] = bias0 * sim.perturbation.motor_strength
 
 
 def clear_feedforward(sim: Simulator) -> None:
     """Zero the feed-forward bias (the contract's servo law: bias0 = 0), e.g. at a reset."""
     sim.model.actuator_biasprm[:, 0] = 0.0
+
+
+@dataclass(frozen=True)
+class Hoist:
+    """A simulated hoist (elastic band), as unitree_mujoco's: a spring-damper pulling a body (the torso)
+    toward ``anchor``, so a robot in damping hangs instead of falling."""
+
+    stiffness: float
+    """[N/m]"""
+    damping: float
+    """[N s/m]"""
+
+    def force(self, anchor: np.ndarray, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """(3,) world force [N] on the body at position ``pos`` [m], velocity ``vel`` [m/s]."""
+        return self.stiffness * (np.asarray(anchor) - pos) - self.damping * np.asarray(vel)

@@ -1,0 +1,143 @@
+"""unitree_sim_node and unitree_bridge as processes on loopback DDS: the strict robot's rejections and counts,
+the bridge's transitions through the strict robot (every command it sends accepted), its refusal to share
+the LowCmd topic, and damping on Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+SIM_READY = "unitree_sim_node ready"
+BRIDGE_READY = "unitree_bridge ready"
+
+
+def lowcmd_msg(mutate=None, mode_machine: int = 5, reseal: bool = True):
+    """A LowCmd the robot accepts (body enabled, spawn-like gains), optionally mutated (then re-sealed)."""
+    from unitree_hg.msg import LowCmd
+
+    from fly_g1_sim.unitree import crc, messages
+    from fly_g1_sim.unitree.safety import MotorTargets
+
+    z = np.zeros(29)
+    cmd = messages.build_lowcmd(MotorTargets(z, z, z, np.full(29, 40.0), np.full(29, 2.0)), mode_machine)
+    if mutate is not None:
+        mutate(cmd)
+        if reseal:
+            cmd.crc = crc.lowcmd_crc(cmd)
+    msg = LowCmd()
+    messages.fill_lowcmd(msg, cmd)
+    return msg
+
+
+def stats(client, node: str) -> dict:
+    from std_srvs.srv import Trigger
+
+    return json.loads(client.call(Trigger, f"/{node}/input_stats", Trigger.Request()).message)
+
+
+def events_of(box) -> list[tuple[str, str, str]]:
+    return [(e["from"], e["to"], e["reason"]) for e in (json.loads(m.data) for m in box.messages)]
+
+
+def test_strict_sim_rejects_what_the_robot_would_and_counts_it(ros_env, procs, ros):
+    from unitree_hg.msg import LowCmd
+
+    procs.start_node("unitree_sim_node", ros_env, SIM_READY)
+    pub = ros.publisher("/lowcmd", LowCmd)
+    assert ros.wait_for_subscribers("/lowcmd", 1, 30)
+
+    def bad_crc(c):
+        c.crc ^= 0x10
+
+    def nan(c):
+        c.q[3] = np.nan
+
+    def driven(c):
+        c.mode[2] = 0
+
+    def unknown_mode(c):
+        c.mode[0] = 7
+
+    sent = [
+        lowcmd_msg(),
+        lowcmd_msg(bad_crc, reseal=False),
+        lowcmd_msg(mode_machine=4),
+        lowcmd_msg(nan),
+        lowcmd_msg(driven),
+        lowcmd_msg(unknown_mode),
+    ]
+    for msg in sent:
+        pub.publish(msg)
+    assert ros.wait_until(lambda: stats(ros, "unitree_sim_node")["/lowcmd"]["received"] >= 6, 20)
+    s = stats(ros, "unitree_sim_node")
+    assert s["/lowcmd"]["received"] == 6 and s["/lowcmd"]["rejected"] == 5, s
+    for reason in ("crc", "mode_machine", "nan", "disabled_driven", "mode"):
+        assert s[f"/lowcmd:{reason}"]["rejected"] == 1, (reason, s)
+
+
+def test_bridge_goes_wait_damping_ramp_policy_stale_and_the_strict_robot_accepts_every_command(
+    ros_env, procs, ros
+):
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from unitree_hg.msg import LowCmd
+
+    from fly_g1_sim.unitree import crc, messages, strict
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
+    cmds = ros.collect("/lowcmd", LowCmd, 50)
+    procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True)  # damping hangs, not falls
+    bridge = procs.start_node("unitree_bridge", ros_env, BRIDGE_READY, ramp_time=0.5, peer_wait=0.5)
+    assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30), bridge.output()
+    assert ros.wait_until(lambda: len(cmds) > 5, 10)
+    damping = messages.lowcmd_fields(cmds.last())
+    assert strict.check_lowcmd(damping, 5) is None and damping.crc == crc.lowcmd_crc(damping)
+    assert damping.mode.tolist() == [1] * 29 + [0] * 6 and damping.mode_pr == 0
+    assert np.all(damping.kp == 0) and np.all(damping.kd[:29] > 0)
+
+    res = ros.call(Trigger, "/unitree_bridge/start", Trigger.Request())
+    assert res.success, res.message
+    want = [("wait", "damping"), ("damping", "ramp"), ("ramp", "policy"), ("policy", "damping")]
+    assert ros.wait_until(lambda: [e[:2] for e in events_of(events)] == want, 20), events_of(events)
+    assert "stale policy" in events_of(events)[-1][2]
+    s = stats(ros, "unitree_sim_node")
+    assert s["/lowcmd"]["received"] > 100 and s["/lowcmd"]["rejected"] == 0, s
+
+
+def test_bridge_refuses_to_start_beside_another_lowcmd_publisher(ros_env, procs, ros):
+    from unitree_hg.msg import LowCmd
+
+    ros.publisher("/lowcmd", LowCmd)
+    bridge = procs.start(
+        ["ros2", "run", "fly_g1_sim", "unitree_bridge", "--ros-args", "-p", "peer_wait:=3.0"], ros_env
+    )
+    assert bridge.proc.wait(timeout=60) == 1, bridge.output()
+    assert "refusing to start" in bridge.output() and "other publisher" in bridge.output()
+
+
+def test_ctrl_c_sends_damping_before_the_bridge_exits(ros_env, procs, ros):
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from unitree_hg.msg import LowCmd
+
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
+    cmds = ros.collect("/lowcmd", LowCmd, 500)
+    procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True)  # damping hangs, not falls
+    bridge = procs.start_node("unitree_bridge", ros_env, BRIDGE_READY, ramp_time=30.0, peer_wait=0.5)
+    assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30), bridge.output()
+    assert ros.call(Trigger, "/unitree_bridge/start", Trigger.Request()).success
+    assert ros.wait_until(lambda: len(cmds) > 0 and cmds.last().motor_cmd[0].kp > 0, 10)  # ramping
+    os.killpg(bridge.proc.pid, signal.SIGINT)
+    assert bridge.proc.wait(timeout=20) == 0, bridge.output()
+    assert ros.wait_until(lambda: events_of(events)[-1][:2] == ("ramp", "damping"), 5), events_of(events)
+    assert events_of(events)[-1][2] == "Ctrl-C"
+    assert cmds.last().motor_cmd[0].kp == 0.0 and cmds.last().motor_cmd[0].kd > 0  # the last command: damping
