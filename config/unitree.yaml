@@ -17,6 +17,8 @@ unitree_bridge:
     peer_wait: 2.0              # [s] discovery wait before checking that no other node publishes LowCmd
     peer_check_period: 1.0      # [s] how often another LowCmd publisher is looked for (found: damping)
     shutdown_damping: 0.2       # [s] damping commands sent after Ctrl-C before the node exits
+    wait_for_subscriber: ""     # lockstep: forward LowState only once this node (e.g. recorder_node) subscribes /joint_states, /imu, /lowstate, /fly_g1/odom
+    subscriber_settle: 3.0      # [s] and only this long after it first does (a listed subscription gets messages ~2-3 s later under load)
     lockstep: false             # SIMULATION ONLY (unitree_sim_node mode lockstep): one tagged LowCmd per LowState / targets, no ramp
     frame_id: pelvis            # frame of /imu
     error_throttle: 2.0         # [s] minimum interval between repeated bad-input error logs

@@ -139,3 +139,39 @@ def test_bridged_lockstep_graph_matches_the_wire_model_exactly(ros_env, procs, t
         assert final.kind == (
             EpisodeEvent.SUCCESS if record.metrics.success else EpisodeEvent.INSUFFICIENT_PROGRESS
         )
+
+
+@pytest.mark.ros
+def test_a_recorded_bridged_episode_opens_in_the_analysis(ros_env, procs, tmp_path):
+    """`ros2 bag record -a` of a bridged lockstep episode (the bridge waits for the recorder's
+    subscriptions) holds every call and the bridge's events, and `fly-g1 analyze` reads it like any bag."""
+    import subprocess
+    import sys
+
+    steps, bag = 40, tmp_path / "bridged"
+    rec = procs.start(["ros2", "bag", "record", "-a", "-o", str(bag)], ros_env)
+    assert rec.wait_for_output("recording to", 30), rec.output()
+    procs.start(
+        ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", "controller:=t_graph"], ros_env
+    )
+    for topic in ("/fly_g1/joint_targets", "/fly_g1/core_state"):
+        assert rec.wait_for_output(f"subscribed to {topic}", 60), rec.output()
+    sim = procs.start_node(
+        "unitree_sim_node", ros_env, "unitree_sim_node ready", mode="lockstep", max_steps=steps,
+        wait_for_bridge=90.0,
+    )  # fmt: skip
+    procs.start_node(
+        "unitree_bridge", ros_env, "unitree_bridge ready", lockstep=True, peer_wait=0.5,
+        wait_for_subscriber="recorder_node",
+    )  # fmt: skip
+    assert sim.wait_for_output("episode over", 120), sim.output()
+    assert rec.wait_for_output("subscribed to /fly_g1/bridge/events", 10), rec.output()
+    procs.stop_all()
+    assert "/fly_g1/bridge/events" in (bag / "metadata.yaml").read_text()
+    res = subprocess.run(
+        [sys.executable, "-m", "fly_g1_study.main", "analyze", str(bag), "--out", str(tmp_path / "an"),
+         "--no-images"],
+        capture_output=True, text=True, timeout=300, env=ros_env,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "1 runs" in res.stdout and f"GraphSteps {steps:>27}" in res.stdout, res.stdout

@@ -84,6 +84,7 @@ def test_strict_sim_rejects_what_the_robot_would_and_counts_it(ros_env, procs, r
 def test_bridge_goes_wait_damping_ramp_policy_stale_and_the_strict_robot_accepts_every_command(
     ros_env, procs, ros
 ):
+    """(state_timeout 2 s: on this shared 2-core machine the realtime sim can stall for 0.3 s.)"""
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
     from unitree_hg.msg import LowCmd
@@ -94,7 +95,9 @@ def test_bridge_goes_wait_damping_ramp_policy_stale_and_the_strict_robot_accepts
     events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
     cmds = ros.collect("/lowcmd", LowCmd, 50)
     procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True)  # damping hangs, not falls
-    bridge = procs.start_node("unitree_bridge", ros_env, BRIDGE_READY, ramp_time=0.5, peer_wait=0.5)
+    bridge = procs.start_node(
+        "unitree_bridge", ros_env, BRIDGE_READY, ramp_time=0.5, peer_wait=0.5, state_timeout=2.0
+    )
     assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30), bridge.output()
     assert ros.wait_until(lambda: len(cmds) > 5, 10)
     damping = messages.lowcmd_fields(cmds.last())
@@ -132,7 +135,9 @@ def test_ctrl_c_sends_damping_before_the_bridge_exits(ros_env, procs, ros):
     events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
     cmds = ros.collect("/lowcmd", LowCmd, 500)
     procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True)  # damping hangs, not falls
-    bridge = procs.start_node("unitree_bridge", ros_env, BRIDGE_READY, ramp_time=30.0, peer_wait=0.5)
+    bridge = procs.start_node(
+        "unitree_bridge", ros_env, BRIDGE_READY, ramp_time=30.0, peer_wait=0.5, state_timeout=2.0
+    )
     assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30), bridge.output()
     assert ros.call(Trigger, "/unitree_bridge/start", Trigger.Request()).success
     assert ros.wait_until(lambda: len(cmds) > 0 and cmds.last().motor_cmd[0].kp > 0, 10)  # ramping
@@ -141,3 +146,20 @@ def test_ctrl_c_sends_damping_before_the_bridge_exits(ros_env, procs, ros):
     assert ros.wait_until(lambda: events_of(events)[-1][:2] == ("ramp", "damping"), 5), events_of(events)
     assert events_of(events)[-1][2] == "Ctrl-C"
     assert cmds.last().motor_cmd[0].kp == 0.0 and cmds.last().motor_cmd[0].kd > 0  # the last command: damping
+
+
+def test_the_bridge_and_the_strict_sim_bind_only_loopback(ros_env, procs, ros):
+    from std_msgs.msg import String
+    from test_loopback import _inet_sockets, _off_loopback
+
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
+    started = {
+        "unitree_sim_node": procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True),
+        "unitree_bridge": procs.start_node("unitree_bridge", ros_env, BRIDGE_READY, peer_wait=0.5),
+    }
+    assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30)  # they talk
+    sockets = {name: _inet_sockets(p.proc.pid) for name, p in started.items()}
+    assert all(sockets.values()), sockets
+    assert {name: _off_loopback(s) for name, s in sockets.items()} == {name: [] for name in started}

@@ -17,7 +17,10 @@ Every transition is logged and published, latched, on /fly_g1/bridge/events (std
 time, from, to, reason), which a bag records like every topic. ~/input_stats answers the input counts.
 lockstep (SIMULATION ONLY, with unitree_sim_node mode lockstep): policy from the first LowState without a
 ramp, one LowCmd per accepted targets (and per LowState while damping), tagged with the answered tick in
-reserve[0]; no timed re-send.
+reserve[0]; no timed re-send; with wait_for_subscriber (a node name, e.g. the recorder's) LowStates are
+forwarded only subscriber_settle s after that node subscribes /joint_states, /imu, the LowState topic and
+/fly_g1/odom (so a
+recording started first holds the episode from step 0; the strict sim re-sends LowState 0 until answered).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from unitree_hg.msg import LowCmd, LowState
 from fly_g1_sim.bridge import (
     TOPIC_IMU,
     TOPIC_JOINT_STATES,
+    TOPIC_ODOM,
     TOPIC_TARGETS,
     MessageError,
     TargetLimits,
@@ -58,6 +62,7 @@ from fly_g1_sim.nodes.base import (
     create_counted_subscription,
     create_input_stats_service,
     declare_parameters,
+    matched_by,
     usage,
 )
 from fly_g1_sim.robot import robot_params
@@ -84,6 +89,8 @@ PARAM_HELP = {
     "peer_wait": "[s] discovery wait before checking for another LowCmd publisher",
     "peer_check_period": "[s] period of the check for another LowCmd publisher",
     "shutdown_damping": "[s] damping sent after Ctrl-C before exiting",
+    "wait_for_subscriber": "lockstep: node whose subscriptions the first forwarded LowState awaits",
+    "subscriber_settle": "[s] and this long after it first does",
     "lockstep": "SIMULATION ONLY: with unitree_sim_node mode lockstep (no ramp, tagged commands)",
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
@@ -120,7 +127,8 @@ class UnitreeBridge(Node):
         self._lock = threading.Lock()
         self._last_call: int | None = None
         self._last_obs_tick: int | None = None
-        self.stop_requested = False
+        self._subscriber_ready = not (self.lockstep and self.cfg["wait_for_subscriber"])
+        self._subscriber_seen: float | None = None
 
         self._refuse_if_commanded()
         self.pub_cmd = self.create_publisher(LowCmd, self.topic_cmd, 10)
@@ -180,6 +188,8 @@ class UnitreeBridge(Node):
                 throttle_duration_sec=float(self.cfg["error_throttle"]),
             )
             return
+        if not self._subscriber_ready and not self._check_subscriber():
+            return  # the strict sim re-sends LowState 0 until it is answered
         now = time.monotonic()
         with self._lock:
             self.core.on_state(
@@ -195,6 +205,23 @@ class UnitreeBridge(Node):
         if damping_reply:
             self._send(tag=state.tick)
         self._flush_transitions()
+
+    def _check_subscriber(self) -> bool:
+        """Whether subscriber_settle s have passed since node wait_for_subscriber was first seen to have
+        matched /joint_states and /imu and to subscribe the LowState topic and /fly_g1/odom (remembered)."""
+        name = str(self.cfg["wait_for_subscriber"])
+        listed = all(
+            any(i.node_name == name for i in self.get_subscriptions_info_by_topic(t))
+            for t in (self.topic_state, TOPIC_ODOM)
+        )
+        if self._subscriber_seen is None:
+            if listed and all(matched_by(self, p, name) for p in (self.pub_js, self.pub_imu)):
+                self._subscriber_seen = time.monotonic()
+                self.get_logger().info(f"{name} subscribes; forwarding in {self.cfg['subscriber_settle']} s")
+            return False
+        settle = float(self.cfg["subscriber_settle"])
+        self._subscriber_ready = time.monotonic() - self._subscriber_seen >= settle
+        return self._subscriber_ready
 
     def _observation_due(self, tick: int) -> bool:
         """One observation per policy period: the first LowState in a new period (every one in lockstep)."""

@@ -25,6 +25,8 @@ class BridgeParams:
     peer_wait: float
     peer_check_period: float
     shutdown_damping: float
+    wait_for_subscriber: str
+    subscriber_settle: float
     lockstep: bool
     frame_id: str
     error_throttle: float
