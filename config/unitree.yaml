@@ -42,6 +42,6 @@ unitree_sim_node:
     end_on_termination: true    # stop advancing when a termination rule fires
     exit_when_done: false       # shut the node down when the episode ends
     publish_odometry: true      # base ground truth on /fly_g1/odom
-    lowcmd_depth: 1000          # KEEP_LAST depth of the LowCmd subscription
+    lowcmd_depth: 10            # KEEP_LAST depth of the LowCmd subscription (small: a backlog would apply old commands late)
     stats_period: 5.0           # [s] timing and input-count log period
     error_throttle: 2.0         # [s] minimum interval between repeated rejection logs

@@ -117,3 +117,32 @@ def test_golden_values():
 
 GOLDEN_ZERO = 0xFE172F9F
 GOLDEN_SAMPLE = 0xA6BBD272
+
+
+def test_unpack_inverts_pack():
+    cmd = sample_command()
+    back = layout.unpack(layout.pack(cmd))
+    assert layout.pack(back) == layout.pack(cmd)
+
+
+def test_cdr_bytes_are_rclpys_serialization_and_read_back():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from unitree_hg.msg import LowCmd
+
+    from fly_g1_sim.unitree import messages
+
+    cmd = sample_command()
+    cmd.reserve[:] = [1, 2, 3, 4]
+    cmd.motor_reserve[33] = 9
+    data = layout.to_cdr(cmd)
+    assert len(data) == 1004
+    msg = LowCmd()
+    messages.fill_lowcmd(msg, cmd)
+    theirs = np.frombuffer(bytes(serialize_message(msg))[: len(data)], dtype=np.uint8).copy()
+    pads = [4 + 3] + [4 + 28 * i + k for i in range(1, 35) for k in (1, 2, 3)]  # rclpy leaves them unset
+    theirs[pads] = 0
+    assert theirs.tobytes() == data
+    assert layout.pack(messages.lowcmd_fields(deserialize_message(data, LowCmd))) == layout.pack(cmd)
+    assert layout.pack(layout.from_cdr(bytes(serialize_message(msg)))) == layout.pack(cmd)
+    with pytest.raises(ValueError, match="not a little-endian CDR"):
+        layout.from_cdr(b"\x00\x00\x00\x00" + data[4:])

@@ -74,10 +74,11 @@ def test_strict_sim_rejects_what_the_robot_would_and_counts_it(ros_env, procs, r
     ]
     for msg in sent:
         pub.publish(msg)
-    assert ros.wait_until(lambda: stats(ros, "unitree_sim_node")["/lowcmd"]["received"] >= 6, 20)
+    pub.publish(b"\x00\x01\x00\x00" + bytes(40))  # serialized bytes too short for a LowCmd
+    assert ros.wait_until(lambda: stats(ros, "unitree_sim_node")["/lowcmd"]["received"] >= 7, 20)
     s = stats(ros, "unitree_sim_node")
-    assert s["/lowcmd"]["received"] == 6 and s["/lowcmd"]["rejected"] == 5, s
-    for reason in ("crc", "mode_machine", "nan", "disabled_driven", "mode"):
+    assert s["/lowcmd"]["received"] == 7 and s["/lowcmd"]["rejected"] == 6, s
+    for reason in ("malformed", "crc", "mode_machine", "nan", "disabled_driven", "mode"):
         assert s[f"/lowcmd:{reason}"]["rejected"] == 1, (reason, s)
 
 

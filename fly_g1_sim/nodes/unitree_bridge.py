@@ -67,8 +67,9 @@ from fly_g1_sim.nodes.base import (
 )
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.signals import restore_sigint
+from fly_g1_sim.unitree.layout import to_cdr
 from fly_g1_sim.unitree.limits import bridge_settings
-from fly_g1_sim.unitree.messages import build_lowcmd, fill_lowcmd, read_lowstate
+from fly_g1_sim.unitree.messages import build_lowcmd, read_lowstate
 from fly_g1_sim.unitree.safety import Mode, SafetyCore
 
 NAME = "unitree_bridge"
@@ -286,9 +287,8 @@ class UnitreeBridge(Node):
             mode_machine = self.core.mode_machine
         if targets is None:
             return False
-        msg = LowCmd()
-        fill_lowcmd(msg, build_lowcmd(targets, mode_machine, tag=tag if self.lockstep else 0))
-        self.pub_cmd.publish(msg)
+        cmd = build_lowcmd(targets, mode_machine, tag=tag if self.lockstep else 0)
+        self.pub_cmd.publish(to_cdr(cmd))  # serialized here: a message object costs ~0.2 ms more per send
         return True
 
     def _flush_transitions(self) -> None:

@@ -2,16 +2,16 @@
 
 The simulator and episode of sim_node (fly_g1_sim.runner.Simulator, fly_g1_sim.lockstep.LockstepCore:
 terrain, spawn, termination, success, events), spoken over Unitree's topics: once per 50 Hz policy period it
-publishes lowstate_topic (unitree_hg/LowState: tick = sim time in ms, mode_machine, IMU, slots 0-28 the
-body in SDK order; float32 as on the robot), /clock, /fly_g1/odom (ground truth), /fly_g1/events and, latched
-at reset, /cmd_vel. From lowcmd_topic (unitree_hg/LowCmd) it takes the latest accepted command and applies
-tau + kp (q* - q) + kd (dq* - dq) at every physics substep (fly_g1_sim.unitree.strict; the command is
-latched at the 20 ms period boundaries). It REJECTS, counts and logs (throttled) what the real robot would:
-a wrong CRC, a wrong mode_machine, an unknown motor mode, NaN/inf, a driven disabled motor; the previous
-command is held. ~/input_stats (std_srvs/srv/Trigger) answers the counts as JSON (lowcmd_topic and one entry
-per reason, "<topic>:<reason>"). ~/reset (fly_g1_msgs/srv/Reset) starts a new episode. hoist: an elastic band
-holds hoist_body (the torso) where it spawned (as unitree_mujoco's), so damping hangs the robot instead of
-dropping it; ~/set_hoist (std_srvs/srv/SetBool) engages or releases it.
+publishes lowstate_topic (unitree_hg/LowState: tick = sim time in ms, mode_machine, IMU, slots 0-28 the body
+in SDK order; float32 as on the robot), /clock, /fly_g1/odom (ground truth), /fly_g1/events and, latched at
+reset, /cmd_vel. From lowcmd_topic (unitree_hg/LowCmd) it takes the latest accepted command and applies tau
++ kp (q* - q) + kd (dq* - dq) at every physics substep (fly_g1_sim.unitree.strict; the command is latched at
+the 20 ms period boundaries). It REJECTS, counts and logs (throttled) what the real robot would: bytes that
+are no LowCmd, a wrong CRC, a wrong mode_machine, an unknown motor mode, NaN/inf, a driven disabled motor;
+the previous command is held. ~/input_stats (std_srvs/srv/Trigger) answers the counts as JSON (lowcmd_topic
+and one entry per reason, "<topic>:<reason>"). ~/reset (fly_g1_msgs/srv/Reset) starts a new episode. hoist:
+an elastic band holds hoist_body (the torso) where it spawned (as unitree_mujoco's), so damping hangs the
+robot instead of dropping it; ~/set_hoist (std_srvs/srv/SetBool) engages or releases it.
 Modes: lockstep (wait for the LowCmd answering each LowState: its reserve[0] carries the LowState's tick, as
 unitree_bridge lockstep:=true sends; LowState 0 is re-sent every 0.5 s until answered) and realtime (50 Hz
 against the wall clock, the latest command whatever it answers).
@@ -40,7 +40,6 @@ from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters, input_ranges
 from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, reset_problems
 from fly_g1_sim.nodes.base import (
-    create_counted_subscription,
     create_input_stats_service,
     declare_parameters,
     run_node,
@@ -49,7 +48,8 @@ from fly_g1_sim.nodes.base import (
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import terrain_names
 from fly_g1_sim.unitree import strict
-from fly_g1_sim.unitree.messages import LOCKSTEP_TAG, fill_lowstate, lowcmd_fields
+from fly_g1_sim.unitree.layout import from_cdr
+from fly_g1_sim.unitree.messages import LOCKSTEP_TAG, fill_lowstate
 
 NAME = "unitree_sim_node"
 TICK = 0.001
@@ -111,8 +111,9 @@ class UnitreeSimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, 10)
         self.pub_events = self.create_publisher(EpisodeEventMsg, TOPIC_EVENTS, LATCHED)
         self.pub_cmd_vel = self.create_publisher(Twist, TOPIC_CMD_VEL, LATCHED_LAST)
-        create_counted_subscription(
-            self, LowCmd, self.topic_cmd, self._on_lowcmd, int(self.cfg["lowcmd_depth"]), self.counters
+        # raw bytes, read by fly_g1_sim.unitree.layout.from_cdr: ~0.2 ms less per command than a message
+        self.create_subscription(
+            LowCmd, self.topic_cmd, self._on_lowcmd, int(self.cfg["lowcmd_depth"]), raw=True
         )
         self.create_service(Reset, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/set_hoist", self._srv_hoist)
@@ -202,13 +203,13 @@ class UnitreeSimNode(Node):
         return odom
 
     # ------------------------------------------------------------------ inputs
-    def _on_lowcmd(self, msg: LowCmd) -> None:
+    def _on_lowcmd(self, data: bytes) -> None:
         self.counters.received(self.topic_cmd)
         try:
-            cmd = lowcmd_fields(msg)
+            cmd = from_cdr(data)
             verdict = strict.check_lowcmd(cmd, self.mode_machine)
         except (ValueError, TypeError, IndexError) as exc:
-            verdict = ("nan", f"unreadable: {exc}")
+            verdict = ("malformed", str(exc))
         if verdict is not None:
             reason, detail = verdict
             count = self.counters.rejected(self.topic_cmd)

@@ -87,3 +87,51 @@ def pack(cmd: LowCmdFields) -> bytes:
     rec["reserve"] = cmd.reserve
     rec["crc"] = cmd.crc
     return rec.tobytes()
+
+
+def unpack(packed: bytes) -> LowCmdFields:
+    """The inverse of :func:`pack` (padding ignored)."""
+    if len(packed) != LOWCMD_SIZE:
+        raise ValueError(f"a packed LowCmd is {LOWCMD_SIZE} bytes, got {len(packed)}")
+    rec = np.frombuffer(packed, dtype=LOWCMD_DTYPE)[0]
+    motors = rec["motor_cmd"]
+    return LowCmdFields(
+        mode_pr=int(rec["mode_pr"]),
+        mode_machine=int(rec["mode_machine"]),
+        mode=motors["mode"].astype("u1"),
+        q=motors["q"].astype("f4"),
+        dq=motors["dq"].astype("f4"),
+        tau=motors["tau"].astype("f4"),
+        kp=motors["kp"].astype("f4"),
+        kd=motors["kd"].astype("f4"),
+        motor_reserve=motors["reserve"].astype("u4"),
+        reserve=rec["reserve"].astype("u4"),
+        crc=int(rec["crc"]),
+    )
+
+
+CDR_HEADER = b"\x00\x01\x00\x00"
+"""Encapsulation of a little-endian plain CDR message (what rclpy publishes and a raw subscription gets)."""
+CDR_SIZE = LOWCMD_SIZE
+"""A serialized LowCmd: the 4-byte header and a 1,000-byte body."""
+
+
+def to_cdr(cmd: LowCmdFields) -> bytes:
+    """The serialized LowCmd (publishable as raw bytes), the same bytes as rclpy's serialization.
+
+    CDR aligns each field to its size from the start of the body and pads nothing at the start of a nested
+    struct, so its body is the C struct with the first motor's 3 padding bytes after ``mode`` cut to 1 and
+    the 2 bytes after ``mode_machine`` cut to 0: ``mode_pr, mode_machine, mode[0], pad`` and then the struct
+    from its offset 8 (motor 0's q) to the end."""
+    p = pack(cmd)
+    return CDR_HEADER + p[0:2] + p[4:5] + b"\0" + p[8:]
+
+
+def from_cdr(data: bytes) -> LowCmdFields:
+    """The LowCmd in serialized bytes (inverse of :func:`to_cdr`); ValueError for another size or
+    encapsulation."""
+    data = bytes(data)
+    if len(data) < CDR_SIZE or data[:2] != CDR_HEADER[:2]:
+        raise ValueError(f"not a little-endian CDR LowCmd: {len(data)} bytes, header {data[:4].hex()}")
+    body = data[4:CDR_SIZE]
+    return unpack(body[0:2] + b"\0\0" + body[2:3] + b"\0\0\0" + body[4:])

@@ -25,8 +25,9 @@ from fly_g1_sim.runner import Simulator
 from fly_g1_sim.unitree.crc import lowcmd_crc
 from fly_g1_sim.unitree.layout import NUM_BODY, LowCmdFields
 
-REJECTIONS = ("crc", "mode_machine", "mode", "nan", "disabled_driven")
-"""The reasons of :func:`check_lowcmd`, in the order checked."""
+REJECTIONS = ("malformed", "crc", "mode_machine", "mode", "nan", "disabled_driven")
+"""The reasons of a rejection: bytes that are not a LowCmd (the node), then :func:`check_lowcmd`'s in
+the order checked."""
 
 
 def check_lowcmd(cmd: LowCmdFields, mode_machine: int) -> tuple[str, str] | None:
