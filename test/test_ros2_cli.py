@@ -37,8 +37,12 @@ def test_run_unknown_executable_lists_available(ros_env):
 
 
 @pytest.mark.parametrize(
-    "exe", ["sim_node", "policy_node", "intervention_node", "recorder_node", "replay_node"]
-)
+    "exe",
+    [
+        "sim_node", "policy_node", "intervention_node", "recorder_node", "replay_node", "unitree_bridge",
+        "unitree_sim_node",
+    ],
+)  # fmt: skip
 def test_run_node_help_prints_usage_and_parameters(ros_env, exe):
     result = ros2(ros_env, "run", "fly_g1_sim", exe, "--help")
     assert result.returncode == 0, result.stderr

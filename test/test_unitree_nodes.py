@@ -164,3 +164,18 @@ def test_the_bridge_and_the_strict_sim_bind_only_loopback(ros_env, procs, ros):
     sockets = {name: _inet_sockets(p.proc.pid) for name, p in started.items()}
     assert all(sockets.values()), sockets
     assert {name: _off_loopback(s) for name, s in sockets.items()} == {name: [] for name in started}
+
+
+@pytest.mark.parametrize(
+    ("exe", "param", "says"),
+    [
+        ("unitree_bridge", "ramp_time:=-1.0", "parameter ramp_time must be > 0"),
+        ("unitree_bridge", "tilt_limit:=2.0", "parameter tilt_limit must be in (0, pi/2) rad"),
+        ("unitree_sim_node", "mode_machine:=300", "parameter mode_machine must be in [0, 255]"),
+        ("unitree_sim_node", "mode:=fast", "parameter mode must be 'realtime' or 'lockstep'"),
+    ],
+)
+def test_a_bad_parameter_is_a_one_line_error(ros_env, procs, exe, param, says):
+    node = procs.start(["ros2", "run", "fly_g1_sim", exe, "--ros-args", "-p", param], ros_env)
+    assert node.proc.wait(timeout=60) == 1, node.output()
+    assert f"{exe}: error: {says}" in node.output(), node.output()
