@@ -116,11 +116,13 @@ def test_bridge_goes_wait_damping_ramp_policy_stale_and_the_strict_robot_accepts
 
 
 def test_bridge_refuses_to_start_beside_another_lowcmd_publisher(ros_env, procs, ros):
+    """(peer_wait 8 s: discovery under this machine's load can take longer than the 2 s default; the bridge's
+    periodic check catches a publisher found later.)"""
     from unitree_hg.msg import LowCmd
 
     ros.publisher("/lowcmd", LowCmd)
     bridge = procs.start(
-        ["ros2", "run", "fly_g1_sim", "unitree_bridge", "--ros-args", "-p", "peer_wait:=3.0"], ros_env
+        ["ros2", "run", "fly_g1_sim", "unitree_bridge", "--ros-args", "-p", "peer_wait:=8.0"], ros_env
     )
     assert bridge.proc.wait(timeout=60) == 1, bridge.output()
     assert "refusing to start" in bridge.output() and "other publisher" in bridge.output()
@@ -179,3 +181,22 @@ def test_a_bad_parameter_is_a_one_line_error(ros_env, procs, exe, param, says):
     node = procs.start(["ros2", "run", "fly_g1_sim", exe, "--ros-args", "-p", param], ros_env)
     assert node.proc.wait(timeout=60) == 1, node.output()
     assert f"{exe}: error: {says}" in node.output(), node.output()
+
+
+def test_a_second_lowcmd_publisher_appearing_later_drops_to_damping(ros_env, procs, ros):
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from unitree_hg.msg import LowCmd
+
+    from test_support.rosclient import latched_qos
+
+    events = ros.collect("/fly_g1/bridge/events", String, latched_qos())
+    procs.start_node("unitree_sim_node", ros_env, SIM_READY, hoist=True)
+    bridge = procs.start_node(
+        "unitree_bridge", ros_env, BRIDGE_READY, ramp_time=30.0, peer_wait=0.5, state_timeout=2.0
+    )
+    assert ros.wait_until(lambda: any(e[1] == "damping" for e in events_of(events)), 30), bridge.output()
+    assert ros.call(Trigger, "/unitree_bridge/start", Trigger.Request()).success
+    ros.publisher("/lowcmd", LowCmd)
+    assert ros.wait_until(lambda: events_of(events)[-1][:2] == ("ramp", "damping"), 30), events_of(events)
+    assert "another LowCmd publisher" in events_of(events)[-1][2]
