@@ -127,7 +127,6 @@ class UnitreeBridge(Node):
         self.counters.declare(self.topic_state, TOPIC_TARGETS, "~/start", "~/stop")
         self._lock = threading.Lock()
         self._last_call: int | None = None
-        self._last_obs_tick: int | None = None
         self._subscriber_ready = not (self.lockstep and self.cfg["wait_for_subscriber"])
         self._subscriber_seen: float | None = None
 
