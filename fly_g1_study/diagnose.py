@@ -8,6 +8,8 @@ Every recorded state of an :class:`~fly_g1_sim.runner.EpisodeRecord` is put back
 - *clearance over a riser*: the lowest point of a swing foot (one not touching anything) above the highest
   ground under it or ``lookahead`` ahead of its toe, sampled while the ground ahead rises by more than
   ``rise_min``: p10 and median over the episode (m; NaN when no swing foot met a riser);
+- *swing height*: the p90 of the clearance of swing feet over the whole episode (m), risers or not: how
+  high the swing goes;
 - *stumble calls*: recorded states with a foot contact on a face steeper than ``max_normal_z`` allows;
 - *first strike*: the pelvis x (m) at the first such state;
 - *heading excursion*: the largest |base yaw - initial yaw| (rad) over the episode.
@@ -44,6 +46,8 @@ class StairDiagnosis:
     """swing-foot states over a riser."""
     clearance_p10_m: float
     clearance_median_m: float
+    swing_p90_m: float
+    """p90 of every swing-foot clearance of the episode (NaN without a swing foot)."""
     stumble_calls: int
     first_strike_x_m: float
     """NaN without a stumble."""
@@ -107,6 +111,7 @@ def summarise(record: EpisodeRecord, track: FootTrack, rise_min: float) -> Stair
     """The episode's :class:`StairDiagnosis` from its :class:`FootTrack`; ``rise_min`` (m): a riser."""
     over = ~track.contact & (track.rise > rise_min) & np.isfinite(track.clearance)
     clear = track.clearance[over]
+    swing = track.clearance[~track.contact & np.isfinite(track.clearance)]
     hit = np.flatnonzero(track.stumble.any(axis=1))
     m = record.metrics
     ending = "success" if m.success else (m.termination_type or "insufficient progress")
@@ -116,6 +121,7 @@ def summarise(record: EpisodeRecord, track: FootTrack, rise_min: float) -> Stair
         dx_m=float(m.forward_displacement), riser_samples=int(clear.size),
         clearance_p10_m=float(np.percentile(clear, 10)) if clear.size else math.nan,
         clearance_median_m=float(np.median(clear)) if clear.size else math.nan,
+        swing_p90_m=float(np.percentile(swing, 90)) if swing.size else math.nan,
         stumble_calls=int(hit.size), first_strike_x_m=float(track.x[hit[0]]) if hit.size else math.nan,
         max_heading_excursion_rad=float(np.max(np.abs(wrap_angle(track.yaw - track.yaw[0])))),
     )  # fmt: skip
@@ -130,7 +136,8 @@ def diagnose(record: EpisodeRecord, terrain: TerrainInstance, sim: Simulator | N
 
 HEADER = (
     "| controller | v (m/s) | yaw (rad) | ends at (s) | dx (m) | calls with a stumble "
-    "| first stumble at x (m) | swing clearance over risers p10 / median (m) | max heading excursion (rad) |"
+    "| first stumble at x (m) | swing clearance over risers p10 / median (m) | swing height p90 (m) "
+    "| max heading excursion (rad) |"
 )
 
 
@@ -143,5 +150,5 @@ def table_row(d: StairDiagnosis) -> str:
     return (
         f"| {d.controller} | {d.speed} | {d.yaw_offset:+.3f} | {d.end_s:.2f} ({d.ending}) | {d.dx_m:.2f} "
         f"| {d.stumble_calls} | {f(d.first_strike_x_m, '.2f')} | {f(d.clearance_p10_m, '+.3f')} / "
-        f"{f(d.clearance_median_m, '+.3f')} | {d.max_heading_excursion_rad:.2f} |"
+        f"{f(d.clearance_median_m, '+.3f')} | {f(d.swing_p90_m, '.3f')} | {d.max_heading_excursion_rad:.2f} |"
     )

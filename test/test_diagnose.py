@@ -72,3 +72,4 @@ def test_the_summary_reads_swing_feet_over_risers_only() -> None:
     assert d.riser_samples == n - 1
     assert math.isclose(d.clearance_median_m, float(np.median(swing_over)))
     assert d.stumble_calls == 1 and d.first_strike_x_m == 2.0
+    assert math.isclose(d.swing_p90_m, float(np.percentile(clearance[:, 0], 90)))
