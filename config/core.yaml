@@ -61,5 +61,3 @@ onnx:
   sparse_layout: ell
   ell_growth: 1.25
 
-torch:
-  sparse: index_add       # index_add (edge gather + index_add_) | coo (torch.sparse.mm)

@@ -45,7 +45,7 @@ class CoreKind:
 def _graph_model(params: core.Params, cfg: CoreConfig) -> Any:
     from fly_g1_policy.model import TGraphModel
 
-    return TGraphModel.from_params(params, sparse=cfg.torch.sparse)
+    return TGraphModel.from_params(params)
 
 
 def _gru_model(params: gru_core.GRUParams, cfg: CoreConfig) -> Any:

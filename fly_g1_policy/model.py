@@ -8,14 +8,21 @@ Parametrisation (what training may change, what stays exact):
     * alpha = lo + (hi - lo) sigmoid(theta) per core entry (trainable theta; bounds fixed).
     * P, b_P, B, b, C, b_C, depth encoder, GRU, Q, b_z: unconstrained.
 
-Sparse recurrence: ``h W`` as an edge-list gather of ``h^T`` rows at ``src`` times w followed by
-``index_add_`` over ``dst`` (default, fastest forward+backward) or ``torch.sparse.mm`` with a coalesced COO
-matrix (``sparse='coo'``, fastest forward only); timings in :meth:`TGraphModel.recurrent_input`.
-Batch-first; float32 by default. :class:`GRUCoreModel` is the dense-GRU control arm
-(:mod:`fly_g1_policy.gru_core`) with the same forward signature.
+Every call goes through :meth:`TGraphModel.forward_sequence` (T calls of B episodes; :meth:`forward` is the
+case T = 1). What does not depend on the carried state is computed for all T calls at once: the depth
+encoder (once for a zero depth), the input half of the upstream GRU, the bottleneck, the projection, the
+core input u B + b and the readout. The per-call loop holds only the upstream GRU's recurrent half and the
+core recurrence, the latter one autograd node (:class:`_GraphRecurrence`) with a hand-written backward:
+per call one CSR sparse product with W^T forward and one with W backward, the gradient of the T calls' edge
+magnitudes one sampled product (SDDMM) of the stacked states and drive gradients. The core runs in column
+layout (T, n, B) inside the model. Batch-first at the interface; float32 by default.
+:class:`GRUCoreModel` is the dense-GRU control arm (:mod:`fly_g1_policy.gru_core`) with the same forward
+signature.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import torch
@@ -25,38 +32,117 @@ from fly_g1_policy.core import Params
 from fly_g1_policy.gru_core import ARRAY_FIELDS as GRU_ARRAY_FIELDS
 from fly_g1_policy.gru_core import GRUParams
 
+warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta state")
+
+
+def gru_gates(gi: torch.Tensor, state: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor) -> torch.Tensor:
+    """torch ``GRUCell`` equations (as :func:`fly_g1_policy.core.gru_cell`) given the input half
+    gi = x W_ih^T + b_ih (B, 3m): state (B, m) -> (B, m); gate order r, g, n."""
+    gh = torch.addmm(b_hh, state, w_hh.T)
+    m = state.shape[1]
+    rg = torch.sigmoid(gi[:, : 2 * m] + gh[:, : 2 * m])
+    r, g = rg[:, :m], rg[:, m:]
+    cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
+    return (1.0 - g) * cand + g * state
+
+
+def gru_sequence(
+    gi: torch.Tensor, state: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor
+) -> torch.Tensor:
+    """T GRU calls from ``state`` (B, m) on the input halves gi (T, B, 3m) -> all T states (T, B, m)."""
+    out = []
+    for t in range(gi.shape[0]):
+        state = gru_gates(gi[t], state, w_hh, b_hh)
+        out.append(state)
+    return torch.stack(out)
+
 
 def gru_cell(
     x: torch.Tensor, state: torch.Tensor, w_ih: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
     b_hh: torch.Tensor,
 ) -> torch.Tensor:  # fmt: skip
-    """torch ``GRUCell`` equations on batches (as :func:`fly_g1_policy.core.gru_cell`): x (B, in),
-    state (B, m) -> (B, m)."""
-    gi = x @ w_ih.T + b_ih
-    gh = state @ w_hh.T + b_hh
-    m = state.shape[1]
-    r = torch.sigmoid(gi[:, :m] + gh[:, :m])
-    g = torch.sigmoid(gi[:, m : 2 * m] + gh[:, m : 2 * m])
-    cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-    return (1.0 - g) * cand + g * state
+    """One torch ``GRUCell`` call on batches: x (B, in), state (B, m) -> (B, m) (:func:`gru_gates`)."""
+    return gru_gates(torch.addmm(b_ih, x, w_ih.T), state, w_hh, b_hh)
 
 
 def _p(x: np.ndarray, dtype: torch.dtype) -> nn.Parameter:
     return nn.Parameter(torch.as_tensor(np.asarray(x), dtype=dtype).clone())
 
 
+def _csr_layout(
+    rows: np.ndarray, cols: np.ndarray, n: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(crow (n+1,), col (nnz,), perm (nnz,)) of the n x n CSR matrix with entries (rows[e], cols[e]):
+    its values are ``values_in_edge_order[perm]``."""
+    perm = np.lexsort((cols, rows))
+    crow = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=crow[1:])
+    as_long = lambda x: torch.as_tensor(np.ascontiguousarray(x), dtype=torch.long)  # noqa: E731
+    return as_long(crow), as_long(cols[perm]), as_long(perm)
+
+
+class _GraphRecurrence(torch.autograd.Function):
+    """T calls of the core h_t = (1 - alpha) h_{t-1} + alpha ReLU(W^T h_{t-1} + ub_t), column layout.
+
+    Inputs: h0 (n, B), ub (T, n, B) = (u B + b)^T per call, w (nnz,) signed edge values in edge order,
+    alpha (n,), model (the :class:`TGraphModel` holding the CSR layouts). Output: H (T, n, B), the states
+    after each call. Backward (truncated BPTT through the T calls): per call one CSR product with W for the
+    carried state gradient; d/dw of all calls in one ``sampled_addmm`` of the stacked previous states and
+    drive gradients (n, T B) on the support; d/dalpha = sum of dL/dh_t (ReLU(drive_t) - h_{t-1}).
+    """
+
+    @staticmethod
+    def forward(ctx, h0, ub, w, alpha, model):  # type: ignore[override]
+        t_len = ub.shape[0]
+        wt = model._csr(model._t_crow, model._t_col, w[model._t_perm])  # W^T: rows = targets
+        a = alpha[:, None]
+        keep = 1.0 - a
+        states = torch.empty_like(ub)
+        relus = torch.empty_like(ub)  # ReLU(drive_t)
+        h = h0.contiguous()
+        for t in range(t_len):
+            torch.clamp_min(torch.addmm(ub[t], wt, h), 0.0, out=relus[t])
+            h = torch.mul(h, keep, out=states[t]).addcmul_(a, relus[t])
+        ctx.model = model
+        ctx.save_for_backward(h0, w, alpha, states, relus)
+        return states
+
+    @staticmethod
+    def backward(ctx, g_states):  # type: ignore[override]
+        h0, w, alpha, states, relus = ctx.saved_tensors
+        model = ctx.model
+        t_len, n, b = states.shape
+        wm = model._csr(model._w_crow, model._w_col, w[model._w_perm])  # W: rows = sources
+        a = alpha[:, None]
+        keep = 1.0 - a
+        gate = (relus > 0) * a  # d h_t / d drive_t
+        g_h = torch.empty_like(states)  # dL/dh_t, t = 1..T
+        g_drives = torch.empty_like(states)
+        carry = h0.new_zeros(n, b)
+        for t in range(t_len - 1, -1, -1):
+            g = torch.add(g_states[t], carry, out=g_h[t])
+            gd = torch.mul(g, gate[t], out=g_drives[t])
+            carry = torch.addmm(keep * g, wm, gd)
+        prev = torch.cat([h0[None], states[:-1]])  # h_{t-1}, t = 1..T
+        g_alpha = (g_h * (relus - prev)).sum(dim=(0, 2)) if ctx.needs_input_grad[3] else None
+        g_w = None
+        if ctx.needs_input_grad[2]:
+            cols = lambda x: x.permute(1, 0, 2).reshape(n, t_len * b)  # noqa: E731  (n, T B)
+            mask = model._csr(model._w_crow, model._w_col, w.new_zeros(w.shape[0]))
+            vals = torch.sparse.sampled_addmm(mask, cols(prev), cols(g_drives).T, beta=0.0).values()
+            g_w = torch.empty_like(w).index_copy_(0, model._w_perm, vals)
+        return carry, g_drives, g_w, g_alpha, None
+
+
 class TGraphModel(nn.Module):
     """Batched T_graph controller: ``forward(p, depth, beta, h) -> (a, beta_next, h_next, z)``.
 
     Shapes: p (B, 82), depth (B, 36, 32) or (B, 1152), beta (B, 256), h (B, n) ->
-    a (B, 15), beta_next (B, 256), h_next (B, n), z (B, 128).
+    a (B, 15), beta_next (B, 256), h_next (B, n), z (B, 128). :meth:`forward_sequence` takes T calls.
     """
 
-    def __init__(self, params: Params, dtype: torch.dtype = torch.float32, sparse: str = "index_add") -> None:
+    def __init__(self, params: Params, dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
-        if sparse not in ("index_add", "coo"):
-            raise ValueError(f"sparse must be 'index_add' or 'coo', got {sparse!r}")
-        self.sparse = sparse
         self.alpha_lo = float(params.alpha_lo)
         self.alpha_hi = float(params.alpha_hi)
         self.n = params.n
@@ -64,13 +150,10 @@ class TGraphModel(nn.Module):
         self.register_buffer("src", torch.as_tensor(params.src, dtype=torch.long).clone())
         self.register_buffer("dst", torch.as_tensor(params.dst, dtype=torch.long).clone())
         self.register_buffer("mn_idx", torch.as_tensor(params.mn_idx, dtype=torch.long).clone())
-        perm = np.lexsort((params.src, params.dst))  # order of W^T entries (row dst, column src)
-        self.register_buffer("_coo_perm", torch.as_tensor(perm, dtype=torch.long), persistent=False)
-        self.register_buffer(
-            "_coo_idx",
-            torch.as_tensor(np.stack([params.dst[perm], params.src[perm]]), dtype=torch.long),
-            persistent=False,
-        )
+        src, dst = np.asarray(params.src, np.int64), np.asarray(params.dst, np.int64)
+        for tag, (rows, cols) in (("_t", (dst, src)), ("_w", (src, dst))):  # W^T (rows dst) and W (rows src)
+            for name, x in zip(("crow", "col", "perm"), _csr_layout(rows, cols, self.n), strict=True):
+                self.register_buffer(f"{tag}_{name}", x, persistent=False)
         self.register_buffer("dale", torch.as_tensor(params.dale, dtype=dtype).clone())
         self.w_mag = _p(params.w_mag, dtype)
         self.theta = _p(params.theta, dtype)
@@ -93,11 +176,9 @@ class TGraphModel(nn.Module):
             setattr(self, name, _p(getattr(params, name), dtype))
 
     @classmethod
-    def from_params(
-        cls, params: Params, dtype: torch.dtype = torch.float32, sparse: str = "index_add"
-    ) -> TGraphModel:
+    def from_params(cls, params: Params, dtype: torch.dtype = torch.float32) -> TGraphModel:
         """Build a module holding a copy of ``params``."""
-        return cls(params, dtype=dtype, sparse=sparse)
+        return cls(params, dtype=dtype)
 
     def to_params(self) -> Params:
         """The current parameters as float64 NumPy :class:`Params` (magnitudes clamped at 0)."""
@@ -143,55 +224,57 @@ class TGraphModel(nn.Module):
         """(nnz,) signed non-zeros D[src] * |w| of W."""
         return self.dale[self.src] * self.w_mag.clamp(min=0.0)
 
+    def _csr(self, crow: torch.Tensor, col: torch.Tensor, values: torch.Tensor) -> torch.Tensor:
+        return torch.sparse_csr_tensor(crow, col, values, (self.n, self.n), check_invariants=False)
+
+    @torch.no_grad()
     def recurrent_input(self, h: torch.Tensor) -> torch.Tensor:
-        """h W for h (B, n) -> (B, n) on the fixed support.
+        """h W for h (B, n) -> (B, n) on the fixed support (the CSR product of the core, no gradient)."""
+        wt = self._csr(self._t_crow, self._t_col, self.w_values()[self._t_perm])
+        return (wt @ h.T.contiguous()).T
 
-        ``index_add``: gather rows of h^T (n, B) at ``src``, scale by w, ``index_add_`` into ``dst``.
-        ``coo``: ``torch.sparse.mm`` with the coalesced COO matrix W^T. Measured on this 2-core machine
-        (1 thread, batch 64, float32, synthetic 101,263-edge support): index_add 11 ms forward / 34 ms
-        forward+backward; coo 6 ms / 51 ms; the (B, nnz) gather layout 25 ms / 47 ms. index_add is the
-        default (best for training); coo is the faster inference-only choice.
-        """
-        w = self.w_values()
-        if self.sparse == "coo":
-            wt = torch.sparse_coo_tensor(
-                self._coo_idx, w[self._coo_perm], (self.n, self.n), is_coalesced=True, check_invariants=False
-            )  # W^T, rows = targets
-            return torch.sparse.mm(wt, h.T).T
-        hT = h.T.contiguous()
-        out = torch.zeros_like(hT).index_add_(0, self.dst, hT[self.src] * w[:, None])
-        return out.T
-
-    def upstream(
-        self, p: torch.Tensor, depth: torch.Tensor, beta: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Depth branch: (beta', z) (see :func:`fly_g1_policy.core.upstream`)."""
-        e = torch.tanh(depth.reshape(depth.shape[0], -1) @ self.E_d.T + self.b_E)
-        x = torch.cat([e, p], dim=1)
-        beta_next = gru_cell(x, beta, self.W_ih, self.b_ih, self.W_hh, self.b_hh)
-        z = torch.relu(beta_next @ self.Q.T + self.b_z)
-        return beta_next, z
+    def project_sequence(
+        self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Depth branch and projection of T calls: p (T, B, 82), depth (T, B, 36, 32) / (T, B, 1152) or
+        ``None`` (the normalised-zero depth array: the encoder runs once), beta (B, 256) ->
+        (beta' (T, B, 256), z (T, B, 128), u (T, B, 64)); see :func:`fly_g1_policy.core.upstream`."""
+        t_len, b = p.shape[:2]
+        d = p.new_zeros(1, self.E_d.shape[1]) if depth is None else depth.reshape(t_len * b, -1)
+        e = torch.tanh(torch.addmm(self.b_E, d, self.E_d.T))
+        n_e = e.shape[1]
+        gi = e @ self.W_ih[:, :n_e].T + torch.addmm(self.b_ih, p.reshape(t_len * b, -1), self.W_ih[:, n_e:].T)
+        betas = gru_sequence(gi.reshape(t_len, b, -1), beta, self.W_hh, self.b_hh)
+        z = torch.relu(betas @ self.Q.T + self.b_z)
+        return betas, z, torch.cat([p, z], dim=2) @ self.P.T + self.b_P
 
     def project(
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(beta', z, u): the depth branch and the projection u = [p, z] P^T + b_P (64) that every core kind
-        reads; ``depth=None`` is the normalised-zero depth array."""
-        if depth is None:
-            depth = p.new_zeros(p.shape[0], self.E_d.shape[1])
-        beta_next, z = self.upstream(p, depth, beta)
-        return beta_next, z, torch.cat([p, z], dim=1) @ self.P.T + self.b_P
+        """(beta', z, u) of one call (:meth:`project_sequence` with T = 1)."""
+        betas, z, u = self.project_sequence(p[None], None if depth is None else depth[None], beta)
+        return betas[0], z[0], u[0]
+
+    def forward_sequence(
+        self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """T policy calls of B episodes: p (T, B, 82), depth as :meth:`project_sequence`, beta (B, 256),
+        h (B, n) -> (a (T, B, 15), beta after the last call (B, 256), h after it (B, n), z (T, B, 128))."""
+        t_len, b = p.shape[:2]
+        betas, z, u = self.project_sequence(p, depth, beta)
+        ub = torch.addmm(self.b, u.reshape(t_len * b, -1), self.B).reshape(t_len, b, self.n).transpose(1, 2)
+        states = _GraphRecurrence.apply(h.T, ub, self.w_values(), self.alpha(), self)
+        a = states[:, self.mn_idx].transpose(1, 2) @ self.C.T + self.b_C
+        return a, betas[-1], states[-1].T, z
 
     def forward(
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """One policy call for a batch; ``depth=None`` is the normalised-zero depth array."""
-        beta_next, z, u = self.project(p, depth, beta)
-        alpha = self.alpha()
-        drive = self.recurrent_input(h) + u @ self.B + self.b
-        h_next = (1.0 - alpha) * h + alpha * torch.relu(drive)
-        a = h_next[:, self.mn_idx] @ self.C.T + self.b_C
-        return a, beta_next, h_next, z
+        a, beta_next, h_next, z = self.forward_sequence(
+            p[None], None if depth is None else depth[None], beta, h
+        )
+        return a[0], beta_next, h_next, z[0]
 
     def zero_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
         """(beta, h) zeros of shapes (batch, 256), (batch, n)."""
@@ -207,7 +290,7 @@ class GRUCoreModel(nn.Module):
     :class:`TGraphModel` with h (B, H). Every array is an unconstrained parameter (:meth:`project_` is a
     no-op)."""
 
-    upstream = TGraphModel.upstream
+    project_sequence = TGraphModel.project_sequence
     project = TGraphModel.project
 
     def __init__(self, params: GRUParams, dtype: torch.dtype = torch.float32) -> None:
@@ -231,14 +314,18 @@ class GRUCoreModel(nn.Module):
     def project_(self) -> None:
         """Nothing to project (no constraint on the GRU arm)."""
 
-    def forward(
+    def forward_sequence(
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """One policy call for a batch; ``depth=None`` is the normalised-zero depth array."""
-        beta_next, z, u = self.project(p, depth, beta)
-        h_next = gru_cell(u, h, self.Wc_ih, self.bc_ih, self.Wc_hh, self.bc_hh)
-        a = h_next @ self.C.T + self.b_C
-        return a, beta_next, h_next, z
+        """T policy calls of B episodes (shapes as :meth:`TGraphModel.forward_sequence`, h (B, H)): the input
+        half of the core GRU and the readout for all T calls at once, the recurrent half per call."""
+        t_len, b = p.shape[:2]
+        betas, z, u = self.project_sequence(p, depth, beta)
+        gi = torch.addmm(self.bc_ih, u.reshape(t_len * b, -1), self.Wc_ih.T).reshape(t_len, b, -1)
+        states = gru_sequence(gi, h, self.Wc_hh, self.bc_hh)
+        return states @ self.C.T + self.b_C, betas[-1], states[-1], z
+
+    forward = TGraphModel.forward
 
     def zero_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
         """(beta, h) zeros of shapes (batch, 256), (batch, H)."""

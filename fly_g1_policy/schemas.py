@@ -184,11 +184,6 @@ class OnnxExport:
 
 
 @dataclass(frozen=True)
-class TorchCore:
-    sparse: Literal["index_add", "coo"]
-
-
-@dataclass(frozen=True)
 class CoreConfig:
     """``config/core.yaml``: the T_graph core's sizes, parametrisation and initialisation."""
 
@@ -199,7 +194,6 @@ class CoreConfig:
     gain_check: GainCheck
     numerical_check: NumericalCheck
     onnx: OnnxExport
-    torch: TorchCore
 
 
 # -- models.yaml -----------------------------------------------------------------------------------------

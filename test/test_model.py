@@ -7,8 +7,11 @@ import pytest
 import torch
 
 from fly_g1_policy.connectome import build_connectome
-from fly_g1_policy.core import Params, init_params, step, zero_state
-from fly_g1_policy.model import TGraphModel
+from fly_g1_policy.core import Params, init_params, recurrent_input, step, zero_state
+from fly_g1_policy.model import TGraphModel, _GraphRecurrence
+from fly_g1_policy.schemas import TrainConfig
+from fly_g1_policy.train.settings import core_connectome
+from fly_g1_sim.typed_config import load
 
 
 @pytest.fixture(scope="module")
@@ -60,9 +63,21 @@ def test_sign_support_exact_after_update(params: Params) -> None:
     assert al.min() > params.alpha_lo and al.max() < params.alpha_hi
 
 
-def test_coo_matches_index_add(params: Params) -> None:
-    h = torch.rand(3, params.n, dtype=torch.float64)
-    with torch.no_grad():
-        a = TGraphModel(params, dtype=torch.float64, sparse="index_add").recurrent_input(h)
-        b = TGraphModel(params, dtype=torch.float64, sparse="coo").recurrent_input(h)
-    assert float((a - b).abs().max()) < 1e-12
+def test_recurrent_input_matches_the_numpy_edge_list(params: Params) -> None:
+    h = np.random.default_rng(1).random((3, params.n))
+    got = TGraphModel(params, dtype=torch.float64).recurrent_input(torch.from_numpy(h)).numpy()
+    assert float(np.abs(got - recurrent_input(params, h)).max()) < 1e-12
+
+
+def test_the_recurrences_backward_passes_gradcheck() -> None:
+    """The hand-written backward of the core (state, drive, edge values, alpha) against finite differences,
+    float64, on the smoke config's 170-entry core (kinks of the ReLU are not hit by random inputs)."""
+    small = init_params(core_connectome(load("train_smoke", TrainConfig)), seed=0)
+    model = TGraphModel(small, dtype=torch.float64)
+    g = torch.Generator().manual_seed(0)
+    n, t_len, b = small.n, 3, 2
+    h0 = torch.rand(n, b, generator=g, dtype=torch.float64, requires_grad=True)
+    ub = torch.randn(t_len, n, b, generator=g, dtype=torch.float64, requires_grad=True)
+    w = model.w_values().detach().requires_grad_(True)
+    alpha = model.alpha().detach().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda *x: _GraphRecurrence.apply(*x, model), (h0, ub, w, alpha))

@@ -59,20 +59,26 @@ def tbptt_update(
     bptt: int,
     grad_clip: float,
 ) -> UpdateStats:
-    """One pass over ``batch`` with an optimiser step every ``bptt`` calls."""
+    """One pass over ``batch`` with an optimiser step every ``bptt`` calls.
+
+    Each chunk of ``bptt`` calls is one :meth:`forward_sequence` of the episodes still running at its
+    start (an episode whose mask has ended carries no label for the rest of the batch, so dropping it
+    changes no loss or gradient)."""
     t_max, b = batch.mask.shape
     beta, h = model.zero_state(b)
+    rows = torch.arange(b)
     total, weight, steps, gnorm = 0.0, 0.0, 0, 0.0
     for start in range(0, t_max, bptt):
         stop = min(t_max, start + bptt)
-        mask = batch.mask[start:stop]
+        live = batch.mask[start, rows] > 0
+        if not bool(live.all()):
+            rows, beta, h = rows[live], beta[live], h[live]
+        mask = batch.mask[start:stop, rows]
         n_valid = float(mask.sum())
         if n_valid == 0:
             break
-        err = torch.zeros((), dtype=model.C.dtype)
-        for t in range(start, stop):
-            a, beta, h, _ = model(batch.p[t], None, beta, h)
-            err = err + (((a - batch.labels[t]) ** 2).mean(dim=1) * batch.mask[t]).sum()
+        a, beta, h, _ = model.forward_sequence(batch.p[start:stop, rows], None, beta, h)
+        err = (((a - batch.labels[start:stop, rows]) ** 2).mean(dim=2) * mask).sum()
         loss = err / n_valid
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
