@@ -15,7 +15,7 @@ core input u B + b and the readout. The per-call loop holds only the upstream GR
 core recurrence, the latter one autograd node (:class:`_GraphRecurrence`) with a hand-written backward:
 per call one CSR sparse product with W^T forward and one with W backward, the gradient of the T calls' edge
 magnitudes one sampled product (SDDMM) of the stacked states and drive gradients. The core runs in column
-layout (T, n, B) inside the model. Batch-first at the interface; float32 by default.
+layout (n, T, B) inside the model. Batch-first at the interface; float32 by default.
 :class:`GRUCoreModel` is the dense-GRU control arm (:mod:`fly_g1_policy.gru_core`) with the same forward
 signature.
 """
@@ -51,8 +51,8 @@ def gru_sequence(
 ) -> torch.Tensor:
     """T GRU calls from ``state`` (B, m) on the input halves gi (T, B, 3m) -> all T states (T, B, m)."""
     out = []
-    for t in range(gi.shape[0]):
-        state = gru_gates(gi[t], state, w_hh, b_hh)
+    for gi_t in gi.unbind(0):
+        state = gru_gates(gi_t, state, w_hh, b_hh)
         out.append(state)
     return torch.stack(out)
 
@@ -84,54 +84,59 @@ def _csr_layout(
 class _GraphRecurrence(torch.autograd.Function):
     """T calls of the core h_t = (1 - alpha) h_{t-1} + alpha ReLU(W^T h_{t-1} + ub_t), column layout.
 
-    Inputs: h0 (n, B), ub (T, n, B) = (u B + b)^T per call, w (nnz,) signed edge values in edge order,
-    alpha (n,), model (the :class:`TGraphModel` holding the CSR layouts). Output: H (T, n, B), the states
-    after each call. Backward (truncated BPTT through the T calls): per call one CSR product with W for the
-    carried state gradient; d/dw of all calls in one ``sampled_addmm`` of the stacked previous states and
-    drive gradients (n, T B) on the support; d/dalpha = sum of dL/dh_t (ReLU(drive_t) - h_{t-1}).
+    Inputs: h0 (n, B), ub (n, T, B) = (u B + b)^T of each call, w (nnz,) signed edge values in edge order,
+    alpha (n,), model (the :class:`TGraphModel` holding the CSR layouts and ``mn_idx``). Outputs: the
+    readout entries h_t[mn_idx] of every call (n_MN, T, B) and the last state h_T (n, B). Backward
+    (truncated BPTT through the T calls), per call on (n, B) slices: one CSR product with W for the carried
+    state gradient, the drive gradient and the alpha gradient sum dL/dh_t (ReLU(drive_t) - h_{t-1}); then
+    d/dw of all calls in one ``sampled_addmm`` of the stacked previous states and drive gradients (n, T B)
+    on the support.
     """
 
     @staticmethod
     def forward(ctx, h0, ub, w, alpha, model):  # type: ignore[override]
-        t_len = ub.shape[0]
+        n, t_len, b = ub.shape
         wt = model._csr(model._t_crow, model._t_col, w[model._t_perm])  # W^T: rows = targets
         a = alpha[:, None]
         keep = 1.0 - a
-        states = torch.empty_like(ub)
-        relus = torch.empty_like(ub)  # ReLU(drive_t)
+        states = ub.new_empty(n, t_len + 1, b)  # h_0 .. h_T
+        states[:, 0] = h0
+        relus = ub.new_empty(t_len, n, b)  # ReLU(drive_t)
         h = h0.contiguous()
         for t in range(t_len):
-            torch.clamp_min(torch.addmm(ub[t], wt, h), 0.0, out=relus[t])
-            h = torch.mul(h, keep, out=states[t]).addcmul_(a, relus[t])
+            r = torch.clamp_min(torch.addmm(ub[:, t], wt, h), 0.0, out=relus[t])
+            h = (keep * h).addcmul_(a, r)
+            states[:, t + 1] = h
         ctx.model = model
-        ctx.save_for_backward(h0, w, alpha, states, relus)
-        return states
+        ctx.save_for_backward(w, alpha, states, relus)
+        return states[model.mn_idx, 1:], h
 
     @staticmethod
-    def backward(ctx, g_states):  # type: ignore[override]
-        h0, w, alpha, states, relus = ctx.saved_tensors
+    def backward(ctx, g_readout, g_last):  # type: ignore[override]
+        w, alpha, states, relus = ctx.saved_tensors
         model = ctx.model
-        t_len, n, b = states.shape
+        n, t1, b = states.shape
+        t_len = t1 - 1
         wm = model._csr(model._w_crow, model._w_col, w[model._w_perm])  # W: rows = sources
         a = alpha[:, None]
         keep = 1.0 - a
-        gate = (relus > 0) * a  # d h_t / d drive_t
-        g_h = torch.empty_like(states)  # dL/dh_t, t = 1..T
-        g_drives = torch.empty_like(states)
-        carry = h0.new_zeros(n, b)
+        g_drives = states.new_empty(n, t_len, b)
+        g_alpha = states.new_zeros(n, b)
+        carry = g_last.clone()  # dL/dh_t, t = T .. 1
         for t in range(t_len - 1, -1, -1):
-            g = torch.add(g_states[t], carry, out=g_h[t])
-            gd = torch.mul(g, gate[t], out=g_drives[t])
-            carry = torch.addmm(keep * g, wm, gd)
-        prev = torch.cat([h0[None], states[:-1]])  # h_{t-1}, t = 1..T
-        g_alpha = (g_h * (relus - prev)).sum(dim=(0, 2)) if ctx.needs_input_grad[3] else None
+            carry.index_add_(0, model.mn_idx, g_readout[:, t])
+            r = relus[t]
+            gd = torch.ops.aten.threshold_backward(carry * a, r, 0.0)
+            g_drives[:, t] = gd
+            g_alpha.addcmul_(carry, r - states[:, t])
+            carry = torch.addmm(keep * carry, wm, gd)
         g_w = None
         if ctx.needs_input_grad[2]:
-            cols = lambda x: x.permute(1, 0, 2).reshape(n, t_len * b)  # noqa: E731  (n, T B)
             mask = model._csr(model._w_crow, model._w_col, w.new_zeros(w.shape[0]))
-            vals = torch.sparse.sampled_addmm(mask, cols(prev), cols(g_drives).T, beta=0.0).values()
+            prev = states[:, :t_len].reshape(n, t_len * b)
+            vals = torch.sparse.sampled_addmm(mask, prev, g_drives.view(n, t_len * b).T, beta=0.0).values()
             g_w = torch.empty_like(w).index_copy_(0, model._w_perm, vals)
-        return carry, g_drives, g_w, g_alpha, None
+        return carry, g_drives, g_w, g_alpha.sum(dim=1), None
 
 
 class TGraphModel(nn.Module):
@@ -262,10 +267,10 @@ class TGraphModel(nn.Module):
         h (B, n) -> (a (T, B, 15), beta after the last call (B, 256), h after it (B, n), z (T, B, 128))."""
         t_len, b = p.shape[:2]
         betas, z, u = self.project_sequence(p, depth, beta)
-        ub = torch.addmm(self.b, u.reshape(t_len * b, -1), self.B).reshape(t_len, b, self.n).transpose(1, 2)
-        states = _GraphRecurrence.apply(h.T, ub, self.w_values(), self.alpha(), self)
-        a = states[:, self.mn_idx].transpose(1, 2) @ self.C.T + self.b_C
-        return a, betas[-1], states[-1].T, z
+        ub = torch.addmm(self.b[:, None], self.B.T, u.reshape(t_len * b, -1).T).view(self.n, t_len, b)
+        readout, h_last = _GraphRecurrence.apply(h.T, ub, self.w_values(), self.alpha(), self)
+        a = readout.permute(1, 2, 0) @ self.C.T + self.b_C
+        return a, betas[-1], h_last.T, z
 
     def forward(
         self, p: torch.Tensor, depth: torch.Tensor | None, beta: torch.Tensor, h: torch.Tensor

@@ -77,7 +77,7 @@ def test_the_recurrences_backward_passes_gradcheck() -> None:
     g = torch.Generator().manual_seed(0)
     n, t_len, b = small.n, 3, 2
     h0 = torch.rand(n, b, generator=g, dtype=torch.float64, requires_grad=True)
-    ub = torch.randn(t_len, n, b, generator=g, dtype=torch.float64, requires_grad=True)
+    ub = torch.randn(n, t_len, b, generator=g, dtype=torch.float64, requires_grad=True)
     w = model.w_values().detach().requires_grad_(True)
     alpha = model.alpha().detach().requires_grad_(True)
     assert torch.autograd.gradcheck(lambda *x: _GraphRecurrence.apply(*x, model), (h0, ub, w, alpha))
