@@ -2,7 +2,7 @@
 baseline commit measured in the same run.
 
 Usage: ``python benchmarks/bench_train.py --baseline COMMIT [--config train_r1_stairs] [--calls 200]
-[--rounds 5] [--core ei_graph|gru] [--threads N] [--profile]``.
+[--rounds 5] [--core ei_graph|gru] [--threads N] [--profile] [--floor]``.
 
 The learner alone (:func:`fly_g1_policy.train.learner.tbptt_update`: forward, masked MSE, truncated BPTT,
 Adam, gradient clipping, the Dale / support projection) on one fixed synthetic batch with the config's
@@ -18,10 +18,13 @@ through that commit's own learner, in a worker process of this script with that 
 over the batch), so both see the same load of this shared machine; the figures are medians over
 ``--rounds`` rounds after a warm-up round. Printed: the machine (``lscpu`` model name, cores), the load
 averages before and after, per round and median samples/s and steps/s of each, the speed-up, the first
-round's loss of each (the same batch and initial parameters: equal within float32 rounding), and the share
+round's loss of each (the same batch and initial parameters: equal within float32 rounding) and the loss
+of every round after it (the label-loss curve of each learner on that batch), and the share
 of stage 8's wall (``--stage-steps`` gradient steps against ``--rollout-min`` minutes of rollout, the
 stage's figures in docs/training.md) the learner would take at each rate. ``--profile`` prints the
-torch.profiler table of one pass here instead.
+torch.profiler table of one pass here instead; ``--floor`` times the kernels of one gradient step alone
+(the CSR products of the core, the edge-gradient SDDMM, the dense u B products, the recurrent GRU halves:
+same shapes, threads and process) and, after them, the whole gradient step.
 """
 
 from __future__ import annotations
@@ -111,6 +114,82 @@ def profile(args: argparse.Namespace) -> None:
     print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.profile_rows))
 
 
+def _median_ms(fn, repeats: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def floor(args: argparse.Namespace) -> None:
+    """The kernels of one gradient step timed alone (same shapes, threads and process), their sum, and the
+    measured gradient step (a batch of one ``bptt`` chunk) for comparison; medians of ``--rounds`` repeats."""
+    import torch
+
+    from fly_g1_policy.train.learner import tbptt_update
+
+    model, opt, batch, cfg = _setup(args.config, int(_bptt(args)), args.core, args.threads, args.model)
+    t_len, b = batch.mask.shape
+    g = torch.Generator().manual_seed(0)
+    rnd = lambda *shape: torch.rand(*shape, generator=g)  # noqa: E731
+    k: dict[str, tuple[int, object]] = {}  # name -> (times per step, kernel)
+    m_beta = model.W_hh.shape[1]
+    s_beta, g_up = rnd(b, m_beta), rnd(b, 3 * m_beta)
+    k["upstream GRU recurrent half: state W_hh^T"] = (
+        t_len,
+        lambda: torch.addmm(model.b_hh, s_beta, model.W_hh.T),
+    )
+    k["upstream GRU backward: g W_hh, g^T state"] = (t_len, lambda: (g_up @ model.W_hh, g_up.T @ s_beta))
+    if args.core == "gru":
+        m = model.Wc_hh.shape[1]
+        s_core, g_core = rnd(b, m), rnd(b, 3 * m)
+        k["core GRU recurrent half: h Wc_hh^T"] = (
+            t_len,
+            lambda: torch.addmm(model.bc_hh, s_core, model.Wc_hh.T),
+        )
+        k["core GRU backward: g Wc_hh, g^T h"] = (t_len, lambda: (g_core @ model.Wc_hh, g_core.T @ s_core))
+    else:
+        w = model.w_values().detach()
+        wt = model._csr(model._t_crow, model._t_col, w[model._t_perm])
+        wm = model._csr(model._w_crow, model._w_col, w[model._w_perm])
+        mask = model._csr(model._w_crow, model._w_col, torch.zeros_like(w))
+        h, ub = rnd(model.n, b), rnd(model.n, b)
+        prev, gd = rnd(model.n, t_len * b), rnd(model.n, t_len * b)
+        u, g_ub = rnd(t_len * b, model.B.shape[0]), rnd(t_len * b, model.n)
+        k["core CSR W^T h (n, B)"] = (t_len, lambda: torch.addmm(ub, wt, h))
+        k["core CSR W g (n, B)"] = (t_len, lambda: torch.addmm(ub, wm, h))
+        k["edge gradient sampled_addmm (n, T B)"] = (
+            1,
+            lambda: torch.sparse.sampled_addmm(mask, prev, gd.T, beta=0.0),
+        )
+        k["u B + b and its two gradients (T B rows)"] = (
+            1,
+            lambda: (u @ model.B, g_ub @ model.B.T, u.T @ g_ub),
+        )
+    total = 0.0
+    with torch.no_grad():
+        for name, (times, fn) in k.items():
+            ms = _median_ms(fn, args.rounds * 5)
+            total += times * ms
+            print(f"floor kernel: {name:45s} {ms:8.3f} ms x {times:3d} = {times * ms:8.2f} ms per step")
+    ln = cfg.learner
+    step = _median_ms(lambda: tbptt_update(model, opt, batch, int(ln.bptt), float(ln.grad_clip)), args.rounds)
+    print(
+        f"kernels alone: {total:.1f} ms per gradient step; measured gradient step: {step:.1f} ms "
+        f"({step / total:.2f}x the kernels); {torch.get_num_threads()} threads; load {os.getloadavg()}"
+    )
+
+
+def _bptt(args: argparse.Namespace) -> int:
+    from fly_g1_policy.schemas import TrainConfig
+    from fly_g1_sim.typed_config import load
+
+    return int(load(args.config, TrainConfig).learner.bptt)
+
+
 # ------------------------------------------------------------------ driver
 def machine() -> str:
     """``lscpu`` model name and the cores this process may use."""
@@ -177,12 +256,15 @@ def main() -> None:
     ap.add_argument("--rollout-min", type=float, default=5.8, help="rollout minutes of the stage (stage 8)")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--profile-rows", type=int, default=20)
+    ap.add_argument("--floor", action="store_true", help="time the step's kernels alone (this checkout)")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         return worker(args)
     if args.profile:
         return profile(args)
+    if args.floor:
+        return floor(args)
     if not args.baseline:
         ap.error("--baseline COMMIT is required (or --profile)")
     commit = subprocess.run(
@@ -233,6 +315,8 @@ def main() -> None:
     ]
     print("speed-up per round: " + ", ".join(f"{x:.2f}" for x in per_round))
     print(f"first-round loss: baseline {first['baseline']['loss']:.9g}, new {first['new']['loss']:.9g}")
+    for k in ("baseline", "new"):  # the same batch again each round: the label-loss curve of each learner
+        print(f"loss per round {k:8s}: " + ", ".join(f"{r['loss']:.6g}" for r in [first[k], *rows[k]]))
     for k, g in (("baseline", gb), ("new", gn)):
         learn = args.stage_steps / g / 60.0
         share = learn / (learn + args.rollout_min)
