@@ -69,7 +69,7 @@ def test_sequence_loss_and_gradients_equal_the_per_call_reference(con, kind: str
     for t in range(p.shape[0]):
         ra, rb, rh = call(model, p[t], rb, rh)
         ref = ref + ((ra - y[t]) ** 2).mean(dim=1).sum()
-    assert abs(float(loss) - float(ref)) <= 1e-10 * abs(float(ref))
+    assert abs(loss.item() - ref.item()) <= 1e-10 * abs(ref.item())
     got, want = _grads(model, loss), _grads(model, ref)
     for name, g in got.items():
         r = want[name]
