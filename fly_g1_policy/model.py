@@ -35,34 +35,70 @@ from fly_g1_policy.gru_core import GRUParams
 warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta state")
 
 
-def gru_gates(gi: torch.Tensor, state: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor) -> torch.Tensor:
-    """torch ``GRUCell`` equations (as :func:`fly_g1_policy.core.gru_cell`) given the input half
-    gi = x W_ih^T + b_ih (B, 3m): state (B, m) -> (B, m); gate order r, g, n."""
-    gh = torch.addmm(b_hh, state, w_hh.T)
-    m = state.shape[1]
-    rg = torch.sigmoid(gi[:, : 2 * m] + gh[:, : 2 * m])
-    r, g = rg[:, :m], rg[:, m:]
-    cand = torch.tanh(gi[:, 2 * m :] + r * gh[:, 2 * m :])
-    return (1.0 - g) * cand + g * state
+class _GRUSequence(torch.autograd.Function):
+    """T calls of the torch ``GRUCell`` equations (gate order r, g, n) given the input halves:
+    gi (T, B, 3m) = x_t W_ih^T + b_ih, state (B, m), w_hh (3m, m), b_hh (3m,) -> states (T, B, m).
+
+    Per call: gh = state W_hh^T + b_hh, r, g = sigma(gi_rg + gh_rg), n = tanh(gi_n + r gh_n),
+    state' = (1 - g) n + g state. Backward per call on (B, 3m) slices for the carried state; d/dW_hh and
+    d/db_hh of all T calls in one product of the stacked gate gradients and previous states.
+    """
+
+    @staticmethod
+    def forward(ctx, gi, state, w_hh, b_hh):  # type: ignore[override]
+        t_len, b, m3 = gi.shape
+        m = m3 // 3
+        out = gi.new_empty(t_len, b, m)
+        rg_all = gi.new_empty(t_len, b, 2 * m)
+        n_all = gi.new_empty(t_len, b, m)
+        ghn_all = gi.new_empty(t_len, b, m)
+        h = state
+        for t in range(t_len):
+            gh = torch.addmm(b_hh, h, w_hh.T)
+            rg = torch.sigmoid(torch.add(gi[t, :, : 2 * m], gh[:, : 2 * m], out=rg_all[t]), out=rg_all[t])
+            ghn_all[t] = gh[:, 2 * m :]
+            n = torch.tanh(torch.addcmul(gi[t, :, 2 * m :], rg[:, :m], gh[:, 2 * m :]), out=n_all[t])
+            h = torch.lerp(n, h, rg[:, m:], out=out[t])
+        ctx.save_for_backward(state, w_hh, out, rg_all, n_all, ghn_all)
+        return out
+
+    @staticmethod
+    def backward(ctx, g_out):  # type: ignore[override]
+        state, w_hh, out, rg_all, n_all, ghn_all = ctx.saved_tensors
+        t_len, b, m = out.shape
+        g_gh = out.new_empty(t_len, b, 3 * m)  # d/d gh_t; d/d gi_t equals it but for the n third
+        g_pre_n = out.new_empty(t_len, b, m)
+        carry = out.new_zeros(b, m)
+        for t in range(t_len - 1, -1, -1):
+            dh = g_out[t] + carry
+            r, g, n = rg_all[t, :, :m], rg_all[t, :, m:], n_all[t]
+            prev = out[t - 1] if t > 0 else state
+            dpre_n = torch.mul(dh * (1.0 - g), 1.0 - n * n, out=g_pre_n[t])
+            torch.mul(dh * (prev - n), g * (1.0 - g), out=g_gh[t, :, m : 2 * m])
+            torch.mul(dpre_n * ghn_all[t], r * (1.0 - r), out=g_gh[t, :, :m])
+            torch.mul(dpre_n, r, out=g_gh[t, :, 2 * m :])
+            carry = torch.addmm(dh * g, g_gh[t], w_hh)
+        g_gi = g_gh.clone()
+        g_gi[:, :, 2 * m :] = g_pre_n
+        prev_all = torch.cat([state[None], out[:-1]]).reshape(t_len * b, m)
+        flat = g_gh.reshape(t_len * b, 3 * m)
+        return g_gi, carry, flat.T @ prev_all, flat.sum(dim=0)
 
 
 def gru_sequence(
     gi: torch.Tensor, state: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor
 ) -> torch.Tensor:
-    """T GRU calls from ``state`` (B, m) on the input halves gi (T, B, 3m) -> all T states (T, B, m)."""
-    out = []
-    for gi_t in gi.unbind(0):
-        state = gru_gates(gi_t, state, w_hh, b_hh)
-        out.append(state)
-    return torch.stack(out)
+    """T GRU calls from ``state`` (B, m) on the input halves gi (T, B, 3m) -> all T states (T, B, m)
+    (:class:`_GRUSequence`)."""
+    return _GRUSequence.apply(gi, state, w_hh, b_hh)
 
 
 def gru_cell(
     x: torch.Tensor, state: torch.Tensor, w_ih: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
     b_hh: torch.Tensor,
 ) -> torch.Tensor:  # fmt: skip
-    """One torch ``GRUCell`` call on batches: x (B, in), state (B, m) -> (B, m) (:func:`gru_gates`)."""
-    return gru_gates(torch.addmm(b_ih, x, w_ih.T), state, w_hh, b_hh)
+    """One torch ``GRUCell`` call on batches: x (B, in), state (B, m) -> (B, m) (:func:`gru_sequence`)."""
+    return gru_sequence(torch.addmm(b_ih, x, w_ih.T)[None], state, w_hh, b_hh)[0]
 
 
 def _p(x: np.ndarray, dtype: torch.dtype) -> nn.Parameter:

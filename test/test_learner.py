@@ -9,7 +9,7 @@ import torch
 
 from fly_g1_policy.core import init_params
 from fly_g1_policy.gru_core import init_gru_params
-from fly_g1_policy.model import GRUCoreModel, TGraphModel, gru_cell
+from fly_g1_policy.model import GRUCoreModel, TGraphModel
 from fly_g1_policy.schemas import TrainConfig
 from fly_g1_policy.train.learner import make_batch, tbptt_update
 from fly_g1_policy.train.settings import core_connectome
@@ -24,6 +24,16 @@ def con():
 def _episodes(lengths: list[int], seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     rng = np.random.default_rng(seed)
     return [(rng.normal(0, 0.5, (n, 82)), rng.normal(0, 0.3, (n, 15))) for n in lengths]
+
+
+def gru_cell(x, state, w_ih, b_ih, w_hh, b_hh):
+    """torch ``GRUCell`` equations written out (gate order r, g, n), autograd through every op."""
+    gi, gh = x @ w_ih.T + b_ih, state @ w_hh.T + b_hh
+    k = state.shape[1]
+    r = torch.sigmoid(gi[:, :k] + gh[:, :k])
+    g = torch.sigmoid(gi[:, k : 2 * k] + gh[:, k : 2 * k])
+    n = torch.tanh(gi[:, 2 * k :] + r * gh[:, 2 * k :])
+    return (1.0 - g) * n + g * state
 
 
 def _graph_call(m: TGraphModel, p, beta, h):

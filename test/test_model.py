@@ -8,7 +8,7 @@ import torch
 
 from fly_g1_policy.connectome import build_connectome
 from fly_g1_policy.core import Params, init_params, recurrent_input, step, zero_state
-from fly_g1_policy.model import TGraphModel, _GraphRecurrence
+from fly_g1_policy.model import TGraphModel, _GraphRecurrence, gru_sequence
 from fly_g1_policy.schemas import TrainConfig
 from fly_g1_policy.train.settings import core_connectome
 from fly_g1_sim.typed_config import load
@@ -81,3 +81,16 @@ def test_the_recurrences_backward_passes_gradcheck() -> None:
     w = model.w_values().detach().requires_grad_(True)
     alpha = model.alpha().detach().requires_grad_(True)
     assert torch.autograd.gradcheck(lambda *x: _GraphRecurrence.apply(*x, model), (h0, ub, w, alpha))
+
+
+def test_the_gru_sequences_backward_passes_gradcheck() -> None:
+    """The hand-written backward of T GRU calls (input halves, state, W_hh, b_hh), float64."""
+    g = torch.Generator().manual_seed(0)
+    t_len, b, m = 4, 3, 5
+    args = [
+        torch.randn(t_len, b, 3 * m, generator=g, dtype=torch.float64),
+        torch.randn(b, m, generator=g, dtype=torch.float64),
+        torch.randn(3 * m, m, generator=g, dtype=torch.float64) * 0.5,
+        torch.randn(3 * m, generator=g, dtype=torch.float64),
+    ]
+    assert torch.autograd.gradcheck(gru_sequence, [x.requires_grad_(True) for x in args])
