@@ -11,10 +11,11 @@ Parametrisation (what training may change, what stays exact):
 Every call goes through :meth:`TGraphModel.forward_sequence` (T calls of B episodes; :meth:`forward` is the
 case T = 1). What does not depend on the carried state is computed for all T calls at once: the depth
 encoder (once for a zero depth), the input half of the upstream GRU, the bottleneck, the projection, the
-core input u B + b and the readout. The per-call loop holds only the upstream GRU's recurrent half and the
-core recurrence, the latter one autograd node (:class:`_GraphRecurrence`) with a hand-written backward:
-per call one CSR sparse product with W^T forward and one with W backward, the gradient of the T calls' edge
-magnitudes one sampled product (SDDMM) of the stacked states and drive gradients. The core runs in column
+core input u B + b and the readout. The per-call loops hold only the upstream GRU's recurrent half and the
+core recurrence, each one autograd node with a hand-written backward: :class:`_GRUSequence` (the weight
+gradients of the T calls in one product) and :class:`_GraphRecurrence` (per call one CSR sparse product
+with W^T forward and one with W backward; the gradient of the T calls' edge magnitudes one sampled
+product (SDDMM) of the stacked states and drive gradients). The core runs in column
 layout (n, T, B) inside the model. Batch-first at the interface; float32 by default.
 :class:`GRUCoreModel` is the dense-GRU control arm (:mod:`fly_g1_policy.gru_core`) with the same forward
 signature.
