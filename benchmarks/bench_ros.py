@@ -220,7 +220,14 @@ def bench_realtime(
     from test_support.rosclient import RosClient
 
     sim = group.start(
-        sim_cmd(mode="realtime", end_on_termination=False, stats_period=seconds, publish_tf=publish_tf), env
+        sim_cmd(
+            mode="realtime",
+            hold_for_policy=False,
+            end_on_termination=False,
+            stats_period=seconds,
+            publish_tf=publish_tf,
+        ),
+        env,
     )
     if not sim.wait_for_output("sim_node ready", timeout=60):
         raise RuntimeError("sim_node did not start:\n" + sim.output())

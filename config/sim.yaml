@@ -6,7 +6,11 @@ sim_node:
     speed: 0.5                # forward speed command v [m/s] announced on /cmd_vel at reset
     yaw_offset: 0.0           # initial yaw offset [rad]
     seed: 0                   # terrain seed; 0 = the evaluation instance
-    wait_for_policy: 15.0     # [s] lockstep: re-send observation 0 every 0.5 s until a policy answers, at most this long
+    hold_for_policy: true     # hold each episode at step 0 (no physics, no sim time) until a policy answers observation 0
+    wait_for_policy: 15.0     # [s] lockstep ~/step_simulation at step 0: re-send observation 0 until a policy answers, at most this long
+    resend_period: 0.5        # [s] period of re-sending observation 0 while waiting for a policy's first answer
+    policy_wait_warn: 5.0     # [s] warn this often while no policy answers (held at step 0, or lockstep deadlines missed)
+    missed_deadlines_warn: 3  # lockstep: warn after this many missed deadlines in a row (0 = never)
     wait_for_subscriber: ""   # node name (e.g. recorder_node): ~/step_simulation 0 at step 0 first waits for its matched subscriptions
     lockstep_timeout: 1.0     # [s] wall time to wait for targets in lockstep before holding the previous ones
     max_steps: 0              # policy periods per episode before the episode ends (0 = unlimited; the study: 600)

@@ -19,6 +19,11 @@ Rules:
 * Targets answer the observation they carry (step, stamp); in lockstep mode an answer to another
   observation is stale and dropped; after the episode's end targets are ignored.
 * Un-pausing at step 0 publishes observation 0 again (late subscribers get the episode from step 0).
+* With ``hold_for_policy`` an episode is *held* at step 0 after each reset (the robot on its hoist: no
+  physics step, no sim time) until targets answering observation 0 are accepted
+  (:attr:`TargetsVerdict.STARTED`); only then does the free-running loop advance it. A ``~/step_simulation``
+  request advances a held episode too (an explicit step starts it). The caller re-sends observation 0 and
+  warns while an episode is held (:meth:`LockstepCore.held`).
 """
 
 from __future__ import annotations
@@ -68,6 +73,8 @@ class TargetsVerdict(Enum):
     """Lockstep: an answer to an earlier observation (e.g. a re-sent step 0); dropped."""
     OVER = "over"
     """The episode has ended; ignored."""
+    STARTED = "started"
+    """Accepted: the first answer to observation 0 of an episode held for its policy, which starts now."""
 
 
 @dataclass(frozen=True)
@@ -114,6 +121,7 @@ class LockstepCore:
         end_on_termination: whether a termination ends the episode (else it is announced and the sim runs on).
         paused: start paused.
         perturbation: what every episode is perturbed by (:mod:`fly_g1_sim.perturbation`; None: nothing).
+        hold_for_policy: hold each episode at step 0 until a policy answers observation 0 (module rules).
     """
 
     def __init__(
@@ -127,11 +135,15 @@ class LockstepCore:
         end_on_termination: bool,
         paused: bool,
         perturbation: Perturbation | None = None,
+        hold_for_policy: bool = False,
     ) -> None:
         self.sim, self.protocol, self.out = sim, protocol, out
         self.perturbation = perturbation or Perturbation()
         self.lockstep, self.max_steps, self.end_on_termination = lockstep, max_steps, end_on_termination
         self.paused = paused
+        self.hold_for_policy = hold_for_policy
+        self.started = not hold_for_policy
+        """Whether the episode may advance freely (always, without ``hold_for_policy``)."""
         self.pending_steps = 0
         self.step_serial = 0
         """Bumped by each step request, pause change and reset (cancels the step request in progress)."""
@@ -161,6 +173,7 @@ class LockstepCore:
         self.speed, self.yaw_offset, self.seed = speed, yaw, seed
         self.step = 0
         self.done = False
+        self.started = not self.hold_for_policy
         self.end_text = ""
         self.pending_steps = 0
         self.step_serial += 1
@@ -190,6 +203,7 @@ class LockstepCore:
             self.publish_observation()  # hold the final state, keep the topics alive
             return None
         self.sim.step(self.targets)
+        self.started = True
         self.step += 1
         self.periods += 1
         if self.pending_steps > 0:
@@ -234,6 +248,9 @@ class LockstepCore:
             self.sim.set_gains(kp, kd)
         self.answer = answer
         self.last_targets_at = self.periods
+        if not self.started and answer == (0, self.obs_stamp) and self.step == 0:
+            self.started = True
+            return TargetsVerdict.STARTED
         if self.policy_lost:
             self.policy_lost = False
             return TargetsVerdict.RESUMED
@@ -259,8 +276,12 @@ class LockstepCore:
             self.publish_observation()
 
     def running(self) -> bool:
-        """Whether the loop advances now (not paused, or paused with requested steps left)."""
-        return not self.paused or self.pending_steps > 0
+        """Whether the loop advances now (not paused and not held, or with requested steps left)."""
+        return (not self.paused and self.started) or self.pending_steps > 0
+
+    def held(self) -> bool:
+        """Whether the episode is held at step 0 for its policy's first answer (not paused, not over)."""
+        return not self.started and not self.paused and not self.done and self.pending_steps == 0
 
     def step_refusal(self) -> str | None:
         """Why a step request is refused now (not paused, episode over); None when it may run."""

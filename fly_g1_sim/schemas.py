@@ -238,7 +238,11 @@ class SimParams:
     speed: float
     yaw_offset: float
     seed: int
+    hold_for_policy: bool
     wait_for_policy: float
+    resend_period: float
+    policy_wait_warn: float
+    missed_deadlines_warn: int
     wait_for_subscriber: str
     lockstep_timeout: float
     max_steps: int

@@ -1,5 +1,8 @@
 """The whole fly_g1 graph: sim_node, policy_node, intervention_node (and recorder_node on request).
 
+The graph ends when sim_node exits, or when any node exits with an error (e.g. policy_node with a
+checkpoint it cannot load); the launch then reports the failure.
+
 Works with the real ``ros2 launch`` (launch_ros, via generate_launch_description) and with fly_g1's own
 ``ros2 launch`` where launch_ros is not installed (it reads GRAPH and ARGUMENTS below).
 
@@ -83,6 +86,12 @@ def generate_launch_description():
 
     from launch import LaunchDescription
 
+    def on_exit(event, _context):
+        """Any node's failure ends the graph (as fly_g1's own ``ros2 launch`` does)."""
+        if event.returncode != 0:
+            return [EmitEvent(event=Shutdown(reason=f"{event.action.name} exited with {event.returncode}"))]
+        return None
+
     def sub(value):
         if isinstance(value, str) and value.startswith("$(var ") and value.endswith(")"):
             return LaunchConfiguration(value[6:-1])
@@ -110,4 +119,6 @@ def generate_launch_description():
             actions.append(
                 RegisterEventHandler(OnProcessExit(target_action=node, on_exit=[EmitEvent(event=Shutdown())]))
             )
+        else:
+            actions.append(RegisterEventHandler(OnProcessExit(target_action=node, on_exit=on_exit)))
     return LaunchDescription(actions)

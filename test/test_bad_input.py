@@ -25,6 +25,7 @@ def stats(ros, node: str) -> dict[str, dict[str, int]]:
 
 
 def start_sim(procs, env, **params):
+    params.setdefault("hold_for_policy", False)  # tests without a policy: the episode runs
     return procs.start_node("sim_node", env, "sim_node ready", timeout=40, error_throttle=0.0, **params)
 
 

@@ -83,11 +83,12 @@ def make_core(
     max_steps: int = 5,
     end_on_termination: bool = True,
     paused: bool = False,
+    hold_for_policy: bool = False,
 ) -> tuple[LockstepCore, Published]:
     out = Published()
     core = LockstepCore(
         sim or FakeSim(), PROTOCOL, out, lockstep=lockstep, max_steps=max_steps,
-        end_on_termination=end_on_termination, paused=paused,
+        end_on_termination=end_on_termination, paused=paused, hold_for_policy=hold_for_policy,
     )  # fmt: skip
     out.core = core
     core.reset(TERRAIN, 0.5, 0.0, 0)
@@ -313,6 +314,49 @@ def test_policy_loss_is_reported_once_until_targets_arrive_again() -> None:
         core.advance()
         reports.append(core.lost_policy(2))
     assert reports == [None, 2, None, None] and answer(core) is TargetsVerdict.RESUMED
+
+
+# ------------------------------------------------------------------------------------------ hold for policy
+@pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "realtime"])
+def test_a_held_episode_does_not_run_until_observation_0_is_answered(lockstep: bool) -> None:
+    core, _ = make_core(lockstep=lockstep, hold_for_policy=True)
+    assert core.held() and not core.running()
+    assert answer(core) is TargetsVerdict.STARTED
+    assert core.running() and not core.held()
+    assert core.advance() is None and core.step == 1
+    assert answer(core) is TargetsVerdict.ACCEPTED  # only the first answer starts it
+
+
+def test_without_the_hold_an_episode_runs_at_once() -> None:
+    core, _ = make_core(hold_for_policy=False)
+    assert core.running() and not core.held()
+    assert answer(core) is TargetsVerdict.ACCEPTED
+
+
+def test_realtime_targets_of_another_observation_do_not_start_a_held_episode() -> None:
+    core, _ = make_core(lockstep=False, hold_for_policy=True)
+    verdict = core.on_targets(437, (8, 740000000), np.full(29, 0.1), None, None)  # the previous episode's
+    assert verdict is TargetsVerdict.ACCEPTED and core.held() and not core.running()
+
+
+def test_every_reset_holds_the_episode_again() -> None:
+    core, _ = make_core(hold_for_policy=True)
+    answer(core)
+    core.advance()
+    core.reset(TERRAIN, 0.3, 0.0, 0)
+    assert core.held() and not core.running()
+
+
+def test_a_step_request_advances_a_held_episode_and_starts_it() -> None:
+    core, _ = make_core(lockstep=False, paused=True, hold_for_policy=True)
+    assert not core.held()  # paused: the user drives it
+    request = core.begin_steps(2)
+    assert core.running()
+    core.advance()
+    core.advance()
+    assert core.steps_settled(request) and core.started
+    core.set_pause(False)
+    assert core.running() and not core.held()
 
 
 def test_reset_request_problems_name_each_bad_field() -> None:

@@ -21,7 +21,8 @@ def start_recorder(procs, env, bag, *extra):
 
 
 def start_sim(procs, env):
-    sim = procs.start(["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args", "-p", "mode:=realtime"], env)
+    cmd = ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args", "-p", "mode:=realtime"]
+    sim = procs.start([*cmd, "-p", "hold_for_policy:=false"], env)  # no policy: the episode runs
     assert sim.wait_for_output("sim_node ready", 30), sim.output()
     return sim
 

@@ -23,6 +23,9 @@ NODE = "/sim_node"
 
 
 def start_sim(procs, env, **params):
+    """sim_node with ``params``; without the hold for a policy (hold_for_policy) unless a test names it, so
+    that tests without a policy see the episode run."""
+    params.setdefault("hold_for_policy", False)
     return procs.start_node("sim_node", env, "sim_node ready", timeout=30, **params)
 
 
@@ -96,6 +99,52 @@ def test_realtime_publishes_all_topics_at_50hz(ros_env, procs, ros):
     for topic, box in others.items():
         assert len(box) > 0.5 * len(items), f"{topic}: {len(box)} messages vs {len(items)} joint_states"
     assert sim.proc.poll() is None
+
+
+# -------------------------------------------------------------------------------------------- hold for policy
+def test_sim_holds_the_robot_at_step_0_until_a_policy_answers(ros_env, procs, ros):
+    """The README's first two commands (sim_node, a policy seconds later): the realtime sim holds step 0
+    (observation 0 re-sent, no sim time), warns that no policy has come, and starts the episode, saying
+    so, once the policy answers observation 0."""
+    from rosgraph_msgs.msg import Clock
+
+    from test_support.rosclient import Responder
+
+    sim = start_sim(
+        procs, ros_env, mode="realtime", hold_for_policy=True, policy_wait_warn=1.0, resend_period=0.2,
+        end_on_termination=False,
+    )  # fmt: skip
+    clock = ros.collect("/clock", Clock)
+    connect(ros, sim, "/clock")
+    assert sim.wait_for_output("no policy has answered observation 0 for", timeout=15), sim.output()
+    assert ros.wait_until(lambda: len(clock) >= 5, timeout=10), sim.output()  # observation 0, re-sent
+    assert {t_of_clock(m) for m in clock.messages} == {0.0}
+    assert "the episode starts" not in sim.output()
+    responder = Responder(ros)
+    assert sim.wait_for_output("the episode starts (realtime)", timeout=20), sim.output()
+    assert ros.wait_until(lambda: t_of_clock(clock.last()) > 0.5, timeout=10), sim.output()
+    assert responder.steps[0] == 0
+
+
+def test_lockstep_warns_when_no_policy_is_answering(ros_env, procs, ros):
+    """A lockstep policy that stops answering (e.g. exited) is reported while the sim holds its targets."""
+    from test_support.rosclient import Responder
+
+    sim = start_sim(
+        procs, ros_env, mode="lockstep", hold_for_policy=True, lockstep_timeout=0.2, missed_deadlines_warn=3,
+        policy_wait_warn=30.0, end_on_termination=False,
+    )  # fmt: skip
+    responder = Responder(ros, lambda step, _obs: hold_targets_until(step, 10))
+    lockstep_start(ros, sim, responder)
+    warned = sim.wait_for_output("no policy is answering: 3 deadlines in a row missed", timeout=20)
+    assert warned, sim.output()
+    assert sim.output().count("no policy is answering") == 1  # then every policy_wait_warn (30 s)
+
+
+def hold_targets_until(step: int, last: int):
+    from test_support.rosclient import hold_targets
+
+    return hold_targets() if step < last else None
 
 
 # ---------------------------------------------------------------------------------------------- targets

@@ -58,7 +58,9 @@ def test_viewer_slot_reports_a_refused_window_once():
 @pytest.mark.ros
 def test_sim_node_viewer_shows_the_robot_under_xvfb(procs, ros_env, xdisplay, tmp_path):
     env = dict(ros_env, DISPLAY=xdisplay.display)
-    sim = procs.start_node("sim_node", env, "sim_node ready", mode="realtime", viewer=True, timeout=60)
+    sim = procs.start_node(
+        "sim_node", env, "sim_node ready", mode="realtime", hold_for_policy=False, viewer=True, timeout=60
+    )
     assert sim.wait_for_output("viewer on", 30), sim.output()
     ok, why, img = _wait_for_robot(xdisplay, timeout=30)
     if not ok:
@@ -76,7 +78,9 @@ def test_sim_node_without_display_logs_and_runs_on(procs, ros_env):
     from test_support.rosclient import RosClient
 
     env = {k: v for k, v in ros_env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    sim = procs.start_node("sim_node", env, "sim_node ready", mode="realtime", viewer=True, timeout=60)
+    sim = procs.start_node(
+        "sim_node", env, "sim_node ready", mode="realtime", hold_for_policy=False, viewer=True, timeout=60
+    )
     assert sim.wait_for_output("viewer off: no display", 10), sim.output()
     with RosClient(env) as ros:
         states = ros.collect("/joint_states", JointState)

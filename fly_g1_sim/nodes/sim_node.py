@@ -12,17 +12,22 @@ held. Every message taken from the queue is counted (received / rejected), and t
 message-lost total where it reports one; ~/input_stats (std_srvs/srv/Trigger) answers these counts as
 JSON. In realtime mode, policy_lost_periods policy periods without targets log a warning (once per loss);
 targets arriving after the episode ended are ignored with a throttled warning naming the end.
+Waiting for a policy (hold_for_policy, both modes): after every reset the robot is held at step 0 (no
+physics step, no sim time; observation 0 re-sent every resend_period s) until targets answering
+observation 0 arrive; then the episode starts, and the log says so. While held, and in lockstep while
+missed_deadlines_warn or more deadlines in a row pass without an answer, a warning every policy_wait_warn s
+says that no policy is answering (fly_g1_sim.policy_watch).
 Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
   (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused, N within
   input_ranges.step_simulation.steps (else refused at once); it answers when they are done with how many it
   advanced, also when ~/set_pause or ~/reset cancels the rest, so it is served by a hidden helper node
   `_sim_node_step` on its own executor thread and never blocks the target subscription). N = 0 (lockstep)
   advances nothing and answers once the policy has answered the current observation; at step 0 it sends
-  observation 0 again (every 0.5 s until answered, at most wait_for_policy s), as un-pausing at step 0 does:
-  a paused driver then knows call t has been made before it steps past it. With wait_for_subscriber set (a
-  node name, e.g. the recorder's), observation 0 is first sent only once that node's subscriptions of
-  /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording started just before the sim
-  gets step 0).
+  observation 0 again (every resend_period s until answered, at most wait_for_policy s), as un-pausing at
+  step 0 does: a paused driver then knows call t has been made before it steps past it. With
+  wait_for_subscriber set (a node name, e.g. the recorder's), observation 0 is first sent only once that
+  node's subscriptions of /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording
+  started just before the sim gets step 0).
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -84,6 +89,7 @@ from fly_g1_sim.nodes.base import (
     usage,
 )
 from fly_g1_sim.perturbation import perturbation_from_mapping
+from fly_g1_sim.policy_watch import PolicyWatch
 from fly_g1_sim.robot import subtree_mass
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import terrain_names
@@ -96,7 +102,11 @@ PARAM_HELP = {
     "speed": "forward command [m/s] published on /cmd_vel at reset",
     "yaw_offset": "initial yaw offset [rad]",
     "seed": "terrain seed (0 = evaluation instance)",
-    "wait_for_policy": "[s] lockstep: re-send observation 0 until a policy answers, at most this long",
+    "hold_for_policy": "hold each episode at step 0 until a policy answers observation 0",
+    "wait_for_policy": "[s] lockstep steps at step 0: re-send observation 0 until answered, at most so long",
+    "resend_period": "[s] re-send observation 0 this often while waiting for a policy",
+    "policy_wait_warn": "[s] warn this often while no policy answers",
+    "missed_deadlines_warn": "lockstep: warn after this many missed deadlines in a row (0 = never)",
     "wait_for_subscriber": "node whose matched subscriptions observation 0 awaits (~/step_simulation 0)",
     "lockstep_timeout": "[s] wait for targets before holding the previous ones",
     "max_steps": "policy periods per episode (0 = unlimited)",
@@ -192,7 +202,10 @@ class SimNode(Node):
             end_on_termination=bool(self.cfg["end_on_termination"]),
             paused=bool(self.cfg["start_paused"]),
             perturbation=perturbation,
+            hold_for_policy=bool(self.cfg["hold_for_policy"]),
         )
+        self.watch = PolicyWatch(float(self.cfg["policy_wait_warn"]), int(self.cfg["missed_deadlines_warn"]))
+        self._last_resend = 0.0
         with self._cond:
             self.core.reset(
                 episode_terrain(self.cfg["terrain"], int(self.cfg["seed"])),
@@ -290,6 +303,12 @@ class SimNode(Node):
                 return
             if verdict is TargetsVerdict.RESUMED:
                 self.get_logger().info(f"joint targets arrive again at step {self.core.step}")
+            if verdict is TargetsVerdict.STARTED:
+                self.watch.released()
+                self.get_logger().info(
+                    f"policy answered observation 0 ({self.count_publishers(TOPIC_TARGETS)} publisher(s) of "
+                    f"{TOPIC_TARGETS}): the episode starts ({self.cfg['mode']})"
+                )
             self._cond.notify_all()
 
     def _srv_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
@@ -356,11 +375,11 @@ class SimNode(Node):
     def _await_answer_locked(self, res: StepSimulation.Response) -> StepSimulation.Response:
         """~/step_simulation with steps = 0: wait (lock held) until the current observation is answered.
 
-        At step 0 the observation is always sent again, now and every 0.5 s until that is answered (the
-        one published at reset went out before late subscribers, e.g. a recorder, matched, and a policy
-        may already have answered it; the policy resets on every t = 0 observation, so a repeated call 0
-        is the same call), as un-pausing at step 0 does. At t > 0 nothing is re-sent: a second
-        observation t would be a second call t."""
+        At step 0 the observation is always sent again, now and every resend_period s until that is answered
+        (the one published at reset went out before late subscribers, e.g. a recorder, matched, and a policy
+        may already have answered it; the policy resets on every t = 0 observation, so a repeated call 0 is
+        the same call), as un-pausing at step 0 does. At t > 0 nothing is re-sent: a second observation t
+        would be a second call t."""
         if not self.lockstep:
             res.success, res.message = False, "steps = 0 (wait for the answer) needs mode lockstep"
             return res
@@ -386,7 +405,8 @@ class SimNode(Node):
                 core.publish_observation()
             want = (core.step, core.obs_stamp)
             self._cond.wait_for(
-                lambda w=want: core.answer == w or self._stop or not core.paused, timeout=min(0.5, left)
+                lambda w=want: core.answer == w or self._stop or not core.paused,
+                timeout=min(float(self.cfg["resend_period"]), left),
             )
 
     def _await_subscriber_locked(self, deadline: float) -> bool:
@@ -428,6 +448,10 @@ class SimNode(Node):
         while not self._stop and rclpy.ok(context=self.context):
             with self._cond:
                 if not self.core.running():
+                    if self.core.held():
+                        self._hold_locked()
+                    else:
+                        self.watch.released()
                     self._cond.wait(0.05)
                     next_tick = time.perf_counter()
                     continue
@@ -444,6 +468,21 @@ class SimNode(Node):
                     f"rejected targets {self.rejected}, stale answers {self.core.stale}; inputs: "
                     f"{self.counters.line()}"
                 )
+
+    def _hold_locked(self) -> None:
+        """The episode is held at step 0 for its policy: re-send observation 0 every resend_period s (a
+        policy that matched after the reset never got it) and warn every policy_wait_warn s."""
+        now = time.monotonic()
+        if now - self._last_resend >= float(self.cfg["resend_period"]):
+            self._last_resend = now
+            self.core.publish_observation()
+        held = self.watch.held(now)
+        if held is not None:
+            self.get_logger().warning(
+                f"no policy has answered observation 0 for {held:.1f} s: holding the robot at step 0 "
+                f"({self.count_publishers(TOPIC_TARGETS)} publisher(s) of {TOPIC_TARGETS}); start one, "
+                "e.g. ros2 run fly_g1_sim policy_node"
+            )
 
     def _tick(self, next_tick: float) -> float:
         """One loop iteration: a lockstep exchange, or one realtime period on the wall clock
@@ -483,12 +522,13 @@ class SimNode(Node):
                 return
             if core.step == 0:
                 # Discovery takes ~1-2 s and messages sent before a policy has matched are lost, so
-                # the first observation is re-sent every 0.5 s until it is answered (at most
+                # the first observation is re-sent every resend_period s until it is answered (at most
                 # wait_for_policy seconds); the policy resets on every t = 0 observation.
                 deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
                 want0 = (0, core.obs_stamp)
+                resend = float(self.cfg["resend_period"])
                 while core.answer != want0 and time.monotonic() < deadline and not self._stop:
-                    if self._cond.wait_for(lambda w=want0: core.answer == w or self._stop, timeout=0.5):
+                    if self._cond.wait_for(lambda w=want0: core.answer == w or self._stop, timeout=resend):
                         break
                     if core.step != 0:
                         return  # a reset or step happened meanwhile
@@ -504,6 +544,14 @@ class SimNode(Node):
                 return
             if not ok:
                 self.stats.miss()
+            missed = self.watch.deadline(ok, time.monotonic())
+            if missed is not None:
+                self.get_logger().warning(
+                    f"no policy is answering: {missed} deadlines in a row missed "
+                    f"({float(self.cfg['lockstep_timeout']):g} s each) at step {core.step}, holding the "
+                    f"previous targets ({self.count_publishers(TOPIC_TARGETS)} publisher(s) of "
+                    f"{TOPIC_TARGETS})"
+                )
             self.stats.tick(time.perf_counter())
             self._advance_locked()
 

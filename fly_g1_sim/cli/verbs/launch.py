@@ -4,7 +4,8 @@ ros2 launch / launch_ros are not on PyPI. The project's launch files therefore d
 (``GRAPH``: a list of node entries and ``ARGUMENTS``: launch arguments with defaults) and build their
 ``generate_launch_description()`` from it, so the real ``ros2 launch`` runs them too. This verb starts
 every node of ``GRAPH`` as a child process (output prefixed by node name), forwards Ctrl-C, and ends the
-whole graph when a node marked ``required`` exits.
+whole graph (:func:`exit_ends_graph`) when a node marked ``required`` exits or any node exits with an
+error; the launch then exits with status 1 if a node failed.
 """
 
 from __future__ import annotations
@@ -98,6 +99,17 @@ def command_for(entry: dict[str, Any]) -> list[str]:
     return cmd
 
 
+def failed(code: int) -> bool:
+    """Whether a node's exit status ``code`` is an error (0 and a Ctrl-C stop are not)."""
+    return code not in (0, -signal.SIGINT, 130)
+
+
+def exit_ends_graph(entry: dict[str, Any], code: int) -> bool:
+    """Whether the exit of node ``entry`` with status ``code`` ends the whole graph: a required node's
+    exit, or any node's failure (a graph without its policy would run on without a warning)."""
+    return bool(entry.get("required")) or failed(code)
+
+
 def _pump(name: str, stream) -> None:
     for line in iter(stream.readline, b""):
         sys.stdout.write(f"[{name}] {line.decode(errors='replace')}")
@@ -139,11 +151,14 @@ def main(args) -> int:
                 if code is None:
                     continue
                 name = entry.get("name") or entry["executable"]
-                print(f"[INFO] [launch]: process {name} exited with code {code}", flush=True)
+                level = "ERROR" if failed(code) else "INFO"
+                print(f"[{level}] [launch]: process {name} exited with code {code}", flush=True)
                 procs.remove((entry, proc))
-                if code not in (0, -signal.SIGINT, 130):
+                if failed(code):
                     status = status or 1
-                if entry.get("required"):
+                if exit_ends_graph(entry, code):
+                    why = "failed" if failed(code) else "is required and exited"
+                    print(f"[{level}] [launch]: {name} {why}: shutting the graph down", flush=True)
                     raise _ShutdownError
             threading.Event().wait(0.1)
     except (KeyboardInterrupt, _ShutdownError):
