@@ -122,3 +122,18 @@ input_ranges:
     steps: [0, 1500]                # policy periods per call (1500 = 30 s of sim time, 2.5 study episodes)
   substitute:                       # fly_g1_msgs/srv/Substitute (intervention_node and policy_node)
     calls: [1, 30000]               # policy calls of one substitution (30000 = 10 min); -1 = until cleared
+  parameters:                       # numeric node parameters (-p at start-up, ros2 param set while running) not
+                                    # covered above: sim_node's speed / yaw_offset take reset's ranges,
+                                    # policy_node's command_* those of cmd_vel, the perturbation its own
+    seed: [0, 4294967295]           # terrain seed (uint32, as fly_g1_msgs/srv/Reset)
+    max_steps: [0, 1000000000]      # policy periods per episode (0 = unlimited)
+    wait_for_policy: [0.0, 3600.0]  # s
+    lockstep_timeout: [0.001, 3600.0]  # s
+    stats_period: [0.1, 3600.0]     # s
+    targets_depth: [1, 100000]      # messages
+    policy_lost_periods: [0, 1000000]  # policy periods (0 = never)
+    error_throttle: [0.0, 3600.0]   # s
+    resend_period: [0.01, 60.0]     # s
+    policy_wait_warn: [0.1, 3600.0] # s
+    missed_deadlines_warn: [0, 1000000]  # deadlines (0 = never)
+    substitution_depth: [0.0, 10.0] # normalised depth units

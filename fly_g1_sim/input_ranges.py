@@ -122,11 +122,13 @@ class InputRanges:
     reset_yaw_offset: Range
     step_steps: Range
     substitute_calls: Range
+    parameters: dict[str, Range] = field(default_factory=dict)
+    """Numeric node parameters by name (``input_ranges.parameters``; units in docs/input_ranges.md)."""
 
 
 def _range(section: object, key: str, unit: str, where: str) -> Range:
     try:
-        low, high = getattr(section, key)
+        low, high = section[key] if isinstance(section, dict) else getattr(section, key)
     except (TypeError, ValueError):
         raise ConfigError(f"robot.yaml input_ranges.{where}.{key} must be [low, high]") from None
     return Range(float(low), float(high), unit)
@@ -154,6 +156,7 @@ def input_ranges(config_name: str = "robot") -> InputRanges:
         reset_yaw_offset=_range(reset, "yaw_offset", "rad", "reset"),
         step_steps=_range(step, "steps", "", "step_simulation"),
         substitute_calls=_range(sub, "calls", "", "substitute"),
+        parameters={name: _range(cfg.parameters, name, "", "parameters") for name in cfg.parameters},
     )
 
 

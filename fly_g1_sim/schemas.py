@@ -120,6 +120,7 @@ class InputRangesConfig:
     reset: ResetRanges
     step_simulation: StepRanges
     substitute: SubstituteRanges
+    parameters: dict[str, list[float]]
 
 
 @dataclass(frozen=True)

@@ -529,4 +529,4 @@ def test_perturbation_parameters_apply_at_every_reset_and_a_bad_one_stops_the_no
         ["ros2", "run", "fly_g1_sim", "sim_node", "--ros-args", "-p", "friction_scale:=-1.0"], ros_env
     )
     bad.proc.wait(timeout=30)
-    assert "perturbation 'friction_scale' must be in (0.0, 10.0], got -1.0" in bad.output(), bad.output()
+    assert "bad parameter: friction_scale = -1 outside (0, 10]" in bad.output(), bad.output()

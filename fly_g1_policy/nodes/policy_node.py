@@ -61,6 +61,7 @@ from fly_g1_policy.intervention import (
 )
 from fly_g1_policy.intervention_events import AppliedTracker, StateChange
 from fly_g1_policy.intervention_probe import ProbeInputs, probe
+from fly_g1_policy.node_params import policy_rules
 from fly_g1_sim import joints
 from fly_g1_sim.bridge import (
     TOPIC_CMD_VEL,
@@ -85,7 +86,9 @@ from fly_g1_sim.input_ranges import (
     input_ranges,
 )
 from fly_g1_sim.lockstep import episode_terrain, reset_problems
+from fly_g1_sim.node_config import node_defaults
 from fly_g1_sim.nodes.base import (
+    add_parameter_rules,
     create_counted_subscription,
     create_input_stats_service,
     declare_parameters,
@@ -110,6 +113,9 @@ PARAM_HELP = {
 }
 
 
+COMMAND_PARAMS = ("command_vx", "command_vy", "command_yaw_rate")
+"""The parameters of the command's three entries (vx [m/s], vy [m/s], yaw rate [rad/s])."""
+
 LATCHED = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
@@ -122,7 +128,8 @@ class PolicyNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self.cfg = declare_parameters(self, "policy", NAME)
+        self.rules = policy_rules(node_defaults("policy", NAME))
+        self.cfg = declare_parameters(self, "policy", NAME, self.rules, PARAM_HELP)
         self.controller = make_controller(self.cfg["controller"], self.cfg["checkpoint"])
         self.hz = robot_params().policy_hz
         self.command = np.array(
@@ -189,11 +196,26 @@ class PolicyNode(Node):
         self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
         self.create_service(Reset, "~/set_condition", self._srv_set_condition)
         create_input_stats_service(self, self.counters)
+        add_parameter_rules(self, self.rules, self._apply_parameter)
         source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
         self.get_logger().info(
             f"policy_node ready: controller={self.controller.name}"
             + (f" checkpoint={source.path}" if source is not None else "")
         )
+
+    def _apply_parameter(self, name: str, value: object) -> str | None:
+        """Put a changed (checked, not read-only) parameter in force at once: the command (until the next
+        /cmd_vel), the motor-state reset (t_graph only, as its service), the others where they are read."""
+        if name == "motor_state_reset":
+            problem = self._no_interventions()
+            if problem:
+                return f"motor_state_reset: {problem}"
+            self.schedule.set_motor_state_reset(bool(value))
+            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+        elif name in COMMAND_PARAMS:
+            self.command[COMMAND_PARAMS.index(name)] = float(value)
+        self.cfg[name] = value
+        return None
 
     def _reject(self, what: str, exc: Exception, counted: str | None = None) -> None:
         """Count a rejection of input ``counted`` (default ``what``) and log it, throttled; ``what``

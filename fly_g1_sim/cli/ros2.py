@@ -5,6 +5,7 @@
     ros2 topic list [-t] | echo <topic> [type] [--once] [--times N] | hz <topic> [--window N]
     ros2 service list [-t] | call <service> <type> ['<yaml>']
     ros2 node list
+    ros2 param list [node] | get <node> <name> | set <node> <name> <value> | dump <node>
     ros2 bag record | play | info
 
 Anything else prints a message pointing at the real ros2cli. Errors are one line on stderr, exit code 1
@@ -22,7 +23,7 @@ REAL_ROS2 = (
     "this is fly_g1's minimal ros2 command (PyPI has no ros2cli); for '{verb}' install the real ros2cli "
     "(ROS 2 Jazzy from apt: ros-jazzy-ros2cli) and source /opt/ros/jazzy/setup.bash before env.sh"
 )
-VERBS = ("run", "launch", "topic", "service", "node", "bag")
+VERBS = ("run", "launch", "topic", "service", "node", "param", "bag")
 
 
 class CliError(Exception):
@@ -36,7 +37,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from fly_g1_sim.cli.verbs import bag, launch, node, run, service, topic
+    from fly_g1_sim.cli.verbs import bag, launch, node, param, run, service, topic
 
     parser = _Parser(
         prog="ros2",
@@ -45,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="verbs: " + ", ".join(VERBS),
     )
     sub = parser.add_subparsers(dest="verb", metavar="verb", parser_class=_Parser)
-    for module in (run, launch, topic, service, node, bag):
+    for module in (run, launch, topic, service, node, param, bag):
         module.add_parser(sub)
     return parser
 

@@ -17,12 +17,93 @@ from fly_g1_sim.node_config import node_defaults
 from fly_g1_sim.signals import restore_sigint
 
 
-def declare_parameters(node: Any, config_name: str, node_name: str) -> dict[str, Any]:
-    """Declare every parameter of the node's config section on ``node``; return the effective values."""
+def declare_parameters(
+    node: Any,
+    config_name: str,
+    node_name: str,
+    rules: dict[str, Any] | None = None,
+    descriptions: dict[str, str] | None = None,
+) -> dict[str, Any]:
+    """Declare every parameter of the node's config section on ``node``; return the effective values.
+
+    With ``rules`` (name -> :class:`fly_g1_sim.param_rules.ParamRule`) the start-up values (defaults and
+    ``-p`` / parameter-file overrides) are checked first (ValueError naming every bad one) and each
+    parameter is declared with its descriptor (type, range, choices, read-only, ``descriptions``)."""
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    from fly_g1_sim.param_rules import start_problems
+
+    defaults = node_defaults(config_name, node_name)
+    rules, descriptions = rules or {}, descriptions or {}
+    overrides = {name: p.value for name, p in getattr(node, "_parameter_overrides", {}).items()}
+    problems = start_problems(rules, {name: overrides.get(name, d) for name, d in defaults.items()})
+    if problems:
+        raise ValueError("bad parameter: " + "; ".join(problems))
     values = {}
-    for name, default in node_defaults(config_name, node_name).items():
-        values[name] = node.declare_parameter(name, default).value
+    for name, default in defaults.items():
+        rule = rules.get(name)
+        descriptor = parameter_descriptor(rule, descriptions.get(name, "")) if rule else None
+        try:
+            if descriptor is None:
+                values[name] = node.declare_parameter(name, default).value
+            else:
+                values[name] = node.declare_parameter(name, default, descriptor).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+            raise ValueError(f"bad parameter {name}: {exc}") from None
     return values
+
+
+def parameter_descriptor(rule: Any, description: str = "") -> Any:
+    """The rcl_interfaces ParameterDescriptor of a :class:`fly_g1_sim.param_rules.ParamRule`."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+    kinds = {
+        bool: ParameterType.PARAMETER_BOOL,
+        int: ParameterType.PARAMETER_INTEGER,
+        float: ParameterType.PARAMETER_DOUBLE,
+        str: ParameterType.PARAMETER_STRING,
+    }
+    descriptor = ParameterDescriptor(
+        name=rule.name, type=kinds[rule.kind], description=description, read_only=rule.read_only
+    )
+    if rule.choices:
+        descriptor.additional_constraints = "one of: " + ", ".join(rule.choices)
+    if rule.range is not None and rule.kind is float:
+        low, high = float(rule.range.low), float(rule.range.high)
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+        if rule.low_open:
+            descriptor.additional_constraints = f"> {low:g}"
+    elif rule.range is not None and rule.kind is int:
+        low, high = int(rule.range.low), int(rule.range.high)
+        descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
+    return descriptor
+
+
+def add_parameter_rules(node: Any, rules: dict[str, Any], apply: Callable[[str, Any], str | None]) -> None:
+    """Check every later parameter change on ``node`` by ``rules``
+    (:func:`fly_g1_sim.param_rules.change_problem`: refused with the reason, read-only ones refused)
+    and hand each accepted one to ``apply(name, value)``, which puts it in force or returns why it
+    cannot (then refused). rclpy's own checks of the descriptors come first."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    from fly_g1_sim.param_rules import change_problem
+
+    def on_set(params: list[Any]) -> Any:
+        for p in params:
+            problem = change_problem(rules, p.name, p.value)
+            if problem is not None:
+                node.get_logger().warning(f"parameter change refused: {problem}")
+                return SetParametersResult(successful=False, reason=problem)
+        for p in params:
+            if p.name in rules:
+                problem = apply(p.name, p.value)
+                if problem is not None:
+                    node.get_logger().warning(f"parameter change refused: {problem}")
+                    return SetParametersResult(successful=False, reason=problem)
+                node.get_logger().info(f"parameter {p.name} = {p.value!r}: in force")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
 
 
 def usage(

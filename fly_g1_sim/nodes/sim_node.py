@@ -78,7 +78,9 @@ from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters, check_int, input_ranges
 from fly_g1_sim.joints import SDK_JOINT_NAMES
 from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, reset_problems
+from fly_g1_sim.node_config import node_defaults
 from fly_g1_sim.nodes.base import (
+    add_parameter_rules,
     create_counted_subscription,
     create_helper_node,
     create_input_stats_service,
@@ -88,6 +90,7 @@ from fly_g1_sim.nodes.base import (
     spin_with_helper,
     usage,
 )
+from fly_g1_sim.param_rules import sim_rules
 from fly_g1_sim.perturbation import perturbation_from_mapping
 from fly_g1_sim.policy_watch import PolicyWatch
 from fly_g1_sim.robot import subtree_mass
@@ -151,9 +154,8 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self.cfg = declare_parameters(self, "sim", NAME)
-        if self.cfg["mode"] not in ("realtime", "lockstep"):
-            raise ValueError(f"parameter mode must be 'realtime' or 'lockstep', got '{self.cfg['mode']}'")
+        self.rules = sim_rules(node_defaults("sim", NAME))
+        self.cfg = declare_parameters(self, "sim", NAME, self.rules, PARAM_HELP)
         self.lockstep = self.cfg["mode"] == "lockstep"
         perturbation = perturbation_from_mapping(self.cfg)  # ValueError naming the parameter and its range
         self.sim = Simulator(episode_terrain(self.cfg["terrain"], int(self.cfg["seed"])))
@@ -218,8 +220,30 @@ class SimNode(Node):
             f"speed={self.core.speed} yaw={self.core.yaw_offset} mass={subtree_mass(self.sim.model):.3f} kg "
             f"paused={self.core.paused} perturbation={perturbation.describe()}"
         )
+        add_parameter_rules(self, self.rules, self._apply_parameter)
         self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
         self._thread.start()
+
+    def _apply_parameter(self, name: str, value: object) -> str | None:
+        """Put a changed (checked, not read-only) parameter in force: from the next period or log on;
+        max_steps and end_on_termination in the running episode, hold_for_policy from the next reset
+        (false releases a held episode at once)."""
+        with self._cond:
+            self.cfg[name] = value
+            core = self.core
+            if name == "max_steps":
+                core.max_steps = int(value)
+            elif name == "end_on_termination":
+                core.end_on_termination = bool(value)
+            elif name == "hold_for_policy":
+                core.hold_for_policy = bool(value)
+                core.started = core.started or not value
+            elif name in ("policy_wait_warn", "missed_deadlines_warn"):
+                self.watch = PolicyWatch(
+                    float(self.cfg["policy_wait_warn"]), int(self.cfg["missed_deadlines_warn"])
+                )
+            self._cond.notify_all()
+        return None
 
     # ------------------------------------------------------------------ outputs of the core
     def event(self, kind: EpisodeEvent, reason: str) -> None:
