@@ -131,6 +131,7 @@ input_ranges:
     lockstep_timeout: [0.001, 3600.0]  # s
     stats_period: [0.1, 3600.0]     # s
     targets_depth: [1, 100000]      # messages
+    service_depth: [1, 100000]      # requests
     policy_lost_periods: [0, 1000000]  # policy periods (0 = never)
     error_throttle: [0.0, 3600.0]   # s
     resend_period: [0.01, 60.0]     # s

@@ -86,6 +86,7 @@ def parameter_range(ranges: InputRanges, name: str, unit: str = "") -> Range:
 
 READ_ONLY_SIM = frozenset(
     {"mode", "terrain", "speed", "yaw_offset", "seed", "start_paused", "targets_depth", "publish_tf"}
+    | {"service_depth"}
     | {"viewer", *perturbation.FIELDS}
 )
 """sim_node parameters read at start-up only (the condition changes by ~/reset; the perturbation, QoS,

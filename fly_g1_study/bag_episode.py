@@ -17,6 +17,7 @@ Metrics are recomputed from the states with :func:`fly_g1_sim.episode.episode_me
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,18 +102,26 @@ def split_episodes(
     Rules: each RESET event on /fly_g1/events starts the next episode; every other event belongs to the
     episode of the latest RESET before it (events before the first RESET are dropped). A per-call topic has
     one publisher, whose messages the recorder receives and writes in publication order, and within an
-    episode its steps never go down (observation 0 may be sent more than once), so the topic's n-th run of
-    non-decreasing steps is episode n's, whatever the order across topics. RecordError naming ``where``
-    when the bag holds no RESET, when a topic has more runs than there are episodes, or when a run reaches
-    past the final step of its episode (a run matched to the wrong episode).
+    episode its steps never go down (observation 0 may be sent more than once), so a topic's runs of
+    non-decreasing steps are its episodes in order. When a topic has as many runs as there are episodes,
+    the n-th run is episode n's, whatever the order across topics. It has fewer when an episode was reset
+    again before its step 1 (its observation 0 then runs on into the next episode's run; a burst of resets
+    leaves many such) or lost all its messages: then each run goes to the episode of the latest RESET
+    before its first step past 0 in bag order (before its first message if it has none), kept in order and
+    leaving room for the runs after it; an episode without a run has no per-call messages. RecordError
+    naming ``where`` when the bag holds no RESET, when a topic has more runs than there are episodes, or
+    when a run reaches past the final step of its episode (a run matched to the wrong episode).
     """
     episodes: list[EpisodeMessages] = []
+    reset_at: list[int] = []  # bag position of each RESET
     runs: dict[str, list[dict[int, Any]]] = {t: [] for t in STREAMS}
+    anchors: dict[str, list[int]] = {t: [] for t in STREAMS}  # bag position that places each run
     last: dict[str, int] = {}
-    for topic, msg in messages:
+    for position, (topic, msg) in enumerate(messages):
         if topic == TOPIC_EVENTS:
             if msg.kind == RESET:
                 episodes.append(EpisodeMessages([msg]))
+                reset_at.append(position)
             elif episodes:
                 episodes[-1].events.append(msg)
             continue
@@ -121,6 +130,9 @@ def split_episodes(
         step = message_step(topic, msg, hz)
         if topic not in last or step < last[topic]:
             runs[topic].append({})
+            anchors[topic].append(position)
+        elif step > 0 and last[topic] == 0:
+            anchors[topic][-1] = position  # the run's first step past 0
         last[topic] = step
         runs[topic][-1][step] = msg
     if not episodes:
@@ -131,7 +143,7 @@ def split_episodes(
                 f"bag {where}: {topic} holds {len(topic_runs)} episodes, "
                 f"{TOPIC_EVENTS} {len(episodes)} RESET events"
             )
-        for k, run in enumerate(topic_runs):
+        for k, run in zip(_run_episodes(anchors[topic], reset_at), topic_runs, strict=True):
             end = episodes[k].end
             if end is not None and max(run) > int(end.step):
                 raise records.RecordError(
@@ -139,6 +151,20 @@ def split_episodes(
                 )
             episodes[k].by_step[topic] = run
     return episodes
+
+
+def _run_episodes(anchors: list[int], reset_at: list[int]) -> list[int]:
+    """The episode of each of a topic's runs (:func:`split_episodes`' rules): ``anchors`` the bag position
+    placing each run, ``reset_at`` the bag position of each episode's RESET."""
+    n, total = len(anchors), len(reset_at)
+    if n == total:
+        return list(range(n))
+    out: list[int] = []
+    for r, anchor in enumerate(anchors):
+        k = bisect.bisect_left(reset_at, anchor) - 1  # the latest RESET before the anchor
+        low, high = (out[-1] + 1 if out else 0), total - (n - r)
+        out.append(min(max(k, low), high))
+    return out
 
 
 def _lean(msg: Any) -> Any:

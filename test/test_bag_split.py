@@ -115,8 +115,44 @@ def test_more_runs_on_a_topic_than_resets_is_an_error() -> None:
         split_episodes(msgs, "g")
 
 
-def test_a_run_past_its_episode_end_is_an_error() -> None:
-    """Episode 0's states all lost: episode 1's (longer) run would be taken for episode 0's."""
+def test_an_episode_whose_states_were_all_lost_leaves_the_others_in_place() -> None:
+    """Episode 0's states all lost: the one /joint_states run goes, by bag order, to episode 1."""
     msgs = [m for m in group_bag([5, 20], {}) if not (m[0] == TOPIC_JOINT_STATES and m[1].episode == 0)]
+    first, second = split_episodes(msgs, "g")
+    assert first.by_step[TOPIC_JOINT_STATES] == {}
+    assert sorted(second.by_step[TOPIC_JOINT_STATES]) == list(range(21))
+
+
+def test_a_run_past_its_episode_end_is_an_error() -> None:
+    """Episode 0's states all lost and episode 1's RESET written after all its states: episode 1's
+    (longer) run would be taken for episode 0's."""
+    msgs = [
+        m
+        for m in group_bag([5, 20], {TOPIC_EVENTS: 80})
+        if not (m[0] == TOPIC_JOINT_STATES and m[1].episode == 0)
+    ]
     with pytest.raises(RecordError, match=r"/joint_states of episode 0 reaches step 20, past its end at 5"):
         split_episodes(msgs, "g")
+
+
+def burst_bag(lengths: list[int]) -> list:
+    """A bag of episodes in publication order; length 0: an episode reset again before its step 1 (its
+    RESET and observation 0, answered, without a final event), as a burst of ~/reset calls leaves."""
+    msgs: list = []
+    for e, steps in enumerate(lengths):
+        per_topic = episode_messages(e, steps, resend_0=2)
+        if steps == 0:
+            per_topic[TOPIC_EVENTS] = per_topic[TOPIC_EVENTS][:1]
+        msgs += interleave(per_topic, {})
+    return msgs
+
+
+@pytest.mark.parametrize("lengths", [[0, 0, 0, 30], [0, 7, 0, 0, 12], [9, 0, 0, 0, 0, 0, 0, 0, 30, 0]])
+def test_episodes_reset_before_their_first_step_leave_the_others_under_their_own_reset(lengths) -> None:
+    episodes = split_episodes(burst_bag(lengths), "g")
+    assert [ep.reset.episode for ep in episodes] == list(range(len(lengths)))
+    for e, (ep, steps) in enumerate(zip(episodes, lengths, strict=True)):
+        for topic, by_step in ep.by_step.items():
+            assert {m.episode for m in by_step.values()} <= {e}, (e, topic)
+            if steps:
+                assert sorted(by_step) == list(range(steps + 1)), (e, topic)

@@ -131,9 +131,8 @@ def test_unknown_controller_is_a_clear_error_exit(ros_env) -> None:
     cmd = ["ros2", "run", "fly_g1_sim", "policy_node", "--ros-args", "-p", "controller:=bogus"]
     result = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
-    assert "unknown controller 'bogus' (valid: t_graph, reference, r1, fastsac, hold)" in result.stderr, (
-        result.stderr
-    )
+    needle = "bad parameter: controller = 'bogus' is not one of: t_graph, reference, r1, fastsac, hold"
+    assert needle in result.stderr, result.stderr
     assert "Traceback" not in result.stderr
 
 

@@ -17,7 +17,8 @@ physics step, no sim time; observation 0 re-sent every resend_period s) until ta
 observation 0 arrive; then the episode starts, and the log says so. While held, and in lockstep while
 missed_deadlines_warn or more deadlines in a row pass without an answer, a warning every policy_wait_warn s
 says that no policy is answering (fly_g1_sim.policy_watch).
-Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
+Services (request queues of depth service_depth, so a burst of concurrent calls is answered in full, one
+after another): ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
   (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused, N within
   input_ranges.step_simulation.steps (else refused at once); it answers when they are done with how many it
   advanced, also when ~/set_pause or ~/reset cancels the rest, so it is served by a hidden helper node
@@ -119,6 +120,7 @@ PARAM_HELP = {
     "publish_odometry": "publish base ground truth on /fly_g1/odom",
     "stats_period": "[s] timing log period",
     "targets_depth": "queue depth (KEEP_LAST) of the /fly_g1/joint_targets subscription",
+    "service_depth": "request queue depth (KEEP_LAST) of ~/reset, ~/set_pause and ~/step_simulation",
     "policy_lost_periods": "realtime: warn after this many policy periods without targets (0 = never)",
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
@@ -182,12 +184,16 @@ class SimNode(Node):
             int(self.cfg["targets_depth"]),
             self.counters,
         )
-        self.create_service(Reset, "~/reset", self._srv_reset)
-        self.create_service(SetBool, "~/set_pause", self._srv_pause)
+        requests = QoSProfile(depth=int(self.cfg["service_depth"]), reliability=ReliabilityPolicy.RELIABLE)
+        self.create_service(Reset, "~/reset", self._srv_reset, qos_profile=requests)
+        self.create_service(SetBool, "~/set_pause", self._srv_pause, qos_profile=requests)
         create_input_stats_service(self, self.counters)
         self.step_node = create_helper_node(self, "step")
         self.step_node.create_service(
-            StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
+            StepSimulation,
+            self.get_fully_qualified_name() + "/step_simulation",
+            self._srv_step,
+            qos_profile=requests,
         )
         self._init_scene()
 
