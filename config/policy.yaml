@@ -9,5 +9,6 @@ policy_node:
     publish_full_state: false # include the full 3,609-state h in /fly_g1/core_state
     substitution_depth: 0.5   # |d| of the depth substitutions (depth_neg/pos/alt), normalised depth units
     error_throttle: 2.0       # [s] throttle of bad-input error logs
+    publisher_check_period: 1.0  # [s] how often to look for other publishers of /fly_g1/joint_targets (a second policy_node)
     motor_state_reset: false  # start with the motor-state reset on (the study's reset runs); toggle via the service
 

@@ -134,6 +134,7 @@ input_ranges:
     service_depth: [1, 100000]      # requests
     policy_lost_periods: [0, 1000000]  # policy periods (0 = never)
     error_throttle: [0.0, 3600.0]   # s
+    publisher_check_period: [0.1, 3600.0]  # s
     resend_period: [0.01, 60.0]     # s
     policy_wait_warn: [0.1, 3600.0] # s
     missed_deadlines_warn: [0, 1000000]  # deadlines (0 = never)

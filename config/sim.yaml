@@ -19,6 +19,7 @@ sim_node:
     start_paused: false
     publish_odometry: true    # base ground truth on /fly_g1/odom (nav_msgs/Odometry) for analysis
     stats_period: 5.0         # [s] how often to log rate / jitter / missed deadlines
+    publisher_check_period: 1.0  # [s] how often to look for other publishers of /joint_states (a second sim_node)
     service_depth: 1000       # KEEP_LAST depth of the request queues of ~/reset, ~/set_pause, ~/step_simulation (a burst of concurrent calls beyond it is lost in transport)
     targets_depth: 1000       # KEEP_LAST depth of the /fly_g1/joint_targets subscription (a burst beyond it is lost in transport)
     policy_lost_periods: 25   # realtime: warn after this many policy periods (0.5 s) without joint targets (0 = never)

@@ -14,7 +14,7 @@ from fly_g1_policy.controllers import CONTROLLERS
 from fly_g1_sim.input_ranges import InputRanges, input_ranges
 from fly_g1_sim.param_rules import ParamRule, parameter_range
 
-READ_ONLY_POLICY = frozenset({"controller", "checkpoint", "substitution_depth"})
+READ_ONLY_POLICY = frozenset({"controller", "checkpoint", "substitution_depth", "publisher_check_period"})
 """policy_node parameters read at start-up only (the controller and its substitutions are built once)."""
 
 
@@ -34,7 +34,7 @@ def policy_rules(defaults: Mapping[str, Any], ranges: InputRanges | None = None)
             choices = tuple(CONTROLLERS)
         elif name in command:
             rng = command[name]
-        elif name == "error_throttle":
+        elif name in ("error_throttle", "publisher_check_period"):
             rng = parameter_range(ranges, name, "s")
         elif kind in (int, float):
             rng = parameter_range(ranges, name)

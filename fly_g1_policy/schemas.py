@@ -522,6 +522,7 @@ class PolicyParams:
     publish_full_state: bool
     substitution_depth: float
     error_throttle: float
+    publisher_check_period: float
     motor_state_reset: bool
 
 

@@ -18,6 +18,9 @@ Rules:
   a period only publishes the final observation again.
 * Targets answer the observation they carry (step, stamp); in lockstep mode an answer to another
   observation is stale and dropped; after the episode's end targets are ignored.
+* Lockstep: the first accepted targets of an episode fix its source (the publishing policy's tag,
+  JointTargets ``header.frame_id``); targets of another source are counted and rejected
+  (:attr:`TargetsVerdict.FOREIGN`: a second policy on the graph) until the next reset.
 * Un-pausing at step 0 publishes observation 0 again (late subscribers get the episode from step 0).
 * With ``hold_for_policy`` an episode is *held* at step 0 after each reset (the robot on its hoist: no
   physics step, no sim time) until targets answering observation 0 are accepted
@@ -73,6 +76,8 @@ class TargetsVerdict(Enum):
     """Lockstep: an answer to an earlier observation (e.g. a re-sent step 0); dropped."""
     OVER = "over"
     """The episode has ended; ignored."""
+    FOREIGN = "foreign"
+    """Lockstep: from another source than the episode's first targets (a second policy); rejected."""
     STARTED = "started"
     """Accepted: the first answer to observation 0 of an episode held for its policy, which starts now."""
 
@@ -163,6 +168,10 @@ class LockstepCore:
         self.targets = targets_from_action15(np.zeros(15))
         self.answer: tuple[int, Stamp] | None = None
         self.obs_stamp: Stamp = (0, 0)
+        self.source: str | None = None
+        """The episode's targets source (lockstep; None until its first accepted targets)."""
+        self.foreign = 0
+        """Targets rejected as from another source (all episodes)."""
 
     # ------------------------------------------------------------------ episode
     def reset(self, terrain: TerrainInstance, speed: float, yaw: float, seed: int) -> None:
@@ -183,6 +192,7 @@ class LockstepCore:
         self.start_x = float(self.sim.base_pos()[0])
         self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
         self.answer = None
+        self.source = None
         self.out.command(speed)
         reason = f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}"
         if not self.perturbation.is_none:
@@ -234,11 +244,21 @@ class LockstepCore:
         return self.answer == (self.step, self.obs_stamp)
 
     def on_targets(
-        self, step: int, stamp: Stamp, q: np.ndarray, kp: np.ndarray | None, kd: np.ndarray | None
+        self,
+        step: int,
+        stamp: Stamp,
+        q: np.ndarray,
+        kp: np.ndarray | None,
+        kd: np.ndarray | None,
+        source: str = "",
     ) -> TargetsVerdict:
-        """Valid targets (29 positions [rad], optional gains) answering observation (``step``, ``stamp``)."""
+        """Valid targets (29 positions [rad], optional gains) answering observation (``step``, ``stamp``),
+        from ``source`` (the publisher's tag)."""
         if self.done:
             return TargetsVerdict.OVER
+        if self.lockstep and self.source is not None and source != self.source:
+            self.foreign += 1
+            return TargetsVerdict.FOREIGN
         answer = (int(step), stamp)
         if self.lockstep and answer != (self.step, self.obs_stamp):
             self.stale += 1
@@ -248,6 +268,8 @@ class LockstepCore:
             self.sim.set_gains(kp, kd)
         self.answer = answer
         self.last_targets_at = self.periods
+        if self.lockstep and self.source is None:
+            self.source = source
         if not self.started and answer == (0, self.obs_stamp) and self.step == 0:
             self.started = True
             return TargetsVerdict.STARTED

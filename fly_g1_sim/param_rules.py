@@ -86,7 +86,7 @@ def parameter_range(ranges: InputRanges, name: str, unit: str = "") -> Range:
 
 READ_ONLY_SIM = frozenset(
     {"mode", "terrain", "speed", "yaw_offset", "seed", "start_paused", "targets_depth", "publish_tf"}
-    | {"service_depth"}
+    | {"service_depth", "publisher_check_period"}
     | {"viewer", *perturbation.FIELDS}
 )
 """sim_node parameters read at start-up only (the condition changes by ~/reset; the perturbation, QoS,
@@ -94,7 +94,7 @@ visualisation and mode are built once)."""
 
 SIM_UNITS = {
     "wait_for_policy": "s", "lockstep_timeout": "s", "stats_period": "s", "error_throttle": "s",
-    "resend_period": "s", "policy_wait_warn": "s",
+    "resend_period": "s", "policy_wait_warn": "s", "publisher_check_period": "s",
 }  # fmt: skip
 
 

@@ -252,6 +252,7 @@ class SimParams:
     start_paused: bool
     publish_odometry: bool
     stats_period: float
+    publisher_check_period: float
     service_depth: int
     targets_depth: int
     policy_lost_periods: int

@@ -75,6 +75,8 @@ class EpisodeMessages:
 
     events: list[Any]
     by_step: dict[str, dict[int, Any]] = field(default_factory=lambda: {t: {} for t in STREAMS})
+    target_sources: set[str] = field(default_factory=set)
+    """The senders (``header.frame_id``) of the episode's /fly_g1/joint_targets; two: a second policy."""
 
     @property
     def reset(self) -> Any:
@@ -108,13 +110,15 @@ def split_episodes(
     again before its step 1 (its observation 0 then runs on into the next episode's run; a burst of resets
     leaves many such) or lost all its messages: then each run goes to the episode of the latest RESET
     before its first step past 0 in bag order (before its first message if it has none), kept in order and
-    leaving room for the runs after it; an episode without a run has no per-call messages. RecordError
+    leaving room for the runs after it; an episode without a run has no per-call messages. The senders of
+    the targets (``header.frame_id``) go to :attr:`EpisodeMessages.target_sources`. RecordError
     naming ``where`` when the bag holds no RESET, when a topic has more runs than there are episodes, or
     when a run reaches past the final step of its episode (a run matched to the wrong episode).
     """
     episodes: list[EpisodeMessages] = []
     reset_at: list[int] = []  # bag position of each RESET
     runs: dict[str, list[dict[int, Any]]] = {t: [] for t in STREAMS}
+    sources: list[set[str]] = []  # per /fly_g1/joint_targets run: its senders
     anchors: dict[str, list[int]] = {t: [] for t in STREAMS}  # bag position that places each run
     last: dict[str, int] = {}
     for position, (topic, msg) in enumerate(messages):
@@ -131,10 +135,14 @@ def split_episodes(
         if topic not in last or step < last[topic]:
             runs[topic].append({})
             anchors[topic].append(position)
+            if topic == TOPIC_TARGETS:
+                sources.append(set())
         elif step > 0 and last[topic] == 0:
             anchors[topic][-1] = position  # the run's first step past 0
         last[topic] = step
         runs[topic][-1][step] = msg
+        if topic == TOPIC_TARGETS:
+            sources[-1].add(str(getattr(getattr(msg, "header", None), "frame_id", "")))
     if not episodes:
         raise records.RecordError(f"bag {where}: no RESET event on {TOPIC_EVENTS}")
     for topic, topic_runs in runs.items():
@@ -143,13 +151,15 @@ def split_episodes(
                 f"bag {where}: {topic} holds {len(topic_runs)} episodes, "
                 f"{TOPIC_EVENTS} {len(episodes)} RESET events"
             )
-        for k, run in zip(_run_episodes(anchors[topic], reset_at), topic_runs, strict=True):
+        for r, (k, run) in enumerate(zip(_run_episodes(anchors[topic], reset_at), topic_runs, strict=True)):
             end = episodes[k].end
             if end is not None and max(run) > int(end.step):
                 raise records.RecordError(
                     f"bag {where}: {topic} of episode {k} reaches step {max(run)}, past its end at {end.step}"
                 )
             episodes[k].by_step[topic] = run
+            if topic == TOPIC_TARGETS:
+                episodes[k].target_sources = sources[r]
     return episodes
 
 
@@ -241,6 +251,11 @@ def _episode(
     cs = ep.by_step[TOPIC_CORE_STATE]
     reset, end, events = ep.reset, ep.end, ep.events
     path = where  # names the episode in errors
+    if len(ep.target_sources) > 1:
+        raise records.RecordError(
+            f"bag {path}: {TOPIC_TARGETS} of the episode come from {len(ep.target_sources)} senders "
+            f"({', '.join(sorted(repr(s) for s in ep.target_sources))}): a second policy ran on the graph"
+        )
     if end is not None:
         steps, incomplete = int(end.step), ""
     else:

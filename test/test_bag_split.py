@@ -156,3 +156,25 @@ def test_episodes_reset_before_their_first_step_leave_the_others_under_their_own
             assert {m.episode for m in by_step.values()} <= {e}, (e, topic)
             if steps:
                 assert sorted(by_step) == list(range(steps + 1)), (e, topic)
+
+
+def test_targets_of_two_senders_are_marked_on_their_episode() -> None:
+    msgs = group_bag([5, 5], {})
+    for topic, m in msgs:
+        if topic == TOPIC_TARGETS:
+            m.header = SimpleNamespace(frame_id=f"/policy_node pid {1 + (m.episode == 1 and m.step >= 2)}")
+    first, second = split_episodes(msgs, "g")
+    assert first.target_sources == {"/policy_node pid 1"}
+    assert second.target_sources == {"/policy_node pid 1", "/policy_node pid 2"}
+
+
+def test_a_bag_episode_driven_by_two_policies_is_refused_naming_them(tmp_path) -> None:
+    from fly_g1_study.bag_episode import read_bag_episodes
+    from test_support.episode_bag import write_episode_bag
+    from test_support.rosenv import require_ros
+
+    require_ros()
+    write_episode_bag(tmp_path / "bag", 20, second_sender_from=3)
+    (episode,) = read_bag_episodes(tmp_path / "bag")
+    assert isinstance(episode, RecordError)
+    assert "come from 2 senders ('', '/policy_node pid 2'): a second policy ran on the graph" in str(episode)

@@ -359,6 +359,36 @@ def test_a_step_request_advances_a_held_episode_and_starts_it() -> None:
     assert core.running() and not core.held()
 
 
+# ------------------------------------------------------------------------------------------ second policy
+def from_source(core: LockstepCore, source: str, q: float = 0.1) -> TargetsVerdict:
+    return core.on_targets(core.step, core.obs_stamp, np.full(29, q), None, None, source)
+
+
+def test_lockstep_rejects_and_counts_targets_of_a_second_source() -> None:
+    core, _ = make_core()
+    assert from_source(core, "/policy_node pid 1", 0.1) is TargetsVerdict.ACCEPTED
+    assert from_source(core, "/policy_node pid 2", 0.7) is TargetsVerdict.FOREIGN
+    core.advance()
+    assert from_source(core, "/policy_node pid 2", 0.7) is TargetsVerdict.FOREIGN
+    assert from_source(core, "/policy_node pid 1", 0.2) is TargetsVerdict.ACCEPTED
+    core.advance()
+    assert core.foreign == 2
+    np.testing.assert_array_equal(core.sim.stepped_with[-1], np.full(29, 0.2))  # never the second one's
+
+
+def test_a_reset_lets_a_new_source_drive_the_next_episode() -> None:
+    core, _ = make_core()
+    from_source(core, "a")
+    core.reset(TERRAIN, 0.5, 0.0, 0)
+    assert from_source(core, "b") is TargetsVerdict.ACCEPTED and core.source == "b"
+
+
+def test_realtime_takes_targets_of_any_source() -> None:
+    core, _ = make_core(lockstep=False)
+    assert from_source(core, "a") is TargetsVerdict.ACCEPTED
+    assert from_source(core, "b") is TargetsVerdict.ACCEPTED and core.foreign == 0
+
+
 def test_reset_request_problems_name_each_bad_field() -> None:
     problems = reset_problems("lava", 99.0, 0.0, input_ranges())
     assert len(problems) == 2 and "lava" in problems[0] and "speed" in problems[1]

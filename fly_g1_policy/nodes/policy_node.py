@@ -6,7 +6,8 @@ latched condition command) and best-effort + volatile (any publisher, e.g. a pla
 ...`); a sample both receive is used and counted once. When a JointState and an Imu with the same stamp have
 arrived it builds the study observation with the shared builder, calls the controller and publishes
 /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, stamped with the observation's stamp, step =
-round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
+round(stamp * 50), header.frame_id = "<node name> pid <process id>": which policy sent them) and, for
+t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
 An observation stamped earlier than the previous one (or at t = 0) starts a new episode: the controller
 is reset (h = beta = 0, previous action 0). A privileged controller (r1, or reference when it means r1)
 also needs /fly_g1/odom (nav_msgs/Odometry, same stamp: the base pose) and the terrain named by the latest
@@ -20,7 +21,9 @@ nothing.
 Malformed messages and values outside config/robot.yaml input_ranges (commands, joint positions and
 velocities, gyro, quaternions, odometry, Substitute calls) are rejected with a message naming field, value
 and range, counted per input and logged (throttled); the node keeps running. ~/input_stats
-(std_srvs/srv/Trigger) answers the counts (received / rejected / lost in transport) as JSON.
+(std_srvs/srv/Trigger) answers the counts (received / rejected / lost in transport) as JSON. Another
+publisher of /fly_g1/joint_targets (a second policy) is warned about every publisher_check_period s
+while the set of them changes.
 
 Interventions (t_graph only; paper, "State and input interventions"; names in
 fly_g1_policy.intervention_names). intervention_node forwards the public /fly_g1/intervention/* services
@@ -37,6 +40,8 @@ fly_g1_policy.intervention_events). The schedule survives episode resets.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
@@ -94,6 +99,7 @@ from fly_g1_sim.nodes.base import (
     declare_parameters,
     run_node,
     usage,
+    watch_publishers,
 )
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import make_observation
@@ -109,6 +115,7 @@ PARAM_HELP = {
     "publish_full_state": "include the full core state h in /fly_g1/core_state",
     "substitution_depth": "magnitude of the depth substitutions (normalised depth units)",
     "error_throttle": "[s] throttle of bad-input error logs",
+    "publisher_check_period": "[s] look for other publishers of /fly_g1/joint_targets this often",
     "motor_state_reset": "start with the motor-state reset on (h = 0 before every call; t_graph only)",
 }
 
@@ -197,6 +204,9 @@ class PolicyNode(Node):
         self.create_service(Reset, "~/set_condition", self._srv_set_condition)
         create_input_stats_service(self, self.counters)
         add_parameter_rules(self, self.rules, self._apply_parameter)
+        self.source = f"{self.get_fully_qualified_name()} pid {os.getpid()}"
+        """header.frame_id of the targets: which policy sent them (lockstep sim_node holds to one)."""
+        watch_publishers(self, TOPIC_TARGETS, float(self.cfg["publisher_check_period"]))
         source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
         self.get_logger().info(
             f"policy_node ready: controller={self.controller.name}"
@@ -429,6 +439,7 @@ class PolicyNode(Node):
             position=np.asarray(out.targets, dtype=np.float64).tolist(),
         )
         msg.header.stamp = js.header.stamp
+        msg.header.frame_id = self.source
         self.pub_targets.publish(msg)
         self._last_step = step
         tg = self.tgraph

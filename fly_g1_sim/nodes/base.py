@@ -227,6 +227,23 @@ def create_counted_subscription(
         return node.create_subscription(msg_type, topic, callback, qos)
 
 
+def watch_publishers(node: Any, topic: str, period: float) -> Any:
+    """A timer on ``node`` that warns, every ``period`` s at most, when the publishers of ``topic`` besides
+    ``node`` change (:class:`fly_g1_sim.publisher_watch.PublisherWatch`): a second node of its kind."""
+    from fly_g1_sim.publisher_watch import PublisherWatch
+
+    watch = PublisherWatch(topic, node.get_fully_qualified_name())
+
+    def check() -> None:
+        infos = node.get_publishers_info_by_topic(topic)
+        names = [(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos]
+        text = watch.update(names)
+        if text is not None:
+            (node.get_logger().warning if watch.others else node.get_logger().info)(text)
+
+    return node.create_timer(period, check)
+
+
 def create_input_stats_service(node: Any, counters: Any) -> Any:
     """``~/input_stats`` (std_srvs/srv/Trigger) on ``node``: answers ``counters.to_json()`` (the inputs
     received and rejected per input, :class:`fly_g1_sim.input_ranges` counters)."""

@@ -12,6 +12,9 @@ held. Every message taken from the queue is counted (received / rejected), and t
 message-lost total where it reports one; ~/input_stats (std_srvs/srv/Trigger) answers these counts as
 JSON. In realtime mode, policy_lost_periods policy periods without targets log a warning (once per loss);
 targets arriving after the episode ended are ignored with a throttled warning naming the end.
+A second source (lockstep): an episode's targets come from the sender (header.frame_id) of its first
+accepted ones; those of another sender (a second policy_node) are rejected, counted and warned about
+(throttled) until the next reset. Another publisher of /joint_states (a second sim_node) is warned about.
 Waiting for a policy (hold_for_policy, both modes): after every reset the robot is held at step 0 (no
 physics step, no sim time; observation 0 re-sent every resend_period s) until targets answering
 observation 0 arrive; then the episode starts, and the log says so. While held, and in lockstep while
@@ -90,6 +93,7 @@ from fly_g1_sim.nodes.base import (
     run_node,
     spin_with_helper,
     usage,
+    watch_publishers,
 )
 from fly_g1_sim.param_rules import sim_rules
 from fly_g1_sim.perturbation import perturbation_from_mapping
@@ -119,6 +123,7 @@ PARAM_HELP = {
     "start_paused": "start paused (use ~/set_pause, ~/step_simulation)",
     "publish_odometry": "publish base ground truth on /fly_g1/odom",
     "stats_period": "[s] timing log period",
+    "publisher_check_period": "[s] look for other publishers of /joint_states this often",
     "targets_depth": "queue depth (KEEP_LAST) of the /fly_g1/joint_targets subscription",
     "service_depth": "request queue depth (KEEP_LAST) of ~/reset, ~/set_pause and ~/step_simulation",
     "policy_lost_periods": "realtime: warn after this many policy periods without targets (0 = never)",
@@ -227,6 +232,7 @@ class SimNode(Node):
             f"paused={self.core.paused} perturbation={perturbation.describe()}"
         )
         add_parameter_rules(self, self.rules, self._apply_parameter)
+        watch_publishers(self, TOPIC_JOINT_STATES, float(self.cfg["publisher_check_period"]))
         self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
         self._thread.start()
 
@@ -322,7 +328,17 @@ class SimNode(Node):
             return
         with self._cond:
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            verdict = self.core.on_targets(int(msg.step), stamp, q, kp, kd)
+            verdict = self.core.on_targets(int(msg.step), stamp, q, kp, kd, msg.header.frame_id)
+            if verdict is TargetsVerdict.FOREIGN:
+                self.counters.rejected(TOPIC_TARGETS)
+                self.get_logger().warning(
+                    f"rejected joint targets from a second source '{msg.header.frame_id}' "
+                    f"({self.core.foreign} so far): this episode's targets come from '{self.core.source}' "
+                    f"({self.count_publishers(TOPIC_TARGETS)} publishers of {TOPIC_TARGETS}; ~/reset "
+                    "lets the next episode's first answer choose)",
+                    throttle_duration_sec=max(1.0, float(self.cfg["error_throttle"])),
+                )
+                return
             if verdict is TargetsVerdict.OVER:
                 self.get_logger().warning(
                     f"episode is over ({self.core.end_text}): targets ignored; call ~/reset to start one",
@@ -495,7 +511,8 @@ class SimNode(Node):
                 last_stats = time.monotonic()
                 self.get_logger().info(
                     f"{self.cfg['mode']}: step {self.core.step}, {self.stats.line()}, "
-                    f"rejected targets {self.rejected}, stale answers {self.core.stale}; inputs: "
+                    f"rejected targets {self.rejected}, stale answers {self.core.stale}, targets of a "
+                    f"second source {self.core.foreign}; inputs: "
                     f"{self.counters.line()}"
                 )
 

@@ -27,8 +27,10 @@ def write_episode_bag(
     interventions: tuple[tuple[int, str, int], ...] = (),
     custom: dict[str, str] | None = None,
     chunk_size: int = 8192,
+    second_sender_from: int | None = None,
 ) -> Path:
-    """Write the bag directory ``path``; ``interventions`` are (kind INTERVENTION_START | _END, name, step).
+    """Write the bag directory ``path``; ``interventions`` are (kind INTERVENTION_START | _END, name, step);
+    from step ``second_sender_from`` on a second sender (header.frame_id) also answers every call.
     Returns the path of its MCAP file."""
     from fly_g1_msgs.msg import EpisodeEvent, JointTargets
     from nav_msgs.msg import Odometry
@@ -86,6 +88,9 @@ def write_episode_bag(
                 tg = JointTargets(step=k, name=list(joints.SDK_JOINT_NAMES), position=[0.001 * k] * n)
                 tg.header.stamp = js.header.stamp
                 put(TOPIC_TARGETS, tg)
+                if second_sender_from is not None and k >= second_sender_from:
+                    tg.header.frame_id = "/policy_node pid 2"
+                    put(TOPIC_TARGETS, tg)
         if end_kind is not None:
             put(TOPIC_EVENTS, event(end_kind, "", steps))
     return path / f"{path.name}_0.mcap"
