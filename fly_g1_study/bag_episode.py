@@ -83,6 +83,12 @@ class EpisodeMessages:
         return self.events[0]
 
     @property
+    def never_stepped(self) -> bool:
+        """No final event and no per-call message past observation 0: the episode made no step (with a
+        RESET after it: reset again before its step 1, e.g. by a burst of ~/reset calls)."""
+        return self.end is None and all(max(run, default=0) == 0 for run in self.by_step.values())
+
+    @property
     def end(self) -> Any | None:
         """The first final event, or None when the bag ends before the episode does."""
         return next((e for e in self.events if e.kind in ENDINGS), None)
@@ -212,7 +218,9 @@ def read_bag_episodes(
     path: str | Path, hz: float = 50.0
 ) -> list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError]:
     """Per episode of the bag at ``path``, in order: (row, arrays), or the RecordError of an episode that
-    cannot be read (a step missing inside it); RecordError for the whole bag when it cannot be split."""
+    cannot be read (a step missing inside it); RecordError for the whole bag when it cannot be split.
+    An episode reset again before its step 1 (:attr:`EpisodeMessages.never_stepped`, a later RESET in the
+    bag) made no policy call and is left out."""
     try:
         decode = MessageDecoder()
     except ImportError as exc:
@@ -221,6 +229,8 @@ def read_bag_episodes(
     custom, episodes, problems = _decoded(path, decode, hz)
     out: list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError] = []
     for k, ep in enumerate(episodes):
+        if k < len(episodes) - 1 and ep.never_stepped:
+            continue
         where = f"{path} (episode {k})" if len(episodes) > 1 else str(path)
         try:
             out.append(_episode(ep, custom, problems, Path(where), path, hz))

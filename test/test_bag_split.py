@@ -178,3 +178,18 @@ def test_a_bag_episode_driven_by_two_policies_is_refused_naming_them(tmp_path) -
     (episode,) = read_bag_episodes(tmp_path / "bag")
     assert isinstance(episode, RecordError)
     assert "come from 2 senders ('', '/policy_node pid 2'): a second policy ran on the graph" in str(episode)
+
+
+def test_episodes_reset_before_their_first_step_are_left_out_of_the_bag_rows(tmp_path) -> None:
+    """A burst of resets (speeds 0.3, 0.3, 0.8) before a 0.5 m/s episode: one row, under its own reset."""
+    from fly_g1_study.bag_episode import read_bag_episodes
+    from test_support.episode_bag import SPEED, write_episode_bag
+    from test_support.rosenv import require_ros
+
+    require_ros()
+    write_episode_bag(tmp_path / "bag", 30, resets_before=(0.3, 0.3, 0.8))
+    (episode,) = read_bag_episodes(tmp_path / "bag")
+    assert not isinstance(episode, RecordError), episode
+    row, arrays = episode
+    assert row["speed"] == SPEED and row["steps"] == 30 and row["complete"], row
+    assert arrays["targets"].shape == (30, 29)

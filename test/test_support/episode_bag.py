@@ -28,10 +28,12 @@ def write_episode_bag(
     custom: dict[str, str] | None = None,
     chunk_size: int = 8192,
     second_sender_from: int | None = None,
+    resets_before: tuple[float, ...] = (),
 ) -> Path:
     """Write the bag directory ``path``; ``interventions`` are (kind INTERVENTION_START | _END, name, step);
-    from step ``second_sender_from`` on a second sender (header.frame_id) also answers every call.
-    Returns the path of its MCAP file."""
+    from step ``second_sender_from`` on a second sender (header.frame_id) also answers every call; before
+    the episode, one episode per speed of ``resets_before`` reset again before its step 1 (its RESET,
+    observation 0 and the answer to it). Returns the path of its MCAP file."""
     from fly_g1_msgs.msg import EpisodeEvent, JointTargets
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
@@ -48,8 +50,8 @@ def write_episode_bag(
         sec_to_stamp,
     )
 
-    def event(kind: int, reason: str, step: int):
-        return episode_event(EpisodeEvent, kind, reason, TERRAIN, SPEED, YAW, SEED, step, step / HZ)
+    def event(kind: int, reason: str, step: int, speed: float = SPEED):
+        return episode_event(EpisodeEvent, kind, reason, TERRAIN, speed, YAW, SEED, step, step / HZ)
 
     n = joints.NUM_JOINTS
     meta = {"controller": controller, **(custom or {})}
@@ -65,6 +67,13 @@ def write_episode_bag(
             log_ns += 1000
             w.write(topic, serialize_message(msg), log_ns)
 
+        for speed in resets_before:
+            put(TOPIC_EVENTS, event(0, "", 0, speed))
+            js = JointState(name=list(joints.SDK_JOINT_NAMES), position=[0.0] * n, velocity=[0.0] * n)
+            js.effort = [0.0] * n
+            put(TOPIC_JOINT_STATES, js)
+            tg = JointTargets(step=0, name=list(joints.SDK_JOINT_NAMES), position=[0.0] * n)
+            put(TOPIC_TARGETS, tg)
         put(TOPIC_EVENTS, event(0, "", 0))
         marks = {step: (kind, name) for kind, name, step in interventions}
         for k in range(steps + 1):
