@@ -97,3 +97,44 @@ def test_policy_node_motor_state_reset_parameter_takes_effect(ros_env, procs, ro
 
     assert ros.wait_until(answered, timeout=20), "no core state"
     assert core.last().motor_state_reset is True
+
+
+def test_random_parameter_values_are_accepted_exactly_when_their_rule_accepts_them(ros_env, procs, ros):
+    """Fuzz of the parameter services: random values (NaN, inf, out of range, wrong types) for every
+    parameter that may change while running; each reply agrees with the pure rule, the value read back
+    is the last accepted one, and the node stays up."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter, parameter_value_to_python
+
+    from fly_g1_sim.node_config import node_defaults
+    from fly_g1_sim.param_rules import change_problem, sim_rules
+
+    rules = sim_rules(node_defaults("sim", "sim_node"))
+    live = sorted(n for n, r in rules.items() if not r.read_only and r.kind in (int, float))
+    sim = procs.start_node("sim_node", ros_env, "sim_node ready", mode="lockstep", start_paused=True)
+    values = st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.floats(-10.0, 100.0),
+        st.integers(-(2**40), 2**40),
+        st.integers(-5, 100),
+    )
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(name=st.sampled_from(live), value=values)
+    def check(name, value):
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        result = ros.call(SetParameters, "/sim_node/set_parameters", request, timeout=20).results[0]
+        problem = change_problem(rules, name, value)
+        # rclpy refuses a value of the other numeric type itself; the rule says the same for int -> float
+        assert result.successful == (problem is None), (name, value, result.reason, problem)
+        got = ros.call(GetParameters, "/sim_node/get_parameters", GetParameters.Request(names=[name]), 20)
+        now = parameter_value_to_python(got.values[0])
+        if result.successful:
+            assert now == value, (name, value, now)
+        else:
+            assert rules[name].problem(now) is None, (name, now)
+
+    check()
+    assert sim.proc.poll() is None, sim.output()
