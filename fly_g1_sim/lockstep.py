@@ -18,7 +18,15 @@ Rules:
   a period only publishes the final observation again.
 * Targets answer the observation they carry (step, stamp); in lockstep mode an answer to another
   observation is stale and dropped; after the episode's end targets are ignored.
+* Lockstep: the first accepted targets of an episode fix its source (the publishing policy's tag,
+  JointTargets ``header.frame_id``); targets of another source are counted and rejected
+  (:attr:`TargetsVerdict.FOREIGN`: a second policy on the graph) until the next reset.
 * Un-pausing at step 0 publishes observation 0 again (late subscribers get the episode from step 0).
+* With ``hold_for_policy`` an episode is *held* at step 0 after each reset (the robot on its hoist: no
+  physics step, no sim time) until targets answering observation 0 are accepted
+  (:attr:`TargetsVerdict.STARTED`); only then does the free-running loop advance it. A ``~/step_simulation``
+  request advances a held episode too (an explicit step starts it). The caller re-sends observation 0 and
+  warns while an episode is held (:meth:`LockstepCore.held`).
 """
 
 from __future__ import annotations
@@ -68,6 +76,10 @@ class TargetsVerdict(Enum):
     """Lockstep: an answer to an earlier observation (e.g. a re-sent step 0); dropped."""
     OVER = "over"
     """The episode has ended; ignored."""
+    FOREIGN = "foreign"
+    """Lockstep: from another source than the episode's first targets (a second policy); rejected."""
+    STARTED = "started"
+    """Accepted: the first answer to observation 0 of an episode held for its policy, which starts now."""
 
 
 @dataclass(frozen=True)
@@ -114,6 +126,7 @@ class LockstepCore:
         end_on_termination: whether a termination ends the episode (else it is announced and the sim runs on).
         paused: start paused.
         perturbation: what every episode is perturbed by (:mod:`fly_g1_sim.perturbation`; None: nothing).
+        hold_for_policy: hold each episode at step 0 until a policy answers observation 0 (module rules).
     """
 
     def __init__(
@@ -127,11 +140,15 @@ class LockstepCore:
         end_on_termination: bool,
         paused: bool,
         perturbation: Perturbation | None = None,
+        hold_for_policy: bool = False,
     ) -> None:
         self.sim, self.protocol, self.out = sim, protocol, out
         self.perturbation = perturbation or Perturbation()
         self.lockstep, self.max_steps, self.end_on_termination = lockstep, max_steps, end_on_termination
         self.paused = paused
+        self.hold_for_policy = hold_for_policy
+        self.started = not hold_for_policy
+        """Whether the episode may advance freely (always, without ``hold_for_policy``)."""
         self.pending_steps = 0
         self.step_serial = 0
         """Bumped by each step request, pause change and reset (cancels the step request in progress)."""
@@ -151,6 +168,10 @@ class LockstepCore:
         self.targets = targets_from_action15(np.zeros(15))
         self.answer: tuple[int, Stamp] | None = None
         self.obs_stamp: Stamp = (0, 0)
+        self.source: str | None = None
+        """The episode's targets source (lockstep; None until its first accepted targets)."""
+        self.foreign = 0
+        """Targets rejected as from another source (all episodes)."""
 
     # ------------------------------------------------------------------ episode
     def reset(self, terrain: TerrainInstance, speed: float, yaw: float, seed: int) -> None:
@@ -161,6 +182,7 @@ class LockstepCore:
         self.speed, self.yaw_offset, self.seed = speed, yaw, seed
         self.step = 0
         self.done = False
+        self.started = not self.hold_for_policy
         self.end_text = ""
         self.pending_steps = 0
         self.step_serial += 1
@@ -170,6 +192,7 @@ class LockstepCore:
         self.start_x = float(self.sim.base_pos()[0])
         self.targets = targets_from_action15(np.zeros(15))  # spawn targets until a policy answers
         self.answer = None
+        self.source = None
         self.out.command(speed)
         reason = f"terrain={self.sim.terrain.name} speed={speed} yaw_offset={yaw} seed={seed}"
         if not self.perturbation.is_none:
@@ -190,6 +213,7 @@ class LockstepCore:
             self.publish_observation()  # hold the final state, keep the topics alive
             return None
         self.sim.step(self.targets)
+        self.started = True
         self.step += 1
         self.periods += 1
         if self.pending_steps > 0:
@@ -220,11 +244,21 @@ class LockstepCore:
         return self.answer == (self.step, self.obs_stamp)
 
     def on_targets(
-        self, step: int, stamp: Stamp, q: np.ndarray, kp: np.ndarray | None, kd: np.ndarray | None
+        self,
+        step: int,
+        stamp: Stamp,
+        q: np.ndarray,
+        kp: np.ndarray | None,
+        kd: np.ndarray | None,
+        source: str = "",
     ) -> TargetsVerdict:
-        """Valid targets (29 positions [rad], optional gains) answering observation (``step``, ``stamp``)."""
+        """Valid targets (29 positions [rad], optional gains) answering observation (``step``, ``stamp``),
+        from ``source`` (the publisher's tag)."""
         if self.done:
             return TargetsVerdict.OVER
+        if self.lockstep and self.source is not None and source != self.source:
+            self.foreign += 1
+            return TargetsVerdict.FOREIGN
         answer = (int(step), stamp)
         if self.lockstep and answer != (self.step, self.obs_stamp):
             self.stale += 1
@@ -234,6 +268,11 @@ class LockstepCore:
             self.sim.set_gains(kp, kd)
         self.answer = answer
         self.last_targets_at = self.periods
+        if self.lockstep and self.source is None:
+            self.source = source
+        if not self.started and answer == (0, self.obs_stamp) and self.step == 0:
+            self.started = True
+            return TargetsVerdict.STARTED
         if self.policy_lost:
             self.policy_lost = False
             return TargetsVerdict.RESUMED
@@ -259,8 +298,12 @@ class LockstepCore:
             self.publish_observation()
 
     def running(self) -> bool:
-        """Whether the loop advances now (not paused, or paused with requested steps left)."""
-        return not self.paused or self.pending_steps > 0
+        """Whether the loop advances now (not paused and not held, or with requested steps left)."""
+        return (not self.paused and self.started) or self.pending_steps > 0
+
+    def held(self) -> bool:
+        """Whether the episode is held at step 0 for its policy's first answer (not paused, not over)."""
+        return not self.started and not self.paused and not self.done and self.pending_steps == 0
 
     def step_refusal(self) -> str | None:
         """Why a step request is refused now (not paused, episode over); None when it may run."""

@@ -122,6 +122,7 @@ class InputRangesConfig:
     reset: ResetRanges
     step_simulation: StepRanges
     substitute: SubstituteRanges
+    parameters: dict[str, list[float]]
 
 
 @dataclass(frozen=True)
@@ -240,7 +241,11 @@ class SimParams:
     speed: float
     yaw_offset: float
     seed: int
+    hold_for_policy: bool
     wait_for_policy: float
+    resend_period: float
+    policy_wait_warn: float
+    missed_deadlines_warn: int
     wait_for_subscriber: str
     lockstep_timeout: float
     max_steps: int
@@ -249,6 +254,8 @@ class SimParams:
     start_paused: bool
     publish_odometry: bool
     stats_period: float
+    publisher_check_period: float
+    service_depth: int
     targets_depth: int
     policy_lost_periods: int
     frame_id: str

@@ -17,6 +17,7 @@ Metrics are recomputed from the states with :func:`fly_g1_sim.episode.episode_me
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,10 +75,18 @@ class EpisodeMessages:
 
     events: list[Any]
     by_step: dict[str, dict[int, Any]] = field(default_factory=lambda: {t: {} for t in STREAMS})
+    target_sources: set[str] = field(default_factory=set)
+    """The senders (``header.frame_id``) of the episode's /fly_g1/joint_targets; two: a second policy."""
 
     @property
     def reset(self) -> Any:
         return self.events[0]
+
+    @property
+    def never_stepped(self) -> bool:
+        """No final event and no per-call message past observation 0: the episode made no step (with a
+        RESET after it: reset again before its step 1, e.g. by a burst of ~/reset calls)."""
+        return self.end is None and all(max(run, default=0) == 0 for run in self.by_step.values())
 
     @property
     def end(self) -> Any | None:
@@ -101,18 +110,28 @@ def split_episodes(
     Rules: each RESET event on /fly_g1/events starts the next episode; every other event belongs to the
     episode of the latest RESET before it (events before the first RESET are dropped). A per-call topic has
     one publisher, whose messages the recorder receives and writes in publication order, and within an
-    episode its steps never go down (observation 0 may be sent more than once), so the topic's n-th run of
-    non-decreasing steps is episode n's, whatever the order across topics. RecordError naming ``where``
-    when the bag holds no RESET, when a topic has more runs than there are episodes, or when a run reaches
-    past the final step of its episode (a run matched to the wrong episode).
+    episode its steps never go down (observation 0 may be sent more than once), so a topic's runs of
+    non-decreasing steps are its episodes in order. When a topic has as many runs as there are episodes,
+    the n-th run is episode n's, whatever the order across topics. It has fewer when an episode was reset
+    again before its step 1 (its observation 0 then runs on into the next episode's run; a burst of resets
+    leaves many such) or lost all its messages: then each run goes to the episode of the latest RESET
+    before its first step past 0 in bag order (before its first message if it has none), kept in order and
+    leaving room for the runs after it; an episode without a run has no per-call messages. The senders of
+    the targets (``header.frame_id``) go to :attr:`EpisodeMessages.target_sources`. RecordError
+    naming ``where`` when the bag holds no RESET, when a topic has more runs than there are episodes, or
+    when a run reaches past the final step of its episode (a run matched to the wrong episode).
     """
     episodes: list[EpisodeMessages] = []
+    reset_at: list[int] = []  # bag position of each RESET
     runs: dict[str, list[dict[int, Any]]] = {t: [] for t in STREAMS}
+    sources: list[set[str]] = []  # per /fly_g1/joint_targets run: its senders
+    anchors: dict[str, list[int]] = {t: [] for t in STREAMS}  # bag position that places each run
     last: dict[str, int] = {}
-    for topic, msg in messages:
+    for position, (topic, msg) in enumerate(messages):
         if topic == TOPIC_EVENTS:
             if msg.kind == RESET:
                 episodes.append(EpisodeMessages([msg]))
+                reset_at.append(position)
             elif episodes:
                 episodes[-1].events.append(msg)
             continue
@@ -121,8 +140,15 @@ def split_episodes(
         step = message_step(topic, msg, hz)
         if topic not in last or step < last[topic]:
             runs[topic].append({})
+            anchors[topic].append(position)
+            if topic == TOPIC_TARGETS:
+                sources.append(set())
+        elif step > 0 and last[topic] == 0:
+            anchors[topic][-1] = position  # the run's first step past 0
         last[topic] = step
         runs[topic][-1][step] = msg
+        if topic == TOPIC_TARGETS:
+            sources[-1].add(str(getattr(getattr(msg, "header", None), "frame_id", "")))
     if not episodes:
         raise records.RecordError(f"bag {where}: no RESET event on {TOPIC_EVENTS}")
     for topic, topic_runs in runs.items():
@@ -131,14 +157,30 @@ def split_episodes(
                 f"bag {where}: {topic} holds {len(topic_runs)} episodes, "
                 f"{TOPIC_EVENTS} {len(episodes)} RESET events"
             )
-        for k, run in enumerate(topic_runs):
+        for r, (k, run) in enumerate(zip(_run_episodes(anchors[topic], reset_at), topic_runs, strict=True)):
             end = episodes[k].end
             if end is not None and max(run) > int(end.step):
                 raise records.RecordError(
                     f"bag {where}: {topic} of episode {k} reaches step {max(run)}, past its end at {end.step}"
                 )
             episodes[k].by_step[topic] = run
+            if topic == TOPIC_TARGETS:
+                episodes[k].target_sources = sources[r]
     return episodes
+
+
+def _run_episodes(anchors: list[int], reset_at: list[int]) -> list[int]:
+    """The episode of each of a topic's runs (:func:`split_episodes`' rules): ``anchors`` the bag position
+    placing each run, ``reset_at`` the bag position of each episode's RESET."""
+    n, total = len(anchors), len(reset_at)
+    if n == total:
+        return list(range(n))
+    out: list[int] = []
+    for r, anchor in enumerate(anchors):
+        k = bisect.bisect_left(reset_at, anchor) - 1  # the latest RESET before the anchor
+        low, high = (out[-1] + 1 if out else 0), total - (n - r)
+        out.append(min(max(k, low), high))
+    return out
 
 
 def _lean(msg: Any) -> Any:
@@ -176,7 +218,9 @@ def read_bag_episodes(
     path: str | Path, hz: float = 50.0
 ) -> list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError]:
     """Per episode of the bag at ``path``, in order: (row, arrays), or the RecordError of an episode that
-    cannot be read (a step missing inside it); RecordError for the whole bag when it cannot be split."""
+    cannot be read (a step missing inside it); RecordError for the whole bag when it cannot be split.
+    An episode reset again before its step 1 (:attr:`EpisodeMessages.never_stepped`, a later RESET in the
+    bag) made no policy call and is left out."""
     try:
         decode = MessageDecoder()
     except ImportError as exc:
@@ -185,6 +229,8 @@ def read_bag_episodes(
     custom, episodes, problems = _decoded(path, decode, hz)
     out: list[tuple[dict[str, Any], dict[str, np.ndarray]] | records.RecordError] = []
     for k, ep in enumerate(episodes):
+        if k < len(episodes) - 1 and ep.never_stepped:
+            continue
         where = f"{path} (episode {k})" if len(episodes) > 1 else str(path)
         try:
             out.append(_episode(ep, custom, problems, Path(where), path, hz))
@@ -215,6 +261,11 @@ def _episode(
     cs = ep.by_step[TOPIC_CORE_STATE]
     reset, end, events = ep.reset, ep.end, ep.events
     path = where  # names the episode in errors
+    if len(ep.target_sources) > 1:
+        raise records.RecordError(
+            f"bag {path}: {TOPIC_TARGETS} of the episode come from {len(ep.target_sources)} senders "
+            f"({', '.join(sorted(repr(s) for s in ep.target_sources))}): a second policy ran on the graph"
+        )
     if end is not None:
         steps, incomplete = int(end.step), ""
     else:

@@ -115,8 +115,81 @@ def test_more_runs_on_a_topic_than_resets_is_an_error() -> None:
         split_episodes(msgs, "g")
 
 
-def test_a_run_past_its_episode_end_is_an_error() -> None:
-    """Episode 0's states all lost: episode 1's (longer) run would be taken for episode 0's."""
+def test_an_episode_whose_states_were_all_lost_leaves_the_others_in_place() -> None:
+    """Episode 0's states all lost: the one /joint_states run goes, by bag order, to episode 1."""
     msgs = [m for m in group_bag([5, 20], {}) if not (m[0] == TOPIC_JOINT_STATES and m[1].episode == 0)]
+    first, second = split_episodes(msgs, "g")
+    assert first.by_step[TOPIC_JOINT_STATES] == {}
+    assert sorted(second.by_step[TOPIC_JOINT_STATES]) == list(range(21))
+
+
+def test_a_run_past_its_episode_end_is_an_error() -> None:
+    """Episode 0's states all lost and episode 1's RESET written after all its states: episode 1's
+    (longer) run would be taken for episode 0's."""
+    msgs = [
+        m
+        for m in group_bag([5, 20], {TOPIC_EVENTS: 80})
+        if not (m[0] == TOPIC_JOINT_STATES and m[1].episode == 0)
+    ]
     with pytest.raises(RecordError, match=r"/joint_states of episode 0 reaches step 20, past its end at 5"):
         split_episodes(msgs, "g")
+
+
+def burst_bag(lengths: list[int]) -> list:
+    """A bag of episodes in publication order; length 0: an episode reset again before its step 1 (its
+    RESET and observation 0, answered, without a final event), as a burst of ~/reset calls leaves."""
+    msgs: list = []
+    for e, steps in enumerate(lengths):
+        per_topic = episode_messages(e, steps, resend_0=2)
+        if steps == 0:
+            per_topic[TOPIC_EVENTS] = per_topic[TOPIC_EVENTS][:1]
+        msgs += interleave(per_topic, {})
+    return msgs
+
+
+@pytest.mark.parametrize("lengths", [[0, 0, 0, 30], [0, 7, 0, 0, 12], [9, 0, 0, 0, 0, 0, 0, 0, 30, 0]])
+def test_episodes_reset_before_their_first_step_leave_the_others_under_their_own_reset(lengths) -> None:
+    episodes = split_episodes(burst_bag(lengths), "g")
+    assert [ep.reset.episode for ep in episodes] == list(range(len(lengths)))
+    for e, (ep, steps) in enumerate(zip(episodes, lengths, strict=True)):
+        for topic, by_step in ep.by_step.items():
+            assert {m.episode for m in by_step.values()} <= {e}, (e, topic)
+            if steps:
+                assert sorted(by_step) == list(range(steps + 1)), (e, topic)
+
+
+def test_targets_of_two_senders_are_marked_on_their_episode() -> None:
+    msgs = group_bag([5, 5], {})
+    for topic, m in msgs:
+        if topic == TOPIC_TARGETS:
+            m.header = SimpleNamespace(frame_id=f"/policy_node pid {1 + (m.episode == 1 and m.step >= 2)}")
+    first, second = split_episodes(msgs, "g")
+    assert first.target_sources == {"/policy_node pid 1"}
+    assert second.target_sources == {"/policy_node pid 1", "/policy_node pid 2"}
+
+
+def test_a_bag_episode_driven_by_two_policies_is_refused_naming_them(tmp_path) -> None:
+    from fly_g1_study.bag_episode import read_bag_episodes
+    from test_support.episode_bag import write_episode_bag
+    from test_support.rosenv import require_ros
+
+    require_ros()
+    write_episode_bag(tmp_path / "bag", 20, second_sender_from=3)
+    (episode,) = read_bag_episodes(tmp_path / "bag")
+    assert isinstance(episode, RecordError)
+    assert "come from 2 senders ('', '/policy_node pid 2'): a second policy ran on the graph" in str(episode)
+
+
+def test_episodes_reset_before_their_first_step_are_left_out_of_the_bag_rows(tmp_path) -> None:
+    """A burst of resets (speeds 0.3, 0.3, 0.8) before a 0.5 m/s episode: one row, under its own reset."""
+    from fly_g1_study.bag_episode import read_bag_episodes
+    from test_support.episode_bag import SPEED, write_episode_bag
+    from test_support.rosenv import require_ros
+
+    require_ros()
+    write_episode_bag(tmp_path / "bag", 30, resets_before=(0.3, 0.3, 0.8))
+    (episode,) = read_bag_episodes(tmp_path / "bag")
+    assert not isinstance(episode, RecordError), episode
+    row, arrays = episode
+    assert row["speed"] == SPEED and row["steps"] == 30 and row["complete"], row
+    assert arrays["targets"].shape == (30, 29)

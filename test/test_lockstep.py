@@ -83,11 +83,12 @@ def make_core(
     max_steps: int = 5,
     end_on_termination: bool = True,
     paused: bool = False,
+    hold_for_policy: bool = False,
 ) -> tuple[LockstepCore, Published]:
     out = Published()
     core = LockstepCore(
         sim or FakeSim(), PROTOCOL, out, lockstep=lockstep, max_steps=max_steps,
-        end_on_termination=end_on_termination, paused=paused,
+        end_on_termination=end_on_termination, paused=paused, hold_for_policy=hold_for_policy,
     )  # fmt: skip
     out.core = core
     core.reset(TERRAIN, 0.5, 0.0, 0)
@@ -313,6 +314,79 @@ def test_policy_loss_is_reported_once_until_targets_arrive_again() -> None:
         core.advance()
         reports.append(core.lost_policy(2))
     assert reports == [None, 2, None, None] and answer(core) is TargetsVerdict.RESUMED
+
+
+# ------------------------------------------------------------------------------------------ hold for policy
+@pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "realtime"])
+def test_a_held_episode_does_not_run_until_observation_0_is_answered(lockstep: bool) -> None:
+    core, _ = make_core(lockstep=lockstep, hold_for_policy=True)
+    assert core.held() and not core.running()
+    assert answer(core) is TargetsVerdict.STARTED
+    assert core.running() and not core.held()
+    assert core.advance() is None and core.step == 1
+    assert answer(core) is TargetsVerdict.ACCEPTED  # only the first answer starts it
+
+
+def test_without_the_hold_an_episode_runs_at_once() -> None:
+    core, _ = make_core(hold_for_policy=False)
+    assert core.running() and not core.held()
+    assert answer(core) is TargetsVerdict.ACCEPTED
+
+
+def test_realtime_targets_of_another_observation_do_not_start_a_held_episode() -> None:
+    core, _ = make_core(lockstep=False, hold_for_policy=True)
+    verdict = core.on_targets(437, (8, 740000000), np.full(29, 0.1), None, None)  # the previous episode's
+    assert verdict is TargetsVerdict.ACCEPTED and core.held() and not core.running()
+
+
+def test_every_reset_holds_the_episode_again() -> None:
+    core, _ = make_core(hold_for_policy=True)
+    answer(core)
+    core.advance()
+    core.reset(TERRAIN, 0.3, 0.0, 0)
+    assert core.held() and not core.running()
+
+
+def test_a_step_request_advances_a_held_episode_and_starts_it() -> None:
+    core, _ = make_core(lockstep=False, paused=True, hold_for_policy=True)
+    assert not core.held()  # paused: the user drives it
+    request = core.begin_steps(2)
+    assert core.running()
+    core.advance()
+    core.advance()
+    assert core.steps_settled(request) and core.started
+    core.set_pause(False)
+    assert core.running() and not core.held()
+
+
+# ------------------------------------------------------------------------------------------ second policy
+def from_source(core: LockstepCore, source: str, q: float = 0.1) -> TargetsVerdict:
+    return core.on_targets(core.step, core.obs_stamp, np.full(29, q), None, None, source)
+
+
+def test_lockstep_rejects_and_counts_targets_of_a_second_source() -> None:
+    core, _ = make_core()
+    assert from_source(core, "/policy_node pid 1", 0.1) is TargetsVerdict.ACCEPTED
+    assert from_source(core, "/policy_node pid 2", 0.7) is TargetsVerdict.FOREIGN
+    core.advance()
+    assert from_source(core, "/policy_node pid 2", 0.7) is TargetsVerdict.FOREIGN
+    assert from_source(core, "/policy_node pid 1", 0.2) is TargetsVerdict.ACCEPTED
+    core.advance()
+    assert core.foreign == 2
+    np.testing.assert_array_equal(core.sim.stepped_with[-1], np.full(29, 0.2))  # never the second one's
+
+
+def test_a_reset_lets_a_new_source_drive_the_next_episode() -> None:
+    core, _ = make_core()
+    from_source(core, "a")
+    core.reset(TERRAIN, 0.5, 0.0, 0)
+    assert from_source(core, "b") is TargetsVerdict.ACCEPTED and core.source == "b"
+
+
+def test_realtime_takes_targets_of_any_source() -> None:
+    core, _ = make_core(lockstep=False)
+    assert from_source(core, "a") is TargetsVerdict.ACCEPTED
+    assert from_source(core, "b") is TargetsVerdict.ACCEPTED and core.foreign == 0
 
 
 def test_reset_request_problems_name_each_bad_field() -> None:

@@ -6,7 +6,8 @@ latched condition command) and best-effort + volatile (any publisher, e.g. a pla
 ...`); a sample both receive is used and counted once. When a JointState and an Imu with the same stamp have
 arrived it builds the study observation with the shared builder, calls the controller and publishes
 /fly_g1/joint_targets (fly_g1_msgs/JointTargets, 29 entries, stamped with the observation's stamp, step =
-round(stamp * 50)) and, for t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
+round(stamp * 50), header.frame_id = "<node name> pid <process id>": which policy sent them) and, for
+t_graph, /fly_g1/core_state (fly_g1_msgs/CoreState).
 An observation stamped earlier than the previous one (or at t = 0) starts a new episode: the controller
 is reset (h = beta = 0, previous action 0). A privileged controller (r1, or reference when it means r1)
 also needs /fly_g1/odom (nav_msgs/Odometry, same stamp: the base pose) and the terrain named by the latest
@@ -20,7 +21,9 @@ nothing.
 Malformed messages and values outside config/robot.yaml input_ranges (commands, joint positions and
 velocities, gyro, quaternions, odometry, Substitute calls) are rejected with a message naming field, value
 and range, counted per input and logged (throttled); the node keeps running. ~/input_stats
-(std_srvs/srv/Trigger) answers the counts (received / rejected / lost in transport) as JSON.
+(std_srvs/srv/Trigger) answers the counts (received / rejected / lost in transport) as JSON. Another
+publisher of /fly_g1/joint_targets (a second policy) is warned about every publisher_check_period s
+while the set of them changes.
 
 Interventions (t_graph only; paper, "State and input interventions"; names in
 fly_g1_policy.intervention_names). intervention_node forwards the public /fly_g1/intervention/* services
@@ -37,6 +40,8 @@ fly_g1_policy.intervention_events). The schedule survives episode resets.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 from fly_g1_msgs.msg import CoreState, EpisodeEvent, InterventionState, JointTargets
@@ -61,6 +66,7 @@ from fly_g1_policy.intervention import (
 )
 from fly_g1_policy.intervention_events import AppliedTracker, StateChange
 from fly_g1_policy.intervention_probe import ProbeInputs, probe
+from fly_g1_policy.node_params import policy_rules
 from fly_g1_sim import joints
 from fly_g1_sim.bridge import (
     TOPIC_CMD_VEL,
@@ -85,12 +91,15 @@ from fly_g1_sim.input_ranges import (
     input_ranges,
 )
 from fly_g1_sim.lockstep import episode_terrain, reset_problems
+from fly_g1_sim.node_config import node_defaults
 from fly_g1_sim.nodes.base import (
+    add_parameter_rules,
     create_counted_subscription,
     create_input_stats_service,
     declare_parameters,
     run_node,
     usage,
+    watch_publishers,
 )
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.runner import make_observation
@@ -106,9 +115,13 @@ PARAM_HELP = {
     "publish_full_state": "include the full core state h in /fly_g1/core_state",
     "substitution_depth": "magnitude of the depth substitutions (normalised depth units)",
     "error_throttle": "[s] throttle of bad-input error logs",
+    "publisher_check_period": "[s] look for other publishers of /fly_g1/joint_targets this often",
     "motor_state_reset": "start with the motor-state reset on (h = 0 before every call; t_graph only)",
 }
 
+
+COMMAND_PARAMS = ("command_vx", "command_vy", "command_yaw_rate")
+"""The parameters of the command's three entries (vx [m/s], vy [m/s], yaw rate [rad/s])."""
 
 LATCHED = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -122,7 +135,8 @@ class PolicyNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self.cfg = declare_parameters(self, "policy", NAME)
+        self.rules = policy_rules(node_defaults("policy", NAME))
+        self.cfg = declare_parameters(self, "policy", NAME, self.rules, PARAM_HELP)
         self.controller = make_controller(self.cfg["controller"], self.cfg["checkpoint"])
         self.hz = robot_params().policy_hz
         self.command = np.array(
@@ -189,11 +203,29 @@ class PolicyNode(Node):
         self.create_service(Probe, names.POLICY_SRV_PROBE, self._srv_probe)
         self.create_service(Reset, "~/set_condition", self._srv_set_condition)
         create_input_stats_service(self, self.counters)
+        add_parameter_rules(self, self.rules, self._apply_parameter)
+        self.source = f"{self.get_fully_qualified_name()} pid {os.getpid()}"
+        """header.frame_id of the targets: which policy sent them (lockstep sim_node holds to one)."""
+        watch_publishers(self, TOPIC_TARGETS, float(self.cfg["publisher_check_period"]))
         source = getattr(getattr(self.controller, "tgraph", None), "checkpoint", None)
         self.get_logger().info(
             f"policy_node ready: controller={self.controller.name}"
             + (f" checkpoint={source.path}" if source is not None else "")
         )
+
+    def _apply_parameter(self, name: str, value: object) -> str | None:
+        """Put a changed (checked, not read-only) parameter in force at once: the command (until the next
+        /cmd_vel), the motor-state reset (t_graph only, as its service), the others where they are read."""
+        if name == "motor_state_reset":
+            problem = self._no_interventions()
+            if problem:
+                return f"motor_state_reset: {problem}"
+            self.schedule.set_motor_state_reset(bool(value))
+            self._publish_changes(self.tracker.on_request(self.schedule.upcoming()))
+        elif name in COMMAND_PARAMS:
+            self.command[COMMAND_PARAMS.index(name)] = float(value)
+        self.cfg[name] = value
+        return None
 
     def _reject(self, what: str, exc: Exception, counted: str | None = None) -> None:
         """Count a rejection of input ``counted`` (default ``what``) and log it, throttled; ``what``
@@ -407,6 +439,7 @@ class PolicyNode(Node):
             position=np.asarray(out.targets, dtype=np.float64).tolist(),
         )
         msg.header.stamp = js.header.stamp
+        msg.header.frame_id = self.source
         self.pub_targets.publish(msg)
         self._last_step = step
         tg = self.tgraph

@@ -12,17 +12,26 @@ held. Every message taken from the queue is counted (received / rejected), and t
 message-lost total where it reports one; ~/input_stats (std_srvs/srv/Trigger) answers these counts as
 JSON. In realtime mode, policy_lost_periods policy periods without targets log a warning (once per loss);
 targets arriving after the episode ended are ignored with a throttled warning naming the end.
-Services: ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
+A second source (lockstep): an episode's targets come from the sender (header.frame_id) of its first
+accepted ones; those of another sender (a second policy_node) are rejected, counted and warned about
+(throttled) until the next reset. Another publisher of /joint_states (a second sim_node) is warned about.
+Waiting for a policy (hold_for_policy, both modes): after every reset the robot is held at step 0 (no
+physics step, no sim time; observation 0 re-sent every resend_period s) until targets answering
+observation 0 arrive; then the episode starts, and the log says so. While held, and in lockstep while
+missed_deadlines_warn or more deadlines in a row pass without an answer, a warning every policy_wait_warn s
+says that no policy is answering (fly_g1_sim.policy_watch).
+Services (request queues of depth service_depth, so a burst of concurrent calls is answered in full, one
+after another): ~/reset (fly_g1_msgs/srv/Reset), ~/set_pause (std_srvs/srv/SetBool), ~/step_simulation
   (fly_g1_msgs/srv/StepSimulation: exactly N policy periods while paused, N within
   input_ranges.step_simulation.steps (else refused at once); it answers when they are done with how many it
   advanced, also when ~/set_pause or ~/reset cancels the rest, so it is served by a hidden helper node
   `_sim_node_step` on its own executor thread and never blocks the target subscription). N = 0 (lockstep)
   advances nothing and answers once the policy has answered the current observation; at step 0 it sends
-  observation 0 again (every 0.5 s until answered, at most wait_for_policy s), as un-pausing at step 0 does:
-  a paused driver then knows call t has been made before it steps past it. With wait_for_subscriber set (a
-  node name, e.g. the recorder's), observation 0 is first sent only once that node's subscriptions of
-  /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording started just before the sim
-  gets step 0).
+  observation 0 again (every resend_period s until answered, at most wait_for_policy s), as un-pausing at
+  step 0 does: a paused driver then knows call t has been made before it steps past it. With
+  wait_for_subscriber set (a node name, e.g. the recorder's), observation 0 is first sent only once that
+  node's subscriptions of /joint_states, /imu, /clock and /fly_g1/odom have been matched (so a recording
+  started just before the sim gets step 0).
 Executors: single-threaded ones (rclpy 7.1's MultiThreadedExecutor costs ~10x more per callback, rclpy
 issue #1452); the physics loop runs in its own thread.
 Modes: lockstep (wait for the targets answering observation t, up to lockstep_timeout, else hold the
@@ -73,7 +82,9 @@ from fly_g1_sim.events import EpisodeEvent
 from fly_g1_sim.input_ranges import InputCounters, check_int, input_ranges
 from fly_g1_sim.joints import SDK_JOINT_NAMES
 from fly_g1_sim.lockstep import LockstepCore, TargetsVerdict, episode_terrain, reset_problems
+from fly_g1_sim.node_config import node_defaults
 from fly_g1_sim.nodes.base import (
+    add_parameter_rules,
     create_counted_subscription,
     create_helper_node,
     create_input_stats_service,
@@ -82,8 +93,11 @@ from fly_g1_sim.nodes.base import (
     run_node,
     spin_with_helper,
     usage,
+    watch_publishers,
 )
+from fly_g1_sim.param_rules import sim_rules
 from fly_g1_sim.perturbation import perturbation_from_mapping
+from fly_g1_sim.policy_watch import PolicyWatch
 from fly_g1_sim.robot import subtree_mass
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import terrain_names
@@ -96,7 +110,11 @@ PARAM_HELP = {
     "speed": "forward command [m/s] published on /cmd_vel at reset",
     "yaw_offset": "initial yaw offset [rad]",
     "seed": "terrain seed (0 = evaluation instance)",
-    "wait_for_policy": "[s] lockstep: re-send observation 0 until a policy answers, at most this long",
+    "hold_for_policy": "hold each episode at step 0 until a policy answers observation 0",
+    "wait_for_policy": "[s] lockstep steps at step 0: re-send observation 0 until answered, at most so long",
+    "resend_period": "[s] re-send observation 0 this often while waiting for a policy",
+    "policy_wait_warn": "[s] warn this often while no policy answers",
+    "missed_deadlines_warn": "lockstep: warn after this many missed deadlines in a row (0 = never)",
     "wait_for_subscriber": "node whose matched subscriptions observation 0 awaits (~/step_simulation 0)",
     "lockstep_timeout": "[s] wait for targets before holding the previous ones",
     "max_steps": "policy periods per episode (0 = unlimited)",
@@ -105,7 +123,9 @@ PARAM_HELP = {
     "start_paused": "start paused (use ~/set_pause, ~/step_simulation)",
     "publish_odometry": "publish base ground truth on /fly_g1/odom",
     "stats_period": "[s] timing log period",
+    "publisher_check_period": "[s] look for other publishers of /joint_states this often",
     "targets_depth": "queue depth (KEEP_LAST) of the /fly_g1/joint_targets subscription",
+    "service_depth": "request queue depth (KEEP_LAST) of ~/reset, ~/set_pause and ~/step_simulation",
     "policy_lost_periods": "realtime: warn after this many policy periods without targets (0 = never)",
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
@@ -141,9 +161,8 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
-        self.cfg = declare_parameters(self, "sim", NAME)
-        if self.cfg["mode"] not in ("realtime", "lockstep"):
-            raise ValueError(f"parameter mode must be 'realtime' or 'lockstep', got '{self.cfg['mode']}'")
+        self.rules = sim_rules(node_defaults("sim", NAME))
+        self.cfg = declare_parameters(self, "sim", NAME, self.rules, PARAM_HELP)
         self.lockstep = self.cfg["mode"] == "lockstep"
         perturbation = perturbation_from_mapping(self.cfg)  # ValueError naming the parameter and its range
         self.sim = Simulator(episode_terrain(self.cfg["terrain"], int(self.cfg["seed"])))
@@ -170,12 +189,16 @@ class SimNode(Node):
             int(self.cfg["targets_depth"]),
             self.counters,
         )
-        self.create_service(Reset, "~/reset", self._srv_reset)
-        self.create_service(SetBool, "~/set_pause", self._srv_pause)
+        requests = QoSProfile(depth=int(self.cfg["service_depth"]), reliability=ReliabilityPolicy.RELIABLE)
+        self.create_service(Reset, "~/reset", self._srv_reset, qos_profile=requests)
+        self.create_service(SetBool, "~/set_pause", self._srv_pause, qos_profile=requests)
         create_input_stats_service(self, self.counters)
         self.step_node = create_helper_node(self, "step")
         self.step_node.create_service(
-            StepSimulation, self.get_fully_qualified_name() + "/step_simulation", self._srv_step
+            StepSimulation,
+            self.get_fully_qualified_name() + "/step_simulation",
+            self._srv_step,
+            qos_profile=requests,
         )
         self._init_scene()
 
@@ -192,7 +215,10 @@ class SimNode(Node):
             end_on_termination=bool(self.cfg["end_on_termination"]),
             paused=bool(self.cfg["start_paused"]),
             perturbation=perturbation,
+            hold_for_policy=bool(self.cfg["hold_for_policy"]),
         )
+        self.watch = PolicyWatch(float(self.cfg["policy_wait_warn"]), int(self.cfg["missed_deadlines_warn"]))
+        self._last_resend = 0.0
         with self._cond:
             self.core.reset(
                 episode_terrain(self.cfg["terrain"], int(self.cfg["seed"])),
@@ -205,8 +231,31 @@ class SimNode(Node):
             f"speed={self.core.speed} yaw={self.core.yaw_offset} mass={subtree_mass(self.sim.model):.3f} kg "
             f"paused={self.core.paused} perturbation={perturbation.describe()}"
         )
+        add_parameter_rules(self, self.rules, self._apply_parameter)
+        watch_publishers(self, TOPIC_JOINT_STATES, float(self.cfg["publisher_check_period"]))
         self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
         self._thread.start()
+
+    def _apply_parameter(self, name: str, value: object) -> str | None:
+        """Put a changed (checked, not read-only) parameter in force: from the next period or log on;
+        max_steps and end_on_termination in the running episode, hold_for_policy from the next reset
+        (false releases a held episode at once)."""
+        with self._cond:
+            self.cfg[name] = value
+            core = self.core
+            if name == "max_steps":
+                core.max_steps = int(value)
+            elif name == "end_on_termination":
+                core.end_on_termination = bool(value)
+            elif name == "hold_for_policy":
+                core.hold_for_policy = bool(value)
+                core.started = core.started or not value
+            elif name in ("policy_wait_warn", "missed_deadlines_warn"):
+                self.watch = PolicyWatch(
+                    float(self.cfg["policy_wait_warn"]), int(self.cfg["missed_deadlines_warn"])
+                )
+            self._cond.notify_all()
+        return None
 
     # ------------------------------------------------------------------ outputs of the core
     def event(self, kind: EpisodeEvent, reason: str) -> None:
@@ -279,7 +328,17 @@ class SimNode(Node):
             return
         with self._cond:
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            verdict = self.core.on_targets(int(msg.step), stamp, q, kp, kd)
+            verdict = self.core.on_targets(int(msg.step), stamp, q, kp, kd, msg.header.frame_id)
+            if verdict is TargetsVerdict.FOREIGN:
+                self.counters.rejected(TOPIC_TARGETS)
+                self.get_logger().warning(
+                    f"rejected joint targets from a second source '{msg.header.frame_id}' "
+                    f"({self.core.foreign} so far): this episode's targets come from '{self.core.source}' "
+                    f"({self.count_publishers(TOPIC_TARGETS)} publishers of {TOPIC_TARGETS}; ~/reset "
+                    "lets the next episode's first answer choose)",
+                    throttle_duration_sec=max(1.0, float(self.cfg["error_throttle"])),
+                )
+                return
             if verdict is TargetsVerdict.OVER:
                 self.get_logger().warning(
                     f"episode is over ({self.core.end_text}): targets ignored; call ~/reset to start one",
@@ -290,6 +349,12 @@ class SimNode(Node):
                 return
             if verdict is TargetsVerdict.RESUMED:
                 self.get_logger().info(f"joint targets arrive again at step {self.core.step}")
+            if verdict is TargetsVerdict.STARTED:
+                self.watch.released()
+                self.get_logger().info(
+                    f"policy answered observation 0 ({self.count_publishers(TOPIC_TARGETS)} publisher(s) of "
+                    f"{TOPIC_TARGETS}): the episode starts ({self.cfg['mode']})"
+                )
             self._cond.notify_all()
 
     def _srv_reset(self, req: Reset.Request, res: Reset.Response) -> Reset.Response:
@@ -356,11 +421,11 @@ class SimNode(Node):
     def _await_answer_locked(self, res: StepSimulation.Response) -> StepSimulation.Response:
         """~/step_simulation with steps = 0: wait (lock held) until the current observation is answered.
 
-        At step 0 the observation is always sent again, now and every 0.5 s until that is answered (the
-        one published at reset went out before late subscribers, e.g. a recorder, matched, and a policy
-        may already have answered it; the policy resets on every t = 0 observation, so a repeated call 0
-        is the same call), as un-pausing at step 0 does. At t > 0 nothing is re-sent: a second
-        observation t would be a second call t."""
+        At step 0 the observation is always sent again, now and every resend_period s until that is answered
+        (the one published at reset went out before late subscribers, e.g. a recorder, matched, and a policy
+        may already have answered it; the policy resets on every t = 0 observation, so a repeated call 0 is
+        the same call), as un-pausing at step 0 does. At t > 0 nothing is re-sent: a second observation t
+        would be a second call t."""
         if not self.lockstep:
             res.success, res.message = False, "steps = 0 (wait for the answer) needs mode lockstep"
             return res
@@ -386,7 +451,8 @@ class SimNode(Node):
                 core.publish_observation()
             want = (core.step, core.obs_stamp)
             self._cond.wait_for(
-                lambda w=want: core.answer == w or self._stop or not core.paused, timeout=min(0.5, left)
+                lambda w=want: core.answer == w or self._stop or not core.paused,
+                timeout=min(float(self.cfg["resend_period"]), left),
             )
 
     def _await_subscriber_locked(self, deadline: float) -> bool:
@@ -428,6 +494,10 @@ class SimNode(Node):
         while not self._stop and rclpy.ok(context=self.context):
             with self._cond:
                 if not self.core.running():
+                    if self.core.held():
+                        self._hold_locked()
+                    else:
+                        self.watch.released()
                     self._cond.wait(0.05)
                     next_tick = time.perf_counter()
                     continue
@@ -441,9 +511,25 @@ class SimNode(Node):
                 last_stats = time.monotonic()
                 self.get_logger().info(
                     f"{self.cfg['mode']}: step {self.core.step}, {self.stats.line()}, "
-                    f"rejected targets {self.rejected}, stale answers {self.core.stale}; inputs: "
+                    f"rejected targets {self.rejected}, stale answers {self.core.stale}, targets of a "
+                    f"second source {self.core.foreign}; inputs: "
                     f"{self.counters.line()}"
                 )
+
+    def _hold_locked(self) -> None:
+        """The episode is held at step 0 for its policy: re-send observation 0 every resend_period s (a
+        policy that matched after the reset never got it) and warn every policy_wait_warn s."""
+        now = time.monotonic()
+        if now - self._last_resend >= float(self.cfg["resend_period"]):
+            self._last_resend = now
+            self.core.publish_observation()
+        held = self.watch.held(now)
+        if held is not None:
+            self.get_logger().warning(
+                f"no policy has answered observation 0 for {held:.1f} s: holding the robot at step 0 "
+                f"({self.count_publishers(TOPIC_TARGETS)} publisher(s) of {TOPIC_TARGETS}); start one, "
+                "e.g. ros2 run fly_g1_sim policy_node"
+            )
 
     def _tick(self, next_tick: float) -> float:
         """One loop iteration: a lockstep exchange, or one realtime period on the wall clock
@@ -483,12 +569,13 @@ class SimNode(Node):
                 return
             if core.step == 0:
                 # Discovery takes ~1-2 s and messages sent before a policy has matched are lost, so
-                # the first observation is re-sent every 0.5 s until it is answered (at most
+                # the first observation is re-sent every resend_period s until it is answered (at most
                 # wait_for_policy seconds); the policy resets on every t = 0 observation.
                 deadline = time.monotonic() + float(self.cfg["wait_for_policy"])
                 want0 = (0, core.obs_stamp)
+                resend = float(self.cfg["resend_period"])
                 while core.answer != want0 and time.monotonic() < deadline and not self._stop:
-                    if self._cond.wait_for(lambda w=want0: core.answer == w or self._stop, timeout=0.5):
+                    if self._cond.wait_for(lambda w=want0: core.answer == w or self._stop, timeout=resend):
                         break
                     if core.step != 0:
                         return  # a reset or step happened meanwhile
@@ -504,6 +591,14 @@ class SimNode(Node):
                 return
             if not ok:
                 self.stats.miss()
+            missed = self.watch.deadline(ok, time.monotonic())
+            if missed is not None:
+                self.get_logger().warning(
+                    f"no policy is answering: {missed} deadlines in a row missed "
+                    f"({float(self.cfg['lockstep_timeout']):g} s each) at step {core.step}, holding the "
+                    f"previous targets ({self.count_publishers(TOPIC_TARGETS)} publisher(s) of "
+                    f"{TOPIC_TARGETS})"
+                )
             self.stats.tick(time.perf_counter())
             self._advance_locked()
 
