@@ -10,6 +10,7 @@ from pathlib import Path
 
 from fly_g1_sim.config import repo_root
 from fly_g1_sim.executor_args import add_executor_arguments
+from fly_g1_study.schemas import StudyConfig
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,8 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from fly_g1_sim.signals import interrupt_on_signals
     from fly_g1_sim.typed_config import load, replace
-    from fly_g1_study.headless import run_headless
-    from fly_g1_study.protocol import build_protocol, plan_runs, write_protocol
+    from fly_g1_study.protocol import build_protocol, check_controllers, plan_runs, write_protocol
     from fly_g1_study.records import read_jsonl
 
     if args.backend == "ros" and (args.executor != "local" or args.address):
@@ -48,42 +48,23 @@ def run(args: argparse.Namespace) -> int:
         runs = [r for r in runs if args.only in r.run_id]
         if not runs:
             raise ValueError(f"--only '{args.only}' matches no planned run")
+    check_controllers(cfg, runs)  # a bad checkpoint fails here, before protocol.json exists
+    protocol = out / "protocol.json"
+    new_protocol = not protocol.exists()
     write_protocol(out, build_protocol(cfg, plan_runs(cfg), args.backend))
     workers = int(cfg.workers if args.workers is None else args.workers)
     start = time.perf_counter()
     interrupt_on_signals()  # SIGTERM too: the ROS back end's finally blocks stop the graph processes
     try:
-        if args.backend == "headless" and args.executor == "ray":
-            from fly_g1_study.ray_executor import run_ray
-
-            run_ray(
-                runs,
-                out,
-                cfg.controllers,
-                float(cfg.probes.depth_value),
-                address=args.address,
-                num_cpus=workers,
-                object_store_mb=int(cfg.ray.object_store_mb),
-                max_retries=int(cfg.ray.max_retries),
-                progress=not args.no_progress,
-            )
-        elif args.backend == "headless":
-            run_headless(
-                runs,
-                out,
-                cfg.controllers,
-                float(cfg.probes.depth_value),
-                workers,
-                not args.no_progress,
-            )
-        else:
-            from fly_g1_study.ros_backend import run_ros
-
-            run_ros(runs, out, cfg, progress=not args.no_progress)
+        _run_backend(args, runs, out, cfg, workers)
     except KeyboardInterrupt:
         done = len(read_jsonl(out / "results.jsonl"))
         print(f"stopped with {done} runs done in {out}; the same command resumes", file=sys.stderr)
         return 130
+    except BaseException:
+        if new_protocol and not read_jsonl(out / "results.jsonl"):
+            protocol.unlink(missing_ok=True)  # nothing ran: the protocol must not block a corrected rerun
+        raise
     wall = time.perf_counter() - start
     rows = {r["run_id"]: r for r in read_jsonl(out / "results.jsonl")}
     print(
@@ -100,6 +81,32 @@ def run(args: argparse.Namespace) -> int:
         if sel:
             print(f"  {label:<15} {sum(r['success'] for r in sel)}/{len(sel)} successes")
     return 0
+
+
+def _run_backend(args: argparse.Namespace, runs: list, out: Path, cfg: StudyConfig, workers: int) -> None:
+    """Run ``runs`` into the study directory ``out`` with the back end and executor of ``args``."""
+    if args.backend == "headless" and args.executor == "ray":
+        from fly_g1_study.ray_executor import run_ray
+
+        run_ray(
+            runs,
+            out,
+            cfg.controllers,
+            float(cfg.probes.depth_value),
+            address=args.address,
+            num_cpus=workers,
+            object_store_mb=int(cfg.ray.object_store_mb),
+            max_retries=int(cfg.ray.max_retries),
+            progress=not args.no_progress,
+        )
+    elif args.backend == "headless":
+        from fly_g1_study.headless import run_headless
+
+        run_headless(runs, out, cfg.controllers, float(cfg.probes.depth_value), workers, not args.no_progress)
+    else:
+        from fly_g1_study.ros_backend import run_ros
+
+        run_ros(runs, out, cfg, progress=not args.no_progress)
 
 
 def main(argv: list[str] | None = None) -> int:

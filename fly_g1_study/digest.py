@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fly_g1_study.records import read_jsonl
+
 WALL_KEYS = ("wall_s", "policy_s", "probe_s", "io_s", "elapsed_s", "started", "finished")
 
 
@@ -24,9 +26,11 @@ def _clean(obj: object) -> object:
 
 
 def digest_lines(path: Path) -> str:
-    """Digest of a JSON-lines file, each line without its wall-clock fields, in run-id order."""
+    """Digest of a JSON-lines file, each line without its wall-clock fields, in run-id order (read by
+    :func:`fly_g1_study.records.read_jsonl`: a torn last line is left out with a warning, a bad line
+    elsewhere is a RecordError naming it)."""
     h = hashlib.sha256()
-    lines = [json.loads(x) for x in path.read_text().splitlines() if x.strip()] if path.exists() else []
+    lines = read_jsonl(path)
     for row in sorted(lines, key=lambda r: json.dumps(_clean(r), sort_keys=True)):
         h.update(json.dumps(_clean(row), sort_keys=True).encode())
     return h.hexdigest()

@@ -22,7 +22,7 @@ import numpy as np
 from fly_g1_sim.runner import ControllerOutput, Observation
 from fly_g1_study.metrics import extra_measures
 from fly_g1_study.protocol import PlannedRun
-from fly_g1_study.records import append_jsonl, drop_partial_probes, read_jsonl, save_episode
+from fly_g1_study.records import append_jsonl, drop_partial_probes, resume_rows, save_episode
 
 _WORKER: dict[str, Any] = {}
 
@@ -201,8 +201,9 @@ def run_planned(run: PlannedRun, out: Path, depth_value: float) -> dict[str, Any
 
 
 def pending_runs(runs: list[PlannedRun], out: Path) -> list[PlannedRun]:
-    """The runs of ``runs`` without a row in ``results.jsonl``; drops their partial probe lines."""
-    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    """The runs of ``runs`` without a row in ``results.jsonl`` (a torn last line set aside first:
+    :func:`fly_g1_study.records.resume_rows`); drops their partial probe lines."""
+    done = {r["run_id"] for r in resume_rows(out)}
     todo = [r for r in runs if r.run_id not in done]
     if todo:
         drop_partial_probes(out, {r.run_id for r in todo})

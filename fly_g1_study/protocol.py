@@ -82,6 +82,21 @@ def checkpoint_identity(controller: str, path: str) -> dict[str, Any]:
     return {"kind": kind, "path": str(file), "sha256": hashlib.sha256(Path(file).read_bytes()).hexdigest()}
 
 
+def check_controllers(cfg: StudyConfig, runs: list[PlannedRun]) -> None:
+    """Build every controller ``runs`` use from its checkpoint once, before the protocol file is written:
+    a missing, truncated or wrong checkpoint is an error naming the controller and file, and leaves no
+    protocol.json behind to block the corrected rerun."""
+    from fly_g1_policy.controllers import make_controller
+
+    for kind in sorted({r.controller for r in runs}):
+        path = cfg.controllers.get(kind, "")
+        try:
+            make_controller(kind, path)
+        except (OSError, ValueError, RuntimeError, KeyError) as exc:
+            where = path or "the default checkpoint"
+            raise ConfigError(f"controller '{kind}' ({where}) cannot be loaded: {exc}") from exc
+
+
 def build_protocol(cfg: StudyConfig, runs: list[PlannedRun], backend: str) -> dict[str, Any]:
     """The protocol document: planned runs, conditions, checkpoint hashes, commit, config, machine."""
     proto = load_protocol()

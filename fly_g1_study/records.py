@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -63,30 +64,103 @@ class RecordError(RuntimeError):
     """A study directory or record that is missing, truncated or malformed (message names the file)."""
 
 
+TORN_SUFFIX = ".torn"
+"""A torn last line of ``X.jsonl`` is moved to ``X.jsonl.torn`` (appended, one fragment a line)."""
+
+
 def append_jsonl(path: Path, row: dict[str, Any]) -> None:
-    """Append one JSON line and fsync (a killed study keeps every finished line)."""
+    """Append one JSON line and fsync (a killed study keeps every finished line). A file whose last line
+    lacks its newline (a torn or unterminated line) gets one first, so the new row is a line of its own."""
+    lead = ""
+    if path.exists() and path.stat().st_size > 0:
+        with path.open("rb") as f:
+            f.seek(-1, os.SEEK_END)
+            lead = "" if f.read(1) == b"\n" else "\n"
     with path.open("a") as f:
-        f.write(json.dumps(row, sort_keys=True) + "\n")
+        f.write(lead + json.dumps(row, sort_keys=True) + "\n")
         f.flush()
         os.fsync(f.fileno())
 
 
-def read_jsonl(path: Path) -> list[dict[str, Any]]:
-    """All complete lines of ``path`` (a torn last line from a kill is skipped); [] if missing."""
+def _warn(message: str) -> None:
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def _set_torn_line_aside(path: Path, start: int, fragment: bytes) -> Path:
+    """Append ``fragment`` (the bytes of ``path`` from offset ``start``) to ``<path>.torn``, fsync it, then
+    cut ``path`` at ``start``: the fragment is kept before it leaves the file."""
+    aside = path.with_name(path.name + TORN_SUFFIX)
+    with aside.open("ab") as f:
+        f.write(fragment + b"\n")
+        f.flush()
+        os.fsync(f.fileno())
+    with path.open("r+b") as f:
+        f.truncate(start)
+        f.flush()
+        os.fsync(f.fileno())
+    return aside
+
+
+def read_jsonl(path: Path, repair: bool = False, require: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """Every row of the JSON-lines record ``path`` ([] if missing): the one reader of a study's and a
+    sweep's ``results.jsonl`` and ``probes.jsonl`` (resume, analyze, report, digest, compare).
+
+    A torn last line (no newline at its end and not JSON: a write cut short by a crash) is not a row: it
+    is left out with a warning, and with ``repair`` (a resuming study, the only writer) moved to
+    ``<path>.torn`` and cut from ``path``, so its run has no row and is redone. A complete last row
+    without its newline gets one with ``repair``. Any other line that is not a JSON object, or a row
+    lacking a key of ``require``, is a RecordError naming the file and line; the file is left as it is.
+    """
     if not path.exists():
         return []
-    rows = []
-    lines = path.read_text().splitlines()
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError as exc:
-            if k == len(lines) - 1:
-                break  # torn final line
-            raise RecordError(f"{path}: line {k + 1} is not JSON ({exc})") from exc
+    data = path.read_bytes()
+    rows: list[dict[str, Any]] = []
+    start = 0
+    number = 0
+    while start < len(data):
+        end = data.find(b"\n", start)
+        terminated = end >= 0
+        stop = end if terminated else len(data)
+        raw = data[start:stop]
+        number += 1
+        if raw.strip():
+            try:
+                row = json.loads(raw.decode("utf-8"))
+            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+                if terminated:
+                    raise RecordError(
+                        f"{path}: line {number} is not JSON ({exc}); nothing was changed: "
+                        "remove or fix that line"
+                    ) from exc
+                if repair:
+                    aside = _set_torn_line_aside(path, start, raw)
+                    _warn(
+                        f"{path}: torn last line {number} ({len(raw)} bytes, no newline) moved to "
+                        f"{aside}; its run is redone"
+                    )
+                else:
+                    _warn(f"{path}: torn last line {number} ({len(raw)} bytes, no newline) left out")
+                break
+            if not isinstance(row, dict):
+                raise RecordError(f"{path}: line {number} is not a JSON object ({type(row).__name__})")
+            missing = [k for k in require if k not in row]
+            if missing:
+                raise RecordError(f"{path}: line {number} lacks {missing}")
+            rows.append(row)
+            if not terminated and repair:
+                with path.open("ab") as f:
+                    f.write(b"\n")
+                    f.flush()
+                    os.fsync(f.fileno())
+        start = stop + 1
     return rows
+
+
+def resume_rows(out: Path) -> list[dict[str, Any]]:
+    """The rows of ``out/results.jsonl`` for a resuming study or sweep, after setting a torn last line of
+    ``results.jsonl`` and of ``probes.jsonl`` aside (:func:`read_jsonl` with ``repair``)."""
+    read_jsonl(out / "probes.jsonl", repair=True, require=("run_id",))
+    return read_jsonl(out / "results.jsonl", repair=True, require=("run_id",))
 
 
 def drop_partial_probes(out: Path, redo: set[str]) -> None:

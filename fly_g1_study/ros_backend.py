@@ -61,7 +61,7 @@ from fly_g1_sim.episode import load_protocol
 from fly_g1_sim.robot import robot_params
 from fly_g1_study.metrics import extra_measures, robot_mass
 from fly_g1_study.protocol import PlannedRun, checkpoint_identity
-from fly_g1_study.records import RecordError, append_jsonl, drop_partial_probes, read_jsonl, save_episode
+from fly_g1_study.records import RecordError, append_jsonl, drop_partial_probes, resume_rows, save_episode
 from fly_g1_study.schemas import StudyConfig
 
 REQUIRED_TOPICS = (TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_TARGETS)
@@ -363,7 +363,7 @@ def run_ros(
     (``results.jsonl``). Returns the new rows."""
     from tqdm import tqdm
 
-    old = read_jsonl(out / "results.jsonl")
+    old = resume_rows(out)  # a torn last line set aside
     done = {r["run_id"] for r in old}
     todo = [r for r in runs if r.run_id not in done]
     if todo:

@@ -27,7 +27,7 @@ import numpy as np
 from fly_g1_sim.config import ConfigError, git_commit
 from fly_g1_sim.perturbation import Perturbation
 from fly_g1_sim.typed_config import to_dict
-from fly_g1_study.records import append_jsonl, read_jsonl
+from fly_g1_study.records import append_jsonl, resume_rows
 from fly_g1_study.schemas import SweepConfig
 
 KINDS: tuple[str, ...] = (
@@ -155,8 +155,8 @@ def write_plan(out: Path, cfg: SweepConfig, runs: list[SweepRun]) -> Path:
 
 
 def pending(runs: list[SweepRun], out: Path) -> list[SweepRun]:
-    """The runs without a row in ``results.jsonl``."""
-    done = {r["run_id"] for r in read_jsonl(out / "results.jsonl")}
+    """The runs without a row in ``results.jsonl`` (a torn last line set aside first)."""
+    done = {r["run_id"] for r in resume_rows(out)}
     return [r for r in runs if r.run_id not in done]
 
 

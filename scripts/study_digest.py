@@ -13,6 +13,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from fly_g1_study.digest import study_digests
+from fly_g1_study.records import RecordError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,7 +23,11 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.study / "results.jsonl").is_file():
         print(f"{args.study}: no results.jsonl (not a study directory)", file=sys.stderr)
         return 2
-    parts = study_digests(args.study)
+    try:
+        parts = study_digests(args.study)
+    except RecordError as exc:
+        print(f"study_digest: error: {exc}", file=sys.stderr)
+        return 2
     for k in sorted(p for p in parts if p != "all"):
         print(f"{k:20s} {parts[k][:16]}")
     print(f"{'all':20s} {parts['all'][:16]}")

@@ -183,3 +183,95 @@ def test_compare_two_study_directories_rows_probes_and_timing() -> None:
     q = compare_probes([p, {**p, "step": 50}], [{**p, "delta": [0.5, 0.25 + 1e-7]}])
     assert (q["identical"], q["only_a"], q["kinds_differ"]) == (0, [("a", 50)], [])
     assert q["max_abs_delta_diff"] == pytest.approx(1e-7)
+
+
+ONE_CONDITION = "flat-0.5-+0.00"  # t_graph intact (probed), reference, t_graph reset
+
+
+def _cut_last_line_in_half(path: Path) -> bytes:
+    """Cut ``path``'s last line in half (what a crash mid-write leaves); returns the fragment."""
+    data = path.read_bytes()
+    start = data.rstrip(b"\n").rfind(b"\n") + 1
+    fragment = data[start : start + (len(data) - start) // 2]
+    path.write_bytes(data[:start] + fragment)
+    return fragment
+
+
+def test_a_torn_last_row_is_set_aside_and_its_run_redone(
+    small_study, cfg: StudyConfig, tmp_path: Path
+) -> None:
+    import shutil
+
+    from fly_g1_study.analysis import load
+    from fly_g1_study.digest import WALL_KEYS
+
+    src, runs = small_study
+    out = tmp_path / "study"
+    shutil.copytree(src, out)
+    before = {r["run_id"]: r for r in read_jsonl(out / "results.jsonl")}
+    torn_id = read_jsonl(out / "results.jsonl")[-1]["run_id"]
+    fragment = _cut_last_line_in_half(out / "results.jsonl")
+    redone = run_headless(runs, out, cfg.controllers, 0.5, workers=0, progress=False)
+    assert [r["run_id"] for r in redone] == [torn_id]
+    assert (out / "results.jsonl.torn").read_bytes() == fragment + b"\n"  # the fragment is kept aside
+    rows = read_jsonl(out / "results.jsonl")
+    assert sorted(r["run_id"] for r in rows) == sorted(r.run_id for r in runs)  # each exactly once
+    again = {r["run_id"]: r for r in rows}
+    clean = lambda r: {k: v for k, v in r.items() if k not in WALL_KEYS}  # noqa: E731
+    assert clean(again[torn_id]) == clean(before[torn_id])  # the redone run's row, as before
+    key = lambda p: json.dumps(p, sort_keys=True)  # noqa: E731
+    assert sorted(map(key, read_jsonl(out / "probes.jsonl"))) == sorted(
+        map(key, read_jsonl(src / "probes.jsonl"))
+    )
+    assert run_headless(runs, out, cfg.controllers, 0.5, workers=0, progress=False) == []
+    assert len(load([out]).rows) == len(runs)
+
+
+def test_a_bad_middle_row_stops_the_resume_naming_it_and_changes_nothing(
+    small_study, cfg: StudyConfig, tmp_path: Path
+) -> None:
+    import shutil
+
+    from fly_g1_study.analysis import AnalysisError, load
+    from fly_g1_study.records import RecordError
+
+    src, runs = small_study
+    out = tmp_path / "study"
+    shutil.copytree(src, out)
+    lines = (out / "results.jsonl").read_bytes().splitlines(keepends=True)
+    lines[1] = lines[1][: len(lines[1]) // 2] + b"\n"
+    (out / "results.jsonl").write_bytes(b"".join(lines))
+    before = {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()}
+    with pytest.raises(RecordError, match=r"results.jsonl: line 2 is not JSON"):
+        run_headless(runs, out, cfg.controllers, 0.5, workers=0, progress=False)
+    with pytest.raises(AnalysisError, match="line 2 is not JSON"):
+        load([out])
+    assert {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()} == before
+
+
+def test_a_study_that_failed_to_start_leaves_no_protocol_blocking_the_rerun(tmp_path: Path) -> None:
+    from fly_g1_study.cli import main
+
+    broken = tmp_path / "truncated.onnx"
+    broken.write_bytes(Path(INIT).read_bytes()[:100_000])
+    out = tmp_path / "study"
+    argv = ["--out", str(out), "--only", f"t_graph-intact-{ONE_CONDITION}", "--workers", "0", "--no-progress"]
+    with pytest.raises(ConfigError, match=r"truncated\.onnx"):
+        main([*argv, "--checkpoint", str(broken)])
+    assert not (out / "protocol.json").exists()
+    assert main([*argv, "--checkpoint", INIT]) == 0
+    assert [r["run_id"] for r in read_jsonl(out / "results.jsonl")] == [f"t_graph-intact-{ONE_CONDITION}"]
+
+
+def test_a_study_that_fails_before_any_row_removes_its_new_protocol(tmp_path: Path, monkeypatch) -> None:
+    from fly_g1_study import cli
+
+    def fail(*args, **kwargs) -> None:
+        raise RuntimeError("the back end failed before its first run")
+
+    monkeypatch.setattr(cli, "_run_backend", fail)
+    out = tmp_path / "study"
+    argv = ["--out", str(out), "--only", f"t_graph-intact-{ONE_CONDITION}", "--checkpoint", INIT]
+    with pytest.raises(RuntimeError, match="before its first run"):
+        cli.main(argv)
+    assert not (out / "protocol.json").exists()
