@@ -91,7 +91,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _render(args: argparse.Namespace) -> int:
     from fly_g1_study.analysis import load
-    from fly_g1_study.render import episode_source, render_times, render_video
+    from fly_g1_study.render import default_frame_path, episode_source, render_times, render_video
 
     data = load([Path(args.source)])
     if args.atlas:
@@ -108,7 +108,7 @@ def _render(args: argparse.Namespace) -> int:
 
         times = args.time or [float(arrays["time"][-1])]
         frames = render_times(terrain, arrays, times, label, speed, seed)
-        base = Path(args.out or f"{run_id}.png")
+        base = Path(args.out) if args.out else default_frame_path(run_id)  # a bag's names: no path
         base.parent.mkdir(parents=True, exist_ok=True)
         for fr in frames:
             path = base if len(frames) == 1 else base.with_name(f"{base.stem}_{fr.time:.2f}s{base.suffix}")
@@ -145,7 +145,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("source", help="a bag directory / .mcap file, or a study directory (with --run)")
     rd.add_argument("--run", default="", help="run id in a study directory (default: its first run)")
     rd.add_argument("--time", type=float, nargs="*", default=[], help="times [s] of PNG frames")
-    rd.add_argument("--out", default="", help="PNG path of the frame(s) (default: <run_id>.png)")
+    rd.add_argument(
+        "--out",
+        default="",
+        help="PNG path of the frame(s) (default: ./<run_id>.png, the run id's path characters as _)",
+    )
     rd.add_argument(
         "--video", default="", help="write the whole episode as .mp4 (needs ffmpeg writer) or .gif"
     )

@@ -259,6 +259,23 @@ def render_video(
     return out
 
 
+_SAFE_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._+-")
+
+
+def safe_basename(text: str, fallback: str = "episode") -> str:
+    """A file name made from recorded text (a run id built from a bag's metadata): every character outside
+    ``[A-Za-z0-9._+-]`` (path separators included) becomes ``_`` and leading dots are dropped, so the name
+    has no directory part and cannot climb out of the folder it is joined to; ``fallback`` when empty."""
+    name = "".join(c if c in _SAFE_CHARS else "_" for c in str(text)).lstrip(".")
+    return name or fallback
+
+
+def default_frame_path(run_id: str, folder: Path | None = None) -> Path:
+    """``<folder>/<safe run id>.png``: the default output of ``fly-g1 render`` (``folder``: the working
+    folder when None), never outside ``folder`` whatever the recorded names hold."""
+    return (Path.cwd() if folder is None else Path(folder)) / f"{safe_basename(run_id)}.png"
+
+
 def episode_source(data: Any, run_id: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """(row, arrays) of ``run_id`` in a :class:`StudyData`; KeyError listing the runs when absent."""
     row = data.find(run_id=run_id)

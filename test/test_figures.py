@@ -106,3 +106,32 @@ def test_unavailable_video_format_is_a_clear_error(tmp_path):
         except ImportError:
             with pytest.raises(render.RenderUnavailableError, match="MP4 needs"):
                 render.video_writer(tmp_path / "x.mp4")
+
+
+@pytest.mark.parametrize("name", ["ABSOLUTE/elsewhere/x", "../x", "..", "a/../../b"])
+def test_render_of_a_bag_writes_under_the_working_folder_whatever_its_metadata_names(
+    tmp_path, monkeypatch, name
+):
+    from fly_g1_study.main import main
+    from test_support.episode_bag import write_episode_bag
+
+    _render()
+    work = tmp_path / "work"
+    (tmp_path / "elsewhere").mkdir()
+    work.mkdir()
+    controller = name.replace("ABSOLUTE", str(tmp_path))
+    write_episode_bag(work / "bag", 10, controller=controller)
+    monkeypatch.chdir(work)
+    assert main(["render", "bag"]) == 0
+    written = sorted(tmp_path.rglob("*.png"))
+    assert len(written) == 1 and written[0].parent == work
+    assert "/" not in written[0].name and not written[0].name.startswith(".")
+
+
+def test_safe_basename_keeps_plain_run_ids_and_drops_every_path_part():
+    from fly_g1_study.render import safe_basename
+
+    assert safe_basename("t_graph-intact-flat-0.5-+0.00") == "t_graph-intact-flat-0.5-+0.00"
+    assert safe_basename("/etc/passwd") == "_etc_passwd"
+    assert safe_basename("..") == "episode" and safe_basename("../x") == "_x"
+    assert safe_basename("a\\b\x00c") == "a_b_c"
