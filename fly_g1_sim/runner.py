@@ -441,7 +441,9 @@ def run_episode(
         speed: forward command v (m/s).
         yaw_offset: initial base yaw (rad).
         simulator: reused (and reset) if given, else created.
-        max_calls: stop earlier (smoke tests); success then needs the full protocol length anyway.
+        max_calls: the number of calls to make instead of ``protocol.policy_calls``: fewer (smoke
+            tests) or more (the replay of a recorded episode longer than the protocol); success needs
+            ``protocol.policy_calls`` calls either way.
         perturbation: what the episode is perturbed by (None: nothing; :mod:`fly_g1_sim.perturbation`).
             The record's ``observation`` rows are the controller's (perturbed) input.
         seed: the episode seed (observation noise).
@@ -452,7 +454,7 @@ def run_episode(
     sim = simulator or Simulator(terrain)
     sim.reset(terrain, speed=speed, yaw=yaw_offset, seed=seed, perturbation=perturbation)
     controller.reset()
-    n = protocol.policy_calls if max_calls is None else min(max_calls, protocol.policy_calls)
+    n = protocol.policy_calls if max_calls is None else int(max_calls)
     nj = joints.NUM_JOINTS
 
     time = np.empty(n + 1)

@@ -140,7 +140,7 @@ def test_missing_episode_file_is_named(tmp_path):
         d.episode("t_graph-intact-flat-0.5-+0.00")
 
 
-def _write_episode_bag(path, record, hz=50.0):
+def _write_episode_bag(path, record, hz=50.0, controller="hold"):
     """A bag of one headless episode as the ROS graph records it (states, targets, events)."""
     require_ros()
     from fly_g1_msgs.msg import EpisodeEvent, JointTargets
@@ -160,7 +160,7 @@ def _write_episode_bag(path, record, hz=50.0):
         "/fly_g1/joint_targets": "fly_g1_msgs/msg/JointTargets",
         "/fly_g1/events": "fly_g1_msgs/msg/EpisodeEvent",
     }
-    with BagWriter(path, custom_data={"controller": "hold"}) as bag:
+    with BagWriter(path, custom_data={"controller": controller}) as bag:
         for topic, type_str in types.items():
             bag.add_topic(topic, type_str)
         ev = EpisodeEvent(kind=0, terrain=record.terrain, speed=record.speed, yaw_offset=record.yaw_offset)
@@ -200,3 +200,21 @@ def test_bag_episode_matches_the_recorded_states(tmp_path):
     assert np.array_equal(arr["q"], record.q) and np.array_equal(arr["base_pos"], record.base_pos)
     assert row["forward_displacement"] == pytest.approx(record.metrics.forward_displacement)
     assert row["yaw_drift"] == pytest.approx(analysis.yaw_drift(record.base_quat))
+
+
+def test_replay_check_of_an_episode_longer_than_the_protocol_is_exact(tmp_path):
+    """A bag of 650 calls (sim_node max_steps:=650) replays for 650 calls, not the protocol's 600."""
+    from dataclasses import replace
+
+    from fly_g1_policy.controllers import make_controller
+    from fly_g1_sim.episode import load_protocol
+    from fly_g1_sim.runner import run_episode
+    from fly_g1_study.exact import check_replay
+
+    longer = replace(load_protocol(), policy_calls=650)
+    record = run_episode(make_controller("t_graph"), "flat", 0.5, 0.0, protocol=longer)
+    assert record.steps == 650 and not record.metrics.terminated
+    _write_episode_bag(tmp_path / "bag", record, controller="t_graph")
+    result = check_replay(tmp_path / "bag")
+    assert result.mismatches == [] and result.ok
+    assert (result.steps_replayed, result.compared_states) == (650, 651)
