@@ -182,3 +182,49 @@ def test_a_reset_switched_off_before_the_end_is_a_live_reset() -> None:
     assert intervention_label([], True) == "reset"
     assert intervention_label([], False, "live_motor_state_reset") == "live_motor_state_reset"
     assert intervention_label([], False, "none") == "intact"
+
+
+class _FullDisk:
+    """A file whose every write fails as on a full disk (ENOSPC); the rest goes to the real file."""
+
+    def __init__(self, real) -> None:
+        self._real = real
+
+    def write(self, data) -> int:
+        import errno
+        import os
+
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    def __getattr__(self, name: str):
+        return getattr(self._real, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._real.close()
+
+
+def test_reindex_on_a_full_disk_is_one_clear_error_and_leaves_no_temp_file(half: Path, monkeypatch, capsys):
+    import builtins
+
+    from fly_g1_sim.bag import recover
+    from fly_g1_sim.cli.verbs.bag_commands import main
+
+    real_open = builtins.open
+
+    def full_open(path, mode="r", *args, **kwargs):
+        f = real_open(path, mode, *args, **kwargs)
+        return _FullDisk(f) if str(path).endswith(".reindex.tmp") else f
+
+    before = {p.name: p.read_bytes() for p in half.parent.iterdir()}
+    monkeypatch.setattr(recover, "open", full_open, raising=False)
+    assert main(["reindex", str(half.parent)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "ros2 bag reindex: error:" in err and "No space left on device" in err and half.name in err
+    assert {p.name: p.read_bytes() for p in half.parent.iterdir()} == before  # no temp file, nothing changed
+    monkeypatch.undo()
+    assert main(["reindex", str(half.parent)]) == 0  # space again: the same command finishes the bag
+    assert (half.parent / f"{half.name}.unfinished").is_file()

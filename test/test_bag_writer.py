@@ -208,3 +208,33 @@ def wait_until(predicate, timeout: float = 5.0) -> bool:
             return True
         time.sleep(0.01)
     return predicate()
+
+
+def test_recorder_core_does_not_count_a_chunk_it_failed_to_write(tmp_path):
+    """A full disk (ENOSPC) at a chunk write: the chunk's messages are lost, not written; counts add up."""
+    import errno
+    import os
+
+    from fly_g1_sim.bag.recorder import RecorderCore
+
+    size = len(joint_state_bytes(0)) + 31  # what a message adds to the chunk in progress
+    w = BagWriter(tmp_path / "bag", WriterOptions(chunk_size=4 * size, flush_period=3600.0, fsync=False))
+    core = RecorderCore(w, queue_size=1000)
+    core.add_topic("/joint_states", "sensor_msgs/msg/JointState", [])
+    for i in range(4):  # the fourth message fills the first chunk: written
+        core.offer("/joint_states", joint_state_bytes(i), i)
+    assert wait_until(lambda: core.stats.written == 4)
+
+    def full(data: bytes) -> None:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    w._writer._write = full  # every later write of the MCAP file fails as on a full disk
+    for i in range(4, 8):  # the second chunk: its write fails at the eighth message
+        core.offer("/joint_states", joint_state_bytes(i), i)
+    assert wait_until(lambda: core.error is not None)
+    with pytest.raises(BagError, match="No space left on device"):
+        core.close()
+    s = core.stats
+    assert s.written == 4 and s.per_topic["/joint_states"] == 4  # the first chunk only
+    assert s.lost == 4 and s.received == s.written + s.dropped + s.lost
+    assert "lost 4" in core.stats_line(1)

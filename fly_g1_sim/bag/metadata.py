@@ -105,6 +105,7 @@ def write(bag_dir: Path, data: dict[str, Any]) -> None:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except OSError as exc:
+        tmp.unlink(missing_ok=True)
         raise BagError(f"bag '{bag_dir}': cannot write {METADATA_FILE}: {exc.strerror or exc}") from exc
 
 

@@ -130,12 +130,17 @@ def parse_custom_data(items: list[str]) -> dict[str, str]:
 
 @dataclass
 class RecorderStats:
-    """Counters since start: received, written, dropped (queue full) messages, bytes received, and the
-    hand-over queue's high-water mark [messages] (what the recorder buffered at most: a memory bound)."""
+    """Counters since start: received, written (in chunks on disk: not the chunk in progress, nor a chunk
+    whose write failed), dropped (not queued: queue full, or after a write error) and lost (queued, then
+    not written because a write failed: the chunk that failed and what was queued behind it) messages,
+    bytes received, and the hand-over queue's high-water mark [messages] (what the recorder buffered at
+    most: a memory bound). ``per_topic``: written per topic. After ``close``: received = written + dropped
+    + lost."""
 
     received: int = 0
     written: int = 0
     dropped: int = 0
+    lost: int = 0
     bytes: int = 0
     max_queued: int = 0
     per_topic: dict[str, int] = field(default_factory=dict)
@@ -157,6 +162,7 @@ class RecorderCore:
         self._queue: queue.Queue[tuple[str, bytes, int] | None] = queue.Queue(maxsize=queue_size)
         self._tick = tick_period
         self._lock = threading.Lock()
+        self._handed = 0  # messages taken from the queue (written + in the writer's open chunk + lost)
         self._thread = threading.Thread(target=self._run, name="bag_writer", daemon=True)
         self._thread.start()
 
@@ -190,10 +196,28 @@ class RecorderCore:
     def stats_line(self, topics: int) -> str:
         """Counts for the log, recording ``topics`` topics."""
         s = self.stats
-        return (
+        line = (
             f"received {s.received}, written {s.written}, dropped {s.dropped}, queued {self.queued} "
             f"(max {s.max_queued}) on {topics} topics"
         )
+        if s.lost:
+            line += f"; lost {s.lost} (queued, not written: a write failed)"
+        return line
+
+    def _count(self) -> None:
+        """Take the written counts from the writer (messages on disk); under ``_lock``."""
+        committed = self.writer.committed_count
+        if committed != self.stats.written:
+            self.stats.written = committed
+            for name, topic in self.writer.topics.items():
+                self.stats.per_topic[name] = topic.count
+
+    def _failed(self, error: BagError) -> None:
+        """Keep the first write error; what was taken from the queue but not written is lost. Under
+        ``_lock``."""
+        self.error = self.error or error
+        self._count()
+        self.stats.lost = self._handed - self.stats.written
 
     def _run(self) -> None:
         while True:
@@ -204,19 +228,25 @@ class RecorderCore:
             if item is None:
                 return
             if self.error is not None:
+                if item:
+                    with self._lock:
+                        self._handed += 1
+                        self.stats.lost = self._handed - self.stats.written
                 continue
-            try:
-                with self._lock:
+            with self._lock:
+                try:
                     if item:
                         topic, data, t_ns = item
+                        self._handed += 1
                         self.writer.write(topic, data, t_ns)
-                        self.stats.written += 1
-                        self.stats.per_topic[topic] += 1
                     self.writer.tick()
-            except BagError as exc:
-                self.error = exc
-            except Exception as exc:  # e.g. the file closed under the writer: never a silent stop
-                self.error = BagError(f"bag '{self.writer.path}': write failed: {type(exc).__name__}: {exc}")
+                    self._count()
+                except BagError as exc:
+                    self._failed(exc)
+                except Exception as exc:  # e.g. the file closed under the writer: never a silent stop
+                    self._failed(
+                        BagError(f"bag '{self.writer.path}': write failed: {type(exc).__name__}: {exc}")
+                    )
 
     def close(self, timeout: float = 30.0) -> None:
         """Write what is queued, finish the bag. Raises the write error, if one happened."""
@@ -227,7 +257,8 @@ class RecorderCore:
             if not self.writer.closed:
                 try:
                     self.writer.close()
+                    self._count()
                 except BagError as exc:
-                    self.error = self.error or exc
+                    self._failed(exc)
         if self.error is not None:
             raise self.error

@@ -34,8 +34,29 @@ from fly_g1_sim.bag.reader import FileScan, iter_file, scan_file
 
 
 def _rewrite(path: Path, scan: FileScan) -> FileScan:
-    """Copy the readable messages of ``path`` into a finished MCAP file at the same path."""
+    """Copy the readable messages of ``path`` into a finished MCAP file at the same path. A write that
+    fails (a full disk: ENOSPC) is a BagError naming the file and the reason; the temporary file is removed
+    and the original left as it was."""
     tmp = path.with_name(path.name + ".reindex.tmp")
+    try:
+        _copy_readable(path, tmp, scan)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise BagError(
+            f"bag '{path.parent}': cannot reindex {path.name}: {exc.strerror or exc}; "
+            f"{path.name} is unchanged (free space and run reindex again)"
+        ) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    keep = path.with_name(path.name + ".unfinished")
+    os.replace(path, keep)
+    os.replace(tmp, path)
+    return scan_file(path)
+
+
+def _copy_readable(path: Path, tmp: Path, scan: FileScan) -> None:
+    """Write the readable messages of ``path`` (its ``scan``) as a finished MCAP file ``tmp``, fsynced."""
     with open(tmp, "wb") as out:
         writer = Writer(out, compression=CompressionType.ZSTD)
         writer.start(profile=MCAP_PROFILE, library="fly_g1 reindex")
@@ -58,10 +79,6 @@ def _rewrite(path: Path, scan: FileScan) -> FileScan:
         writer.finish()
         out.flush()
         os.fsync(out.fileno())
-    keep = path.with_name(path.name + ".unfinished")
-    os.replace(path, keep)
-    os.replace(tmp, path)
-    return scan_file(path)
 
 
 def _listed_in(bag_dir: Path, name: str) -> bool:

@@ -249,6 +249,12 @@ class BagWriter:
         return sum(f.count for f in self.files) + self._pending_file.count
 
     @property
+    def committed_count(self) -> int:
+        """Messages in chunks written to disk (what metadata.yaml counts); not the chunk in progress,
+        nor a chunk whose write failed."""
+        return sum(f.count for f in self.files)
+
+    @property
     def bytes_written(self) -> int:
         """[bytes] on disk in every file, plus the chunk in progress (uncompressed estimate)."""
         done = sum((self.path / f.path).stat().st_size for f in self.files[:-1])

@@ -166,3 +166,7 @@ def main(argv: list[str]) -> int:
     except BagError as exc:
         sys.stderr.write(f"ros2 bag {argv[0]}: error: {exc}\n")
         return 1
+    except OSError as exc:  # a file system error no verb turned into a BagError: one line, not a traceback
+        where = f" ({exc.filename})" if exc.filename else ""
+        sys.stderr.write(f"ros2 bag {argv[0]}: error: {exc.strerror or exc}{where}\n")
+        return 1
