@@ -256,6 +256,53 @@ def condition_table(data: StudyData) -> list[dict[str, Any]]:
     return out
 
 
+COUNTED_CONTROLLERS = ("t_graph", "reference")
+"""The controllers of the study's tables and macros; runs of any other are counted under their own name
+(:func:`controller_counts`) and named by :func:`uncounted_controllers`."""
+
+
+def controller_counts(data: StudyData) -> list[dict[str, Any]]:
+    """``{"controller", "intervention", "successes", "runs"}`` per controller and intervention over the
+    finished runs of every controller in ``data``, also those outside :data:`COUNTED_CONTROLLERS`."""
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    for r in data.finished():
+        key = (str(r["controller"]), str(r["intervention"]))
+        item = out.setdefault(key, {"controller": key[0], "intervention": key[1], "successes": 0, "runs": 0})
+        item["runs"] += 1
+        item["successes"] += int(bool(r["success"]))
+    return [out[k] for k in sorted(out)]
+
+
+def uncounted_controllers(data: StudyData) -> dict[str, list[str]]:
+    """Controller -> run ids of the runs whose controller is not one of :data:`COUNTED_CONTROLLERS`: in no
+    table, macro or success count of the study, only in :func:`controller_counts`."""
+    out: dict[str, list[str]] = {}
+    for r in data.rows:
+        if r["controller"] not in COUNTED_CONTROLLERS:
+            out.setdefault(str(r["controller"]), []).append(str(r["run_id"]))
+    return out
+
+
+def uncounted_warnings(data: StudyData) -> list[str]:
+    """One warning line per controller of :func:`uncounted_controllers`, saying whether the name is a
+    controller kind at all (:data:`fly_g1_policy.controllers.CONTROLLERS`)."""
+    from fly_g1_policy.controllers import CONTROLLERS
+
+    lines = []
+    for name, runs in uncounted_controllers(data).items():
+        what = (
+            "a controller kind"
+            if name in CONTROLLERS
+            else f"an unknown controller (kinds: {', '.join(CONTROLLERS)})"
+        )
+        shown = ", ".join(runs[:3]) + (f", ... ({len(runs)} runs)" if len(runs) > 3 else "")
+        lines.append(
+            f"controller {name!r} of {shown} is {what}, not one the study counts "
+            f"({', '.join(COUNTED_CONTROLLERS)}): in no table or macro, counted under its own name"
+        )
+    return lines
+
+
 def _median(values: Iterable[Any]) -> float:
     v = [float(x) for x in values if x is not None and np.isfinite(float(x))]
     return float(np.median(v)) if v else float("nan")

@@ -55,6 +55,17 @@ def _print_run_notes(rows: list[dict[str, Any]]) -> None:
         print(line)
 
 
+def _print_controllers(summary: dict[str, Any]) -> None:
+    """Successes / runs per controller and intervention, the controllers outside the macros marked."""
+    uncounted = set(summary.get("uncounted", {}))
+    items = []
+    for c in summary.get("controllers", []):
+        mark = " (not in the macros)" if c["controller"] in uncounted else ""
+        items.append(f"{c['controller']}/{c['intervention']} {c['successes']}/{c['runs']}{mark}")
+    if items:
+        print("successes per controller: " + ", ".join(items))
+
+
 def _print_figures(figures: dict[str, Any]) -> None:
     for name, item in figures.items():
         print(f"  {name:<16} {item}")
@@ -70,6 +81,7 @@ def _analyze(args: argparse.Namespace) -> int:
     print(f"{len(result.data.rows)} runs, {len(result.data.probes)} probe states from {result.data.source}")
     _print_run_notes(result.data.rows)
     _print_headline(result.summary)
+    _print_controllers(result.summary)
     print("tables: " + ", ".join(str(p) for p in result.tables))
     print("figures:")
     _print_figures(result.figures)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fly_g1_study.analysis import StudyData, load, write_tables
+from fly_g1_study.analysis import StudyData, load, uncounted_warnings, write_tables
 from fly_g1_study.summary import build_summary
 
 
@@ -44,6 +45,8 @@ def analyze(
     from fly_g1_study.figures import all_figures
 
     data = data if data is not None else load(paths)
+    for line in uncounted_warnings(data):
+        print(f"warning: {line}", file=sys.stderr)
     summary = build_summary(data)
     tables = write_tables(data, out_dir, summary)
     if connectome is None:

@@ -21,7 +21,13 @@ from typing import Any
 import numpy as np
 
 from fly_g1_sim.typed_config import load
-from fly_g1_study.analysis import StudyData, probe_deltas, reset_fall_times
+from fly_g1_study.analysis import (
+    StudyData,
+    controller_counts,
+    probe_deltas,
+    reset_fall_times,
+    uncounted_controllers,
+)
 from fly_g1_study.schemas import PaperValuesConfig
 
 MACROS = (
@@ -108,7 +114,9 @@ def compare(values: dict[str, Any], paper: PaperValuesConfig | None = None) -> l
 
 
 def build_summary(data: StudyData) -> dict[str, Any]:
-    """Everything ``summary.json`` holds: headline macros, denominators, z, and the comparison."""
+    """Everything ``summary.json`` holds: headline macros, denominators, successes / runs per controller
+    and intervention (``controllers``, every controller; ``uncounted``: those outside the macros), z, and
+    the comparison."""
     values = headline(data)
     return {
         "source": data.source,
@@ -116,6 +124,8 @@ def build_summary(data: StudyData) -> dict[str, Any]:
         "runs": len(data.rows),
         "headline": values,
         "denominators": run_counts(data),
+        "controllers": controller_counts(data),
+        "uncounted": uncounted_controllers(data),
         "z": z_overall(data),
         "paper_comparison": compare(values),
     }

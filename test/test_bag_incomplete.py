@@ -228,3 +228,25 @@ def test_reindex_on_a_full_disk_is_one_clear_error_and_leaves_no_temp_file(half:
     monkeypatch.undo()
     assert main(["reindex", str(half.parent)]) == 0  # space again: the same command finishes the bag
     assert (half.parent / f"{half.name}.unfinished").is_file()
+
+
+def test_analyze_warns_of_an_unknown_controller_and_counts_it_under_its_name(tmp_path: Path) -> None:
+    import json
+
+    require_ros()
+    write_episode_bag(tmp_path / "graph", STEPS)
+    write_episode_bag(tmp_path / "odd", STEPS, controller="banana")
+    out = tmp_path / "an"
+    bags = [str(tmp_path / "graph"), str(tmp_path / "odd")]
+    res = run("fly_g1_study.main", "analyze", *bags, "--out", str(out), "--no-images")
+    assert res.returncode == 0, res.stderr
+    assert (
+        "warning: controller 'banana' of banana-intact-flat-0.5-+0.00 is an unknown controller" in res.stderr
+    )
+    assert "banana/intact 0/1 (not in the macros)" in res.stdout and "t_graph/intact 0/1" in res.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert {"controller": "banana", "intervention": "intact", "successes": 0, "runs": 1} in summary[
+        "controllers"
+    ]
+    assert summary["uncounted"] == {"banana": ["banana-intact-flat-0.5-+0.00"]}
+    assert summary["denominators"]["GraphSuccess"] == 1  # the t_graph bag only
