@@ -3,7 +3,32 @@ SIGINT and SIGTERM alike; ``ros2`` and the node executables take SIGINT even whe
 
 from __future__ import annotations
 
+import contextlib
 import signal
+from collections.abc import Iterator
+
+TERMINATED_STATUS = 128 + signal.SIGTERM
+"""The conventional exit status of a command stopped by SIGTERM (143)."""
+
+
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM inside :func:`sigterm_raises`; a BaseException, as
+    KeyboardInterrupt, so ``except Exception`` blocks let it through."""
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """While inside, SIGTERM raises :class:`Terminated` in the main thread (``finally`` blocks run, the
+    caller exits with :data:`TERMINATED_STATUS`); the previous handler is restored on leaving."""
+
+    def terminated(signum, frame):
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def interrupt_on_signals() -> None:

@@ -146,3 +146,17 @@ def test_bag_info_on_a_missing_bag_is_one_clear_line(ros_env, tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
     assert f"bag '{tmp_path / 'none'}' does not exist" in result.stderr
+
+
+@pytest.mark.parametrize(("sig", "status"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_topic_echo_once_stopped_by_a_signal_exits_quietly(ros_env, procs, sig, status):
+    import signal
+
+    echo = procs.start(
+        ["ros2", "topic", "echo", "--once", "/fly_g1_test_silent", "std_msgs/msg/String"], ros_env
+    )
+    time.sleep(5.0)  # past start-up and the wait for publishers: spinning for a message
+    assert echo.proc.poll() is None, echo.output()
+    echo.proc.send_signal(getattr(signal, sig))
+    assert echo.proc.wait(timeout=20) == status, echo.output()
+    assert "Traceback" not in echo.output() and "Exception" not in echo.output(), echo.output()

@@ -8,21 +8,30 @@ import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from fly_g1_sim.signals import sigterm_raises
+
 
 @contextlib.contextmanager
 def cli_node(verb: str) -> Iterator[Any]:
-    """Initialise rclpy and yield an anonymous node; always shuts down."""
+    """Initialise rclpy and yield an anonymous node; always shuts down. rclpy installs no signal handlers
+    here: SIGINT raises KeyboardInterrupt and SIGTERM :class:`fly_g1_sim.signals.Terminated` in the main
+    thread (a spin returns within its 50 ms wait), so the node is destroyed and the verb exits quietly
+    (130 or 143, :func:`fly_g1_sim.cli.ros2._guard`) instead of dying in a spin of a shut-down context."""
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=[])
-    node = rclpy.create_node(
-        f"_ros2cli_{verb}_{os.getpid()}", start_parameter_services=False, enable_rosout=False
-    )
-    try:
-        yield node
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with sigterm_raises():
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = rclpy.create_node(
+                f"_ros2cli_{verb}_{os.getpid()}", start_parameter_services=False, enable_rosout=False
+            )
+            try:
+                yield node
+            finally:
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
 
 
 def spin_for(node: Any, seconds: float) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fly_g1_sim.signals import restore_sigint
+from fly_g1_sim.signals import TERMINATED_STATUS, Terminated, restore_sigint
 
 REAL_ROS2 = (
     "this is fly_g1's minimal ros2 command (PyPI has no ros2cli); for '{verb}' install the real ros2cli "
@@ -83,6 +83,8 @@ def _guard(fn) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except Terminated:  # SIGTERM while a verb's node spins: stopped quietly, as by Ctrl-C
+        return TERMINATED_STATUS
 
 
 if __name__ == "__main__":
