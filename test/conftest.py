@@ -46,7 +46,9 @@ def procs():
 def ray_cluster(request, tmp_path_factory) -> dict:
     """A head (1 CPU) and a worker node (1 CPU) on 127.0.0.1: ``{"address", "head", "worker", "join"}``;
     ``join(name)`` adds a node of 1 CPU. Every node is stopped at teardown, also on failure."""
-    pytest.importorskip("ray")
+    from test_support.requires import require_module
+
+    require_module("ray")  # skipped without Ray, failed under CI=true
     from fly_g1_sim.ray_cluster import start_head, start_worker
 
     logs = tmp_path_factory.mktemp("ray_logs")

@@ -18,13 +18,10 @@ def study(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def rendered(study):
-    from fly_g1_study import render
     from fly_g1_study.atlas import atlas_frames
+    from test_support.requires import require_gl
 
-    try:
-        render.ensure_gl()
-    except render.RenderUnavailableError as exc:
-        pytest.skip(f"headless rendering unavailable: {exc}")
+    require_gl()  # skipped without OpenGL, failed under CI=true
     return atlas_frames(analysis.load([study]))
 
 

@@ -61,13 +61,9 @@ def test_all_figures_reports_skips_instead_of_failing(tmp_path):
 
 
 def _render():
-    from fly_g1_study import render
+    from test_support.requires import require_gl
 
-    try:
-        render.ensure_gl()
-    except render.RenderUnavailableError as exc:
-        pytest.skip(f"headless rendering unavailable: {exc}")
-    return render
+    return require_gl()  # skipped without OpenGL, failed under CI=true
 
 
 def test_rendered_frame_shows_the_recorded_state():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import shutil
 
 import pytest
 
@@ -65,15 +64,12 @@ def test_cli_bad_input_is_an_error_not_a_crash(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-BROWSERS = ("chromium-headless-shell", "chromium", "chromium-browser", "google-chrome")
-"""Headless Chromium builds (requirements-apt.txt installs chromium-headless-shell)."""
-
-
 def test_report_in_headless_browser(built, tmp_path):
-    browser = next((b for b in BROWSERS if shutil.which(b)), None)
-    if browser is None:
-        pytest.skip("no headless Chromium installed (requirements-apt.txt); screenshot check not possible")
     import subprocess
+
+    from test_support.requires import require_browser
+
+    browser = require_browser()  # skipped without Chromium, failed under CI=true
 
     page = tmp_path / "report.html"
     page.write_text(built[1])

@@ -149,7 +149,9 @@ def test_smoke_config_is_a_variant_of_the_shipped_sweep() -> None:
 @pytest.mark.slow
 def test_a_sweep_on_ray_writes_the_local_sweeps_rows(tmp_path: Path) -> None:
     """A head of 1 CPU started on 127.0.0.1 for the sweep and stopped after it (fly_g1_study.ray_executor)."""
-    pytest.importorskip("ray")
+    from test_support.requires import require_module
+
+    require_module("ray")  # skipped without Ray, failed under CI=true
     local, ray = tmp_path / "local", tmp_path / "ray"
     assert sweep_main([SMOKE, "--out", str(local), "--no-progress"]) == 0
     assert sweep_main([SMOKE, "--out", str(ray), "--no-progress", "--executor", "ray", "--workers", "1"]) == 0

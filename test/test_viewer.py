@@ -1,6 +1,6 @@
 """MuJoCo's viewer on the live simulation: a real window under Xvfb shows the robot (sim_node -p viewer:=true,
 fly-g1 episode --viewer); without a display the node says so and runs on. The window tests are skipped,
-with the reason, where Xvfb cannot start."""
+with the reason, where Xvfb cannot start, and fail there under CI=true."""
 
 from __future__ import annotations
 
@@ -15,12 +15,9 @@ from fly_g1_sim.viewer import ViewerSlot, open_viewer
 
 @pytest.fixture
 def xdisplay(procs, tmp_path, ros_env):
-    from test_support.xvfb import start_xvfb
+    from test_support.requires import require_xvfb
 
-    try:
-        return start_xvfb(procs, tmp_path / "fb", ros_env)
-    except RuntimeError as exc:
-        pytest.skip(f"no virtual display: {exc}")
+    return require_xvfb(procs, tmp_path / "fb", ros_env)  # skipped without Xvfb, failed under CI=true
 
 
 def _wait_for_robot(display, timeout: float) -> tuple[bool, str, np.ndarray]:

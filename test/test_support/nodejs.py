@@ -12,20 +12,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
-
-from test_support.rosenv import in_ci
+from test_support.requires import skip_or_fail
 
 JS_DIR = Path(__file__).resolve().parents[1] / "js"
 STAMP = JS_DIR / "node_modules" / ".fly_g1_lock"
 NO_NODE = "Node.js and npm are needed (Debian: nodejs npm; node >= 18)"
-
-
-def _skip_or_fail(reason: str) -> None:
-    """Skip with ``reason``; under ``CI=true`` fail instead (CI must run every test)."""
-    if in_ci():
-        pytest.fail(f"{reason} (CI=true: this test must run)", pytrace=False)
-    pytest.skip(reason)
 
 
 def require_node_packages(timeout: float = 300.0) -> str:
@@ -33,7 +24,7 @@ def require_node_packages(timeout: float = 300.0) -> str:
     not match the lock). Skips (fails under CI) when node or npm is missing or the install fails."""
     node, npm = shutil.which("node"), shutil.which("npm")
     if node is None or npm is None:
-        _skip_or_fail(NO_NODE)
+        skip_or_fail(NO_NODE)
     lock = hashlib.sha256((JS_DIR / "package-lock.json").read_bytes()).hexdigest()
     if STAMP.is_file() and STAMP.read_text().strip() == lock:
         return node
@@ -46,8 +37,8 @@ def require_node_packages(timeout: float = 300.0) -> str:
             timeout=timeout,
         )
     except subprocess.TimeoutExpired:
-        _skip_or_fail(f"npm ci in {JS_DIR} took over {timeout:.0f} s")
+        skip_or_fail(f"npm ci in {JS_DIR} took over {timeout:.0f} s")
     if done.returncode != 0:
-        _skip_or_fail(f"npm ci in {JS_DIR} failed: {(done.stdout + done.stderr)[-1500:]}")
+        skip_or_fail(f"npm ci in {JS_DIR} failed: {(done.stdout + done.stderr)[-1500:]}")
     STAMP.write_text(lock + "\n")
     return node

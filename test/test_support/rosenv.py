@@ -8,7 +8,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
+
+from test_support.requires import skip_or_fail
 
 ROOT = Path(__file__).resolve().parents[2]
 NOT_SET_UP = "ROS environment not set up: run the tests through `make test` (sources env.sh)"
@@ -23,19 +24,11 @@ def ros_available() -> bool:
     return shutil.which("ros2") is not None
 
 
-def in_ci() -> bool:
-    """Whether the tests run in CI (``CI=true``, as CI services set it)."""
-    return os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
-
-
 def require_ros() -> None:
     """Skip the calling test when the ROS environment (rclpy, the project's messages, ``ros2``) is
     missing; under ``CI=true`` fail it instead (CI must run every ROS test)."""
-    if ros_available():
-        return
-    if in_ci():
-        pytest.fail(f"{NOT_SET_UP} (CI=true: a ROS test without its environment fails)", pytrace=False)
-    pytest.skip(NOT_SET_UP)
+    if not ros_available():
+        skip_or_fail(NOT_SET_UP)
 
 
 def make_ros_env() -> dict[str, str]:
