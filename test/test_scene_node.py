@@ -76,6 +76,28 @@ def test_tf_pelvis_matches_odometry_at_each_stamp(recorded):
     for k in common:
         p, tr = odom[k], pelvis[k]
         np.testing.assert_array_equal(
-            [tr.translation.x, tr.translation.y, tr.translation.z, tr.rotation.w, tr.rotation.z],
-            [p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.z],
+            [tr.translation.x, tr.translation.y, tr.translation.z], [p.position.x, p.position.y, p.position.z]
         )
+        assert_same_rotation(_wxyz(tr.rotation), _wxyz(p.orientation))
+
+
+def _wxyz(q) -> np.ndarray:
+    return np.array([q.w, q.x, q.y, q.z])
+
+
+def assert_same_rotation(a: np.ndarray, b: np.ndarray) -> None:
+    """Quaternions ``a`` and ``b`` (w, x, y, z) are the same rotation: all four components equal, up to
+    the sign of the whole quaternion (q and -q are one rotation)."""
+    sign = 1.0 if float(np.dot(a, b)) >= 0.0 else -1.0
+    np.testing.assert_array_equal(a, sign * b)
+
+
+def test_the_rotation_check_compares_all_four_components_up_to_the_sign():
+    q = np.array([0.9, 0.1, -0.2, 0.3742])
+    assert_same_rotation(q, q)
+    assert_same_rotation(q, -q)  # the same rotation
+    for i in range(4):
+        other = q.copy()
+        other[i] = -other[i]  # one component flipped: another rotation
+        with pytest.raises(AssertionError):
+            assert_same_rotation(q, other)
