@@ -7,6 +7,7 @@ local path never imports ray."""
 from __future__ import annotations
 
 import csv
+import os
 import subprocess
 import sys
 import threading
@@ -111,15 +112,33 @@ def kill_when_busy(node, title: str, killed: dict, then=None) -> threading.Threa
     return thread
 
 
+def resubmitted(function: str, since: float) -> int:
+    """Retries of tasks of ``function`` by this process's Ray drivers since ``since`` (time.time(), s): the
+    "Will resubmit task" lines naming the function in Ray's core-driver logs of this process id (one per
+    retry; the log text of the pinned ray 2.60)."""
+    from ray._common.utils import get_default_ray_temp_dir
+
+    count = 0
+    logs = Path(get_default_ray_temp_dir()).glob(f"session_*/logs/python-core-driver-*_{os.getpid()}.log")
+    for log in {p.resolve() for p in logs}:  # session_latest links to a session folder
+        if log.stat().st_mtime < since:
+            continue
+        for line in log.read_text(errors="replace").splitlines():
+            count += "Will resubmit task" in line and f"function_name={function}," in line
+    return count
+
+
 def test_a_distillation_whose_worker_node_dies_is_retried_to_the_same_run(cluster, local_distil, tmp_path):
     from fly_g1_policy.train.run import Trainer
 
     killed: dict = {}
+    start = time.time()
     killer = kill_when_busy(cluster["worker"], "ray::collect_task", killed)
     trainer = Trainer(DISTIL, tmp_path, iterations=ITERATIONS)
     trainer.train(progress=False, executor="ray", address=cluster["address"])
     killer.join(5)
     assert killed, "the worker node never ran a task"
+    assert resubmitted("collect_task", start) >= 1, "no collect task was retried after the kill"
     assert trainer.state.iteration == ITERATIONS
     assert_same_run(local_distil, tmp_path, ("model",))  # retried tasks are pure: the same iterations
 
