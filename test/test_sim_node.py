@@ -458,6 +458,35 @@ def test_sigint_shuts_down_cleanly(ros_env, procs):
     assert "Traceback" not in sim.output(), sim.output()
 
 
+STOPS = 15
+"""Start-stop cycles of the teardown soak (a segfault was seen once in 11 SIGINT stops)."""
+
+
+@pytest.mark.slow
+def test_many_sigint_stops_all_exit_cleanly(ros_env, procs):
+    """sim_node started and stopped with SIGINT STOPS times, in both modes and at different moments of its
+    loop (just ready, running, after the episode's end): every exit status is 0, no traceback, no crash."""
+    import time
+
+    statuses = []
+    for k in range(STOPS):
+        mode = ("realtime", "lockstep")[k % 2]
+        sim = start_sim(procs, ros_env, mode=mode)
+        time.sleep((0.0, 0.3, 1.0, 2.0)[k % 4])  # realtime falls at ~1.4 s: before and after the end
+        sim.proc.send_signal(signal.SIGINT)
+        try:
+            status = sim.proc.wait(timeout=20)
+        except Exception:  # a hang is a failure too; the fixture kills it
+            status = None
+        statuses.append(status)
+        out = sim.output()
+        assert status == 0, (
+            f"stop {k + 1} of {STOPS} ({mode}): exit status {status}; statuses {statuses}\n{out}"
+        )
+        assert "Traceback" not in out and "Segmentation" not in out, out
+    assert statuses == [0] * STOPS
+
+
 # ---------------------------------------------------------------------------------------------- perturbation
 def test_perturbation_parameters_apply_at_every_reset_and_a_bad_one_stops_the_node(ros_env, procs, ros):
     from fly_g1_msgs.msg import EpisodeEvent
