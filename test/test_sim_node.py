@@ -459,24 +459,26 @@ def test_sigint_shuts_down_cleanly(ros_env, procs):
 
 
 STOPS = 15
-"""Start-stop cycles of the teardown soak (a segfault was seen once in 11 SIGINT stops)."""
+"""Start-stop cycles of the teardown soak."""
 
 
 @pytest.mark.slow
 def test_many_sigint_stops_all_exit_cleanly(ros_env, procs):
     """sim_node started and stopped with SIGINT STOPS times, in both modes and at different moments of its
-    loop (just ready, running, after the episode's end): every exit status is 0, no traceback, no crash."""
+    loop (just ready, running, after the episode's end): every exit status is 0, no traceback, no crash
+    (-11: a segfault), no hang."""
+    import subprocess
     import time
 
     statuses = []
     for k in range(STOPS):
         mode = ("realtime", "lockstep")[k % 2]
         sim = start_sim(procs, ros_env, mode=mode)
-        time.sleep((0.0, 0.3, 1.0, 2.0)[k % 4])  # realtime falls at ~1.4 s: before and after the end
+        time.sleep((0.0, 0.3, 1.0, 1.3, 2.0)[k % 5])  # realtime falls at ~1.4 s: before, at and after it
         sim.proc.send_signal(signal.SIGINT)
         try:
             status = sim.proc.wait(timeout=20)
-        except Exception:  # a hang is a failure too; the fixture kills it
+        except subprocess.TimeoutExpired:  # a hang is a failure too; the fixture kills it
             status = None
         statuses.append(status)
         out = sim.output()
