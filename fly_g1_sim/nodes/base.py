@@ -75,10 +75,21 @@ def run_node(
             return 1
         raise
     finally:
+        stop_signal_handling()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def stop_signal_handling() -> None:
+    """Uninstall rclpy's signal handlers, which joins its signal thread: call it before destroying
+    executors or nodes. On SIGINT that thread triggers every executor's signal guard condition; the first
+    trigger wakes the spin, and an executor shut down meanwhile frees a guard condition the thread is
+    about to trigger (sim_node segfaulted so in rcl_trigger_guard_condition, about 1 stop in 50)."""
+    from rclpy.signals import uninstall_signal_handlers
+
+    uninstall_signal_handlers()
 
 
 def create_helper_node(node: Any, suffix: str) -> Any:
@@ -114,6 +125,7 @@ def spin_with_helper(node: Any, helper: Any, thread_name: str) -> None:
     try:
         main.spin()
     finally:
+        stop_signal_handling()  # before the executors' guard conditions are freed
         side.shutdown(timeout_sec=1.0)
         main.shutdown(timeout_sec=1.0)
         thread.join(timeout=2.0)
