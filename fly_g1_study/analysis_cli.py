@@ -55,6 +55,17 @@ def _print_run_notes(rows: list[dict[str, Any]]) -> None:
         print(line)
 
 
+def _print_controllers(summary: dict[str, Any]) -> None:
+    """Successes / runs per controller and intervention, the controllers outside the macros marked."""
+    uncounted = set(summary.get("uncounted", {}))
+    items = []
+    for c in summary.get("controllers", []):
+        mark = " (not in the macros)" if c["controller"] in uncounted else ""
+        items.append(f"{c['controller']}/{c['intervention']} {c['successes']}/{c['runs']}{mark}")
+    if items:
+        print("successes per controller: " + ", ".join(items))
+
+
 def _print_figures(figures: dict[str, Any]) -> None:
     for name, item in figures.items():
         print(f"  {name:<16} {item}")
@@ -70,6 +81,7 @@ def _analyze(args: argparse.Namespace) -> int:
     print(f"{len(result.data.rows)} runs, {len(result.data.probes)} probe states from {result.data.source}")
     _print_run_notes(result.data.rows)
     _print_headline(result.summary)
+    _print_controllers(result.summary)
     print("tables: " + ", ".join(str(p) for p in result.tables))
     print("figures:")
     _print_figures(result.figures)
@@ -91,7 +103,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _render(args: argparse.Namespace) -> int:
     from fly_g1_study.analysis import load
-    from fly_g1_study.render import episode_source, render_times, render_video
+    from fly_g1_study.render import default_frame_path, episode_source, render_times, render_video
 
     data = load([Path(args.source)])
     if args.atlas:
@@ -108,7 +120,7 @@ def _render(args: argparse.Namespace) -> int:
 
         times = args.time or [float(arrays["time"][-1])]
         frames = render_times(terrain, arrays, times, label, speed, seed)
-        base = Path(args.out or f"{run_id}.png")
+        base = Path(args.out) if args.out else default_frame_path(run_id)  # a bag's names: no path
         base.parent.mkdir(parents=True, exist_ok=True)
         for fr in frames:
             path = base if len(frames) == 1 else base.with_name(f"{base.stem}_{fr.time:.2f}s{base.suffix}")
@@ -145,7 +157,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("source", help="a bag directory / .mcap file, or a study directory (with --run)")
     rd.add_argument("--run", default="", help="run id in a study directory (default: its first run)")
     rd.add_argument("--time", type=float, nargs="*", default=[], help="times [s] of PNG frames")
-    rd.add_argument("--out", default="", help="PNG path of the frame(s) (default: <run_id>.png)")
+    rd.add_argument(
+        "--out",
+        default="",
+        help="PNG path of the frame(s) (default: ./<run_id>.png, the run id's path characters as _)",
+    )
     rd.add_argument(
         "--video", default="", help="write the whole episode as .mp4 (needs ffmpeg writer) or .gif"
     )
