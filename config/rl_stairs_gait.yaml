@@ -10,7 +10,7 @@ rewards:
   feet_stumble: {weight: 0.0}    # replaced by the force form below
   feet_swing_height:             # per swinging side: exp(-(clearance - apex w)^2 / sigma^2)
     weight: 1.0
-    params: {apex: 0.15, sigma: 0.05}   # m
+    params: {apex: 0.15, sigma: 0.05}   # m (plateau 1: the clock's sine swing)
   feet_stumble_force:
     weight: -1.0
     params: {ratio: 2.0}

@@ -572,6 +572,7 @@ CONFIG_SCHEMAS: dict[str, type] = {
     "rl_smoke": RLConfig,
     "rl_stairs": RLConfig,
     "rl_blind": RLConfig,
+    "rl_blind_high": RLConfig,
     "rl_stairs_gait": RLConfig,
     "rl_stairs_residual": RLConfig,
     "rl_stairs_residual_mixed": RLConfig,

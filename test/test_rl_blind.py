@@ -88,7 +88,7 @@ def _q(**feet: np.ndarray) -> StepQuantities:
 def test_swing_height_peaks_at_the_phase_apex_and_ignores_stance_feet() -> None:
     def value(clearance: list[float], swing: list[float]) -> float:
         q = _q(foot_clearance=np.array(clearance), swing_weight=np.array(swing))
-        return float(feet_swing_height(q, apex=0.15, sigma=0.05))
+        return float(feet_swing_height(q, apex=0.15, sigma=0.05, plateau=1.0))
 
     assert value([0.15, 0.0], [1.0, 0.0]) == pytest.approx(1.0)  # mid-swing at the apex; stance side: 0
     assert value([0.075, 0.0], [0.5, 0.0]) == pytest.approx(1.0)  # half-way up the profile
@@ -96,6 +96,12 @@ def test_swing_height_peaks_at_the_phase_apex_and_ignores_stance_feet() -> None:
     assert low == pytest.approx(np.exp(-((0.06 / 0.05) ** 2)))
     assert value([0.0, 0.0], [0.0, 0.0]) == 0.0
     assert value([np.nan, 0.15], [1.0, 1.0]) == pytest.approx(1.0)  # outside the height domain: 0
+
+
+def test_a_plateau_asks_for_the_apex_over_more_of_the_swing() -> None:
+    early = _q(foot_clearance=np.array([0.15, 0.0]), swing_weight=np.array([0.3, 0.0]))
+    assert feet_swing_height(early, apex=0.15, sigma=0.05, plateau=0.3) == pytest.approx(1.0)
+    assert feet_swing_height(early, apex=0.15, sigma=0.05, plateau=1.0) < 0.2
 
 
 def test_stumble_force_counts_sides_pushed_more_sideways_than_up() -> None:

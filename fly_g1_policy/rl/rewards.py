@@ -127,15 +127,18 @@ def swing_clearance(q: StepQuantities, target: float) -> np.ndarray:
     return np.sum(np.asarray(q.swing_weight) * np.maximum(0.0, target - clear), axis=-1)
 
 
-def feet_swing_height(q: StepQuantities, apex: float, sigma: float) -> np.ndarray:
+def feet_swing_height(q: StepQuantities, apex: float, sigma: float, plateau: float = 1.0) -> np.ndarray:
     """Phase-based swing-height tracking (the ``feet_phase`` form): per side in swing (gait-clock weight
-    w > 0), exp(-(c - apex w)^2 / sigma^2), summed over the sides; c is the foot's terrain-relative
-    clearance (above the highest ground under it or just ahead of its toe), so the wanted apex ``apex``
-    (m) is measured from the riser top where one is ahead. ``sigma`` in m; stance sides and feet outside
-    the height-query domain earn 0."""
+    w > 0), exp(-(c - h)^2 / sigma^2) with the wanted height h = apex min(1, w / plateau), summed over the
+    sides; c is the foot's terrain-relative clearance (above the highest ground under it or just ahead of
+    its toe), so ``apex`` (m) is measured from the riser top where one is ahead. ``plateau`` in (0, 1]: 1
+    follows the clock's sine swing; smaller values ask for the apex over more of the swing (lift early,
+    carry high, land late), which a foot that cannot see where the riser is needs. ``sigma`` in m; stance
+    sides and feet outside the height-query domain earn 0."""
     w = np.asarray(q.swing_weight, dtype=float)
     clear = np.asarray(q.foot_clearance, dtype=float)
-    k = np.exp(-((np.nan_to_num(clear) - apex * w) ** 2) / sigma**2)
+    want = apex * np.minimum(1.0, w / plateau)
+    k = np.exp(-((np.nan_to_num(clear) - want) ** 2) / sigma**2)
     return np.sum(np.where((w > 0.0) & np.isfinite(clear), k, 0.0), axis=-1)
 
 
@@ -203,16 +206,22 @@ class RewardTermCfg:
 
 def reward_terms(config: Mapping[str, Any]) -> dict[str, RewardTermCfg]:
     """The terms of ``rl.yaml`` ``rewards`` (name -> an entry with ``weight`` and ``params``), in config
-    order. A name :data:`TERMS` lacks, or params other than those the term's function takes, are errors."""
+    order. A name :data:`TERMS` lacks, params the term's function does not take, or a missing param that
+    has no default are errors."""
     out = {}
     for name, entry in config.items():
         if name not in TERMS:
             raise ValueError(f"rl.yaml rewards: unknown terms {[name]} (known: {sorted(TERMS)})")
         func = TERMS[name]
-        want = [p for p in inspect.signature(func).parameters if p != "q"]
+        sig = [p for n, p in inspect.signature(func).parameters.items() if n != "q"]
+        want = [p.name for p in sig]
+        need = [p.name for p in sig if p.default is inspect.Parameter.empty]
         params = {k: float(v) for k, v in (entry.params or {}).items()}
-        if sorted(params) != sorted(want):
-            raise ValueError(f"rl.yaml rewards.{name}: params must be {want}, got {sorted(params)}")
+        if not set(need) <= set(params) <= set(want):
+            raise ValueError(
+                f"rl.yaml rewards.{name}: params must be {need} (optional: "
+                f"{sorted(set(want) - set(need))}), got {sorted(params)}"
+            )
         out[name] = RewardTermCfg(func, float(entry.weight), params)
     return out
 
