@@ -57,7 +57,7 @@ from fly_g1_msgs.srv import Reset, StepSimulation
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool
@@ -95,6 +95,7 @@ from fly_g1_sim.nodes.base import (
     usage,
     watch_publishers,
 )
+from fly_g1_sim.nodes.qos import LATCHED, LATCHED_LAST
 from fly_g1_sim.param_rules import sim_rules
 from fly_g1_sim.perturbation import perturbation_from_mapping
 from fly_g1_sim.policy_watch import PolicyWatch
@@ -141,16 +142,6 @@ PARAM_HELP = {
     "obs_noise_std": "Gaussian noise std in observation units on /imu and /joint_states (>= 0)",
     "obs_latency": "policy calls /imu and /joint_states lag behind the state (0 or 1)",
 }
-
-
-LATCHED = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-"""/fly_g1/events: every event of the episode reaches late subscribers."""
-LATCHED_LAST = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-"""/cmd_vel: the condition's command reaches late subscribers."""
 
 
 class SimNode(Node):

@@ -36,7 +36,6 @@ import rclpy
 from fly_g1_msgs.msg import JointTargets
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
@@ -65,6 +64,7 @@ from fly_g1_sim.nodes.base import (
     matched_by,
     usage,
 )
+from fly_g1_sim.nodes.qos import LATCHED
 from fly_g1_sim.robot import robot_params
 from fly_g1_sim.signals import restore_sigint
 from fly_g1_sim.unitree.layout import to_cdr
@@ -96,9 +96,6 @@ PARAM_HELP = {
     "frame_id": "frame_id of /imu",
     "error_throttle": "[s] throttle of bad-input error logs",
 }
-LATCHED = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 class AnotherPublisherError(RuntimeError):

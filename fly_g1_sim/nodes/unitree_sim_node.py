@@ -29,7 +29,6 @@ from fly_g1_msgs.srv import Reset
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 from unitree_hg.msg import LowCmd, LowState
@@ -45,6 +44,7 @@ from fly_g1_sim.nodes.base import (
     run_node,
     usage,
 )
+from fly_g1_sim.nodes.qos import LATCHED, LATCHED_LAST
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import terrain_names
 from fly_g1_sim.unitree import strict
@@ -77,12 +77,6 @@ PARAM_HELP = {
     "stats_period": "[s] log period of step and input counts",
     "error_throttle": "[s] throttle of rejection logs",
 }
-LATCHED = QoSProfile(
-    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-LATCHED_LAST = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 
 class UnitreeSimNode(Node):
