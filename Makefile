@@ -41,7 +41,7 @@ FUZZ_MINUTES ?= 30
 fuzz: setup
 	@$(ENV) FLY_G1_FUZZ_SOAK=1 FLY_G1_FUZZ_MINUTES=$(FUZZ_MINUTES) FLY_G1_FUZZ_RANDOM=1 FLY_G1_FUZZ_EXAMPLES=25 \
 	python -m pytest -q -s -p no:cacheprovider --timeout=$$(( $(FUZZ_MINUTES) * 60 + 600 )) \
-		test/test_fuzz_inputs.py -k test_soak
+		test/test_fuzz_inputs.py -m fuzz
 
 format: setup
 	@$(ENV) ruff format . && ruff check --fix .
