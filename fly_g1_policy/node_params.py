@@ -14,8 +14,11 @@ from fly_g1_policy.controllers import CONTROLLERS
 from fly_g1_sim.input_ranges import InputRanges, input_ranges
 from fly_g1_sim.param_rules import ParamRule, parameter_range
 
-READ_ONLY_POLICY = frozenset({"controller", "checkpoint", "substitution_depth", "publisher_check_period"})
-"""policy_node parameters read at start-up only (the controller and its substitutions are built once)."""
+READ_ONLY_POLICY = frozenset(
+    {"controller", "checkpoint", "substitution_depth", "publisher_check_period", "error_throttle"}
+)
+"""policy_node parameters read at start-up only (the controller and its substitutions are built once;
+rclpy fixes a throttled log call's period at its first call)."""
 
 
 def policy_rules(defaults: Mapping[str, Any], ranges: InputRanges | None = None) -> dict[str, ParamRule]:

@@ -86,11 +86,11 @@ def parameter_range(ranges: InputRanges, name: str, unit: str = "") -> Range:
 
 READ_ONLY_SIM = frozenset(
     {"mode", "terrain", "speed", "yaw_offset", "seed", "start_paused", "targets_depth", "publish_tf"}
-    | {"service_depth", "publisher_check_period"}
+    | {"service_depth", "publisher_check_period", "error_throttle"}
     | {"viewer", *perturbation.FIELDS}
 )
 """sim_node parameters read at start-up only (the condition changes by ~/reset; the perturbation, QoS,
-visualisation and mode are built once)."""
+visualisation and mode are built once; rclpy fixes a throttled log call's period at its first call)."""
 
 SIM_UNITS = {
     "wait_for_policy": "s", "lockstep_timeout": "s", "stats_period": "s", "error_throttle": "s",

@@ -43,10 +43,9 @@ DEADLINE_S = 20.0  # every service answers within this
 PERIOD = 0.02  # s per policy call (config/sim.yaml policy rate 50 Hz): step = round(stamp / PERIOD)
 FIRST_STEP = 100_000  # the in-test observations' steps start here, past any the paused simulation makes
 BURST = 20  # concurrent calls per service in the soak's bursts
-UNSAFE_PARAMETERS = ("error_throttle",)
-"""Left out of the soak's parameter fuzz: a live change of error_throttle makes the node's next throttled
-error log raise ValueError (rclpy: "Logging filter parameters cannot be changed between calls") and the
-node dies (seen for sim_node in the soak). Remove from here once the nodes survive it."""
+UNSAFE_PARAMETERS: tuple[str, ...] = ()
+"""Parameters left out of the soak's parameter fuzz (none: error_throttle, whose live change once killed
+a node, is read-only now)."""
 TALLY: Counter[str] = Counter()  # inputs tried / services called, for the soak's figures
 
 floats = st.floats(allow_nan=True, allow_infinity=True)
@@ -549,11 +548,6 @@ def _concurrent_bursts(graph, clients) -> None:
 
 @pytest.mark.slow
 @pytest.mark.fuzz
-@pytest.mark.xfail(
-    strict=True,
-    reason="~/input_stats (fly_g1_sim.nodes.base.create_input_stats_service) is served with the default "
-    "request queue (depth 10): 10 of 20 concurrent calls per node go unanswered",
-)
 def test_concurrent_input_stats_calls_are_all_answered(graph) -> None:
     """`make fuzz`: BURST concurrent ~/input_stats calls to every node, each answered within DEADLINE_S.
     Skipped unless FLY_G1_FUZZ_SOAK=1."""

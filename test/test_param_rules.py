@@ -77,3 +77,8 @@ def test_policy_node_values() -> None:
     assert change_problem(POLICY, "command_vx", 5.0) == "command_vx = 5 m/s outside [-2, 2] m/s"
     assert change_problem(POLICY, "motor_state_reset", True) is None
     assert "read-only" in change_problem(POLICY, "checkpoint", "x.onnx")
+
+
+def test_the_log_throttle_is_read_only_on_both_nodes() -> None:
+    """rclpy fixes a throttled log call's period at its first call; a live change killed the node."""
+    assert SIM["error_throttle"].read_only and POLICY["error_throttle"].read_only

@@ -256,13 +256,19 @@ def watch_publishers(node: Any, topic: str, period: float) -> Any:
     return node.create_timer(period, check)
 
 
+INPUT_STATS_QUEUE = 100
+"""Requests ``~/input_stats`` queues (the default of 10 drops the rest of a burst of concurrent calls)."""
+
+
 def create_input_stats_service(node: Any, counters: Any) -> Any:
     """``~/input_stats`` (std_srvs/srv/Trigger) on ``node``: answers ``counters.to_json()`` (the inputs
     received and rejected per input, :class:`fly_g1_sim.input_ranges` counters)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_srvs.srv import Trigger
 
     def answer(_req: Any, res: Any) -> Any:
         res.success, res.message = True, counters.to_json()
         return res
 
-    return node.create_service(Trigger, "~/input_stats", answer)
+    queue = QoSProfile(depth=INPUT_STATS_QUEUE, reliability=ReliabilityPolicy.RELIABLE)
+    return node.create_service(Trigger, "~/input_stats", answer, qos_profile=queue)
