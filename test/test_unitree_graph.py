@@ -115,8 +115,17 @@ def test_bridged_lockstep_graph_matches_the_wire_model_exactly(ros_env, procs, t
         )
         ended = client.wait_until(lambda: any(e.kind != EpisodeEvent.RESET for e in events.messages), 300)
         assert ended, sim.output()
-        n = record.steps + 1
-        assert client.wait_until(lambda: len(states) >= n and len(odom) >= n, 30), (len(states), len(odom))
+        want = set(range(record.steps + 1))
+
+        def steps_of(msgs, stamp) -> set[int]:
+            return {round(stamp_sec(stamp(m)) * 50) for m in msgs}
+
+        def complete() -> bool:  # every step's state, whatever was sent twice (a re-sent LowState)
+            return want <= steps_of(states.messages, lambda m: m.header.stamp) and want <= steps_of(
+                odom.messages, lambda m: m.header.stamp
+            )
+
+        assert client.wait_until(complete, 30), (len(states), len(odom))
         robot = json.loads(client.call(Trigger, "/unitree_sim_node/input_stats", Trigger.Request()).message)
     assert robot["/lowcmd"]["rejected"] == 0, robot
     assert "safety:" in bridge.output() and "-> damping" not in bridge.output(), bridge.output()
