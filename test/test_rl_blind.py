@@ -14,12 +14,13 @@ from fly_g1_policy.height_scan import HeightScan
 from fly_g1_policy.rl.feet import Feet, shin_contacts, side_forces
 from fly_g1_policy.rl.networks import WalkerActor, export_onnx
 from fly_g1_policy.rl.residual import ResidualActor, build_actor
-from fly_g1_policy.rl.rewards import StepQuantities, feet_stumble_force, feet_swing_height, shin_contact
+from fly_g1_policy.rl.rewards import feet_stumble_force, feet_swing_height, shin_contact
 from fly_g1_policy.schemas import RLResidual
 from fly_g1_sim.config import ConfigError
 from fly_g1_sim.runner import Simulator
 from fly_g1_sim.terrain import make_terrain
 from fly_g1_sim.typed_config import build, load
+from test_support.step_quantities import quantities
 
 BLIND = {"hidden": [16, 8], "activation": "elu", "scale": 1.0, "blind": True}
 
@@ -77,17 +78,9 @@ def test_a_blind_residual_with_a_gate_is_an_error() -> None:
         build_actor(spec, HeightScan(), _base())
 
 
-def _q(**feet: np.ndarray) -> StepQuantities:
-    z3 = np.zeros(3)
-    return StepQuantities(
-        v_heading=z3, w_body=z3, gravity_body=z3, command=z3, torques=np.zeros(29), action15=np.zeros(15),
-        prev_action15=np.zeros(15), terminated=False, **feet,
-    )  # fmt: skip
-
-
 def test_swing_height_peaks_at_the_phase_apex_and_ignores_stance_feet() -> None:
     def value(clearance: list[float], swing: list[float]) -> float:
-        q = _q(foot_clearance=np.array(clearance), swing_weight=np.array(swing))
+        q = quantities(foot_clearance=np.array(clearance), swing_weight=np.array(swing))
         return float(feet_swing_height(q, apex=0.15, sigma=0.05, plateau=1.0))
 
     assert value([0.15, 0.0], [1.0, 0.0]) == pytest.approx(1.0)  # mid-swing at the apex; stance side: 0
@@ -99,7 +92,7 @@ def test_swing_height_peaks_at_the_phase_apex_and_ignores_stance_feet() -> None:
 
 
 def test_a_plateau_asks_for_the_apex_over_more_of_the_swing() -> None:
-    early = _q(foot_clearance=np.array([0.15, 0.0]), swing_weight=np.array([0.3, 0.0]))
+    early = quantities(foot_clearance=np.array([0.15, 0.0]), swing_weight=np.array([0.3, 0.0]))
     assert feet_swing_height(early, apex=0.15, sigma=0.05, plateau=0.3) == pytest.approx(1.0)
     assert feet_swing_height(early, apex=0.15, sigma=0.05, plateau=1.0) < 0.2
 
@@ -107,9 +100,9 @@ def test_a_plateau_asks_for_the_apex_over_more_of_the_swing() -> None:
 def test_stumble_force_counts_sides_pushed_more_sideways_than_up() -> None:
     tread = np.array([[20.0, 0.0, 170.0], [0.0, 0.0, 0.0]])  # standing; the other foot in the air
     riser = np.array([[20.0, 0.0, 170.0], [-60.0, 10.0, 15.0]])  # a toe against a riser
-    assert feet_stumble_force(_q(foot_force=tread), ratio=2.0) == 0.0
-    assert feet_stumble_force(_q(foot_force=riser), ratio=2.0) == 1.0
-    assert shin_contact(_q(shin_contacts=np.array(3.0))) == 3.0
+    assert feet_stumble_force(quantities(foot_force=tread), ratio=2.0) == 0.0
+    assert feet_stumble_force(quantities(foot_force=riser), ratio=2.0) == 1.0
+    assert shin_contact(quantities(shin_contacts=np.array(3.0))) == 3.0
 
 
 def _robot(drop_m: float = 0.0) -> tuple[Feet, mujoco.MjData]:

@@ -8,8 +8,9 @@ import mujoco
 import numpy as np
 
 from fly_g1_policy.rl.feet import Feet
-from fly_g1_policy.rl.rewards import StepQuantities, feet_stumble, riser_clearance
+from fly_g1_policy.rl.rewards import feet_stumble, riser_clearance
 from fly_g1_sim.terrain import make_terrain
+from test_support.step_quantities import quantities
 
 RADIUS = 0.02  # m, capsule radius of the test feet
 # The first riser of the upstairs instance is the face x = 1.0 m (tread 0.1 m high up to x = 1.3 m).
@@ -53,17 +54,9 @@ def test_clearance_is_over_the_highest_ground_under_or_ahead_of_the_foot() -> No
     np.testing.assert_allclose(back.rise, [0.0, 0.0], atol=1e-9)
 
 
-def _q(**feet) -> StepQuantities:
-    z3 = np.zeros(3)
-    return StepQuantities(
-        v_heading=z3, w_body=z3, gravity_body=z3, command=z3, torques=np.zeros(29), action15=np.zeros(15),
-        prev_action15=np.zeros(15), terminated=False, **feet,
-    )  # fmt: skip
-
-
 def test_feet_stumble_counts_the_stumbling_sides() -> None:
-    assert feet_stumble(_q(foot_stumble=np.array([False, False]))) == 0.0
-    assert feet_stumble(_q(foot_stumble=np.array([True, True]))) == 2.0
+    assert feet_stumble(quantities(foot_stumble=np.array([False, False]))) == 0.0
+    assert feet_stumble(quantities(foot_stumble=np.array([True, True]))) == 2.0
 
 
 RISER = {"rise_min": 0.02, "margin": 0.03}
@@ -75,7 +68,9 @@ def test_riser_clearance_charges_only_swing_feet_before_a_riser() -> None:
     swing = np.array([False, False])
 
     def shortfall(contact: np.ndarray, clearance: np.ndarray, rise: np.ndarray) -> float:
-        return riser_clearance(_q(foot_contact=contact, foot_clearance=clearance, foot_rise=rise), **RISER)
+        return riser_clearance(
+            quantities(foot_contact=contact, foot_clearance=clearance, foot_rise=rise), **RISER
+        )
 
     both = shortfall(swing, low, np.array([0.1, 0.1]))
     assert np.isclose(both, 0.14), both
